@@ -1,0 +1,29 @@
+# Two commands: `make run` (set up and run the twin's main job) and `make test`.
+PYTHON ?= python3.11
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: run test lint bench clean
+
+$(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -r requirements-dev.txt
+	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
+	touch $(STAMP)
+
+# Main job (no ROS install, viewer or server needed): a heavy poppet chattering at a
+# 100 L/min flow step, simulated offline; writes data and a figure into recordings/.
+run: $(STAMP)
+	$(BIN)/valve-twin simulate --q 100 --duration 0.05 --set mass=0.0205 \
+	    --out recordings/simulate.parquet --plot recordings/simulate.png
+
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+
+clean:
+	rm -rf $(VENV) build install log .pytest_cache .ruff_cache

@@ -1,0 +1,31 @@
+"""ament_python build of valve_twin (colcon build) and pip install (make test / make run)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'valve_twin'
+NODES = ('sim', 'dyno', 'monitor', 'record', 'replay', 'viz')
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(include=[PACKAGE, f'{PACKAGE}.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml']),
+        (f'share/{PACKAGE}/config', sorted(glob('config/*.yaml'))),
+        (f'share/{PACKAGE}/msg_schemas', sorted(glob('msg_schemas/*.msg'))),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='valve_twin developers',
+    maintainer_email='valve-twin@example.org',
+    description='Digital twin of a hydraulic shock-absorber pressure-relief valve',
+    license='Apache-2.0',
+    python_requires='>=3.11',
+    entry_points={
+        'console_scripts': [f'{PACKAGE.replace("_", "-")} = {PACKAGE}.cli:main'] + [
+            f'{node} = {PACKAGE}.nodes.placeholder:{node}' for node in NODES],
+    },
+)

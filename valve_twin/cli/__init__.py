@@ -1,0 +1,57 @@
+"""The `valve-twin` command: one module per verb, each with add_arguments() and run()."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from valve_twin import __version__
+from valve_twin.errors import ValveTwinError
+
+VERBS = {
+    'params': 'valve_twin.cli.params_cmd',
+    'fixed-points': 'valve_twin.cli.fixed_points_cmd',
+    'simulate': 'valve_twin.cli.simulate_cmd',
+}
+PLANNED = {
+    'up': 'start the whole ROS graph (sim, dyno, monitor, record, viz)',
+    'sim': 'run the simulation node', 'dyno': 'run the dynamometer-profile node',
+    'monitor': 'run the chatter-monitor node', 'viz': 'run the Rerun viewer node',
+    'record': 'record the graph to MCAP', 'replay': 'play an MCAP recording back',
+    'indicators': 'Lyapunov spectrum and SALI of a run',
+    'study': 'reproduce a figure or table of the paper', 'sweep': 'parameter sweep (dask)',
+    'info': 'summarise an MCAP recording', 'view': 'open a recording in Rerun',
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='valve-twin', description='Digital twin of a shock-absorber relief valve.')
+    parser.add_argument('--version', action='version', version=f'valve_twin {__version__}')
+    sub = parser.add_subparsers(dest='verb', metavar='VERB', required=True)
+    for name, module_name in VERBS.items():
+        module = importlib.import_module(module_name)
+        verb = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        module.add_arguments(verb)
+        verb.set_defaults(run=module.run)
+    for name, text in PLANNED.items():
+        verb = sub.add_parser(name, help=f'{text} (not implemented yet)', add_help=False)
+        verb.set_defaults(run=None, planned=name)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of `valve-twin`; returns the process exit status."""
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if args.run is None:
+        print(f'valve-twin {args.planned}: not implemented yet', file=sys.stderr)
+        return 2
+    if extra:
+        parser.error(f'unrecognized arguments: {" ".join(extra)}')
+    try:
+        return args.run(args)
+    except ValveTwinError as exc:
+        print(f'valve-twin {args.verb}: error: {exc}', file=sys.stderr)
+        return 2

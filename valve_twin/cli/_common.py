@@ -1,0 +1,70 @@
+"""Helpers shared by the `valve-twin` verbs: parameter options, JSON output, flow lists."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+import numpy as np
+
+from valve_twin.core.params import ValveParams, parse_assignments, with_overrides
+from valve_twin.errors import ParameterError
+
+
+def add_param_options(parser: argparse.ArgumentParser) -> None:
+    """--params FILE (ROS params YAML) and repeatable --set name=value overrides."""
+    parser.add_argument('--params', metavar='FILE',
+                        help='YAML of parameter overrides (ROS params-file layout)')
+    parser.add_argument('--set', metavar='NAME=VALUE', action='append', default=[],
+                        help='override one model parameter (SI units); repeatable')
+
+
+def add_json_option(parser: argparse.ArgumentParser) -> None:
+    """--json: print exactly one JSON object on stdout and nothing else."""
+    parser.add_argument('--json', action='store_true',
+                        help='print one JSON object on stdout instead of a table')
+
+
+def load_params(args: argparse.Namespace) -> ValveParams:
+    """Defaults, then the --params file, then --set overrides (validated)."""
+    overrides: dict[str, Any] = {}
+    if args.params:
+        from valve_twin.io.param_files import read_overrides
+        overrides.update(read_overrides(args.params))
+    overrides.update(parse_assignments(args.set))
+    return with_overrides(ValveParams(), overrides)
+
+
+def parse_flow_list(text: str) -> list[float]:
+    """'2,4,8' -> [2.0, 4.0, 8.0] (L/min); each must be finite."""
+    try:
+        values = [float(s) for s in text.split(',') if s.strip()]
+    except ValueError:
+        raise ParameterError(f'--q expects comma-separated numbers in L/min, got {text!r}') \
+            from None
+    if not values or not all(math.isfinite(v) for v in values):
+        raise ParameterError(f'--q expects finite numbers in L/min, got {text!r}')
+    return values
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+def emit_json(obj: dict[str, Any]) -> None:
+    """Write obj as one JSON document on stdout (non-finite numbers become null)."""
+    json.dump(_jsonable(obj), sys.stdout, indent=2, allow_nan=False)
+    sys.stdout.write('\n')

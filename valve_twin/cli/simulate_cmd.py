@@ -1,0 +1,88 @@
+"""`valve-twin simulate`: an offline run from rest, without ROS; writes data and a figure."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from valve_twin.cli._common import add_json_option, add_param_options, emit_json, load_params
+from valve_twin.core.model import ValveModel, lpm_to_si
+from valve_twin.core.params import describe
+from valve_twin.errors import ParameterError
+
+HELP = 'integrate the valve from rest at a flow step and write Parquet/CSV and a PNG'
+SOLVERS = ('scipy-radau',)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--q', type=float, default=50.0, metavar='LPM',
+                        help='flow rate stepped on at t = 0 [L/min] (default 50)')
+    parser.add_argument('--duration', type=float, default=0.05, metavar='S',
+                        help='simulated time [s] (default 0.05)')
+    parser.add_argument('--rate', type=float, default=20000.0, metavar='HZ',
+                        help='output sample rate [Hz] (default 20000)')
+    parser.add_argument('--rtol', type=float, default=1e-6, help='relative tolerance')
+    parser.add_argument('--solver', choices=SOLVERS, default=SOLVERS[0],
+                        help='integrator (default scipy-radau)')
+    parser.add_argument('--out', metavar='PATH', help='write the trajectory (.parquet or .csv)')
+    parser.add_argument('--plot', metavar='PATH', help='write a figure (.png)')
+    add_param_options(parser)
+    add_json_option(parser)
+
+
+def _check(args: argparse.Namespace) -> None:
+    if not math.isfinite(args.q):
+        raise ParameterError(f'--q = {args.q} L/min must be finite')
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        raise ParameterError(f'--duration = {args.duration} s must be positive')
+    if not (math.isfinite(args.rate) and args.rate > 0):
+        raise ParameterError(f'--rate = {args.rate} Hz must be positive')
+    if not (1e-13 <= args.rtol <= 1e-2):
+        raise ParameterError(f'--rtol = {args.rtol} must lie in [1e-13, 1e-2]')
+    if args.out and not args.out.endswith(('.parquet', '.csv')):
+        raise ParameterError(f'--out {args.out}: use a .parquet or .csv file')
+
+
+def run(args: argparse.Namespace) -> int:
+    _check(args)
+    params = load_params(args)
+    model = ValveModel(params)
+    from valve_twin.integrate.reference import simulate_radau
+    traj = simulate_radau(model, lpm_to_si(args.q), args.duration, rate_hz=args.rate,
+                          rtol=args.rtol)
+    files = []
+    if args.out:
+        from valve_twin.io.tables import write_trajectory
+        meta = {'q_lpm': args.q, 'solver': traj.solver, 'rtol': args.rtol,
+                'params': {k: v['value'] for k, v in describe(params).items()}}
+        files.append(str(write_trajectory(traj, args.out, meta)))
+    if args.plot:
+        from valve_twin.io.figures import plot_trajectory
+        title = f'Q = {args.q:g} L/min, m = {params.mass:g} kg, F0 = {params.pretension:g} N'
+        files.append(str(plot_trajectory(traj, args.plot, title=title,
+                                         lift_max=params.lift_max)))
+    final = traj.y[-1]
+    summary = {
+        'final': {'x': final[0], 'v': final[1], 'p': final[2]},
+        'max_lift': float(np.max(traj.x)),
+        't_first_stop': traj.t_first_stop,
+        'steps': traj.stats.steps, 'nfev': traj.stats.nfev, 'njev': traj.stats.njev,
+        'wall_s': traj.stats.wall_s, 'rtf': traj.rtf, 'solver': traj.solver,
+        'q_lpm': args.q, 'duration_s': traj.duration, 'samples': int(traj.t.size),
+        'files': files,
+    }
+    if args.json:
+        emit_json(summary)
+        return 0
+    stop = 'never' if traj.t_first_stop is None else f'{traj.t_first_stop * 1e3:.3f} ms'
+    print(f'Q = {args.q:g} L/min for {traj.duration:g} s with {traj.solver}: '
+          f'{traj.stats.steps} steps, {traj.stats.nfev} f-evals, '
+          f'{traj.stats.wall_s:.3f} s wall, RTF {traj.rtf:.3g}')
+    print(f'final x = {final[0] * 1e3:.5f} mm, v = {final[1]:.3g} m/s, '
+          f'p = {final[2] * 1e-5:.5f} bar; max lift {summary["max_lift"] * 1e3:.4f} mm; '
+          f'first at the upper stop: {stop}')
+    for f in files:
+        print(f'wrote {f}')
+    return 0

@@ -1,0 +1,1 @@
+"""Pure physics core: parameters, model equations, equilibria (numpy/scipy only, no ROS)."""

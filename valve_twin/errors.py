@@ -1,0 +1,13 @@
+"""Exception tree of valve_twin: every error the package raises on purpose derives from here."""
+
+
+class ValveTwinError(Exception):
+    """Root of all valve_twin errors."""
+
+
+class ParameterError(ValveTwinError, ValueError):
+    """A model parameter is out of its bounds, of the wrong type, or unknown."""
+
+
+class IntegrationError(ValveTwinError, RuntimeError):
+    """An integration failed (step-size underflow, non-finite state, too many steps)."""

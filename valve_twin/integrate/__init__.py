@@ -1,0 +1,1 @@
+"""Integrators of the valve ODE (pure: numpy/scipy/numba, no ROS)."""

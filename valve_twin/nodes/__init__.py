@@ -1,0 +1,1 @@
+"""Thin rclpy shells around the pure core; the only layer that imports rclpy."""

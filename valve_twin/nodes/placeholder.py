@@ -1,0 +1,51 @@
+"""Entry points of the ament executables whose nodes do not exist yet.
+
+Each answers --help with what it will do and otherwise exits with status 2 and a clear
+"not implemented yet". Replaced one by one as the nodes land.
+"""
+
+from __future__ import annotations
+
+import sys
+
+NODES = {
+    'sim': 'simulation node: integrates the valve in soft real time and publishes telemetry',
+    'dyno': 'dynamometer-profile node: publishes flow-rate commands on /dyno/flow_rate',
+    'monitor': 'monitor node: online chatter alarm from FFT and chaos indicators',
+    'record': 'record node: writes the graph\'s topics to MCAP (rosbag2 layout)',
+    'replay': 'replay node: plays an MCAP recording back into the graph',
+    'viz': 'viz node: streams telemetry into a Rerun viewer',
+}
+
+
+def _run(name: str, argv: list[str]) -> int:
+    if any(a in ('-h', '--help') for a in argv):
+        print(f'usage: ros2 run valve_twin {name} [--ros-args ...]\n\n{NODES[name]}.\n'
+              'Status: not implemented yet (see the project issues).')
+        return 0
+    print(f'valve_twin {name}: not implemented yet ({NODES[name]})', file=sys.stderr)
+    return 2
+
+
+def sim() -> int:
+    return _run('sim', sys.argv[1:])
+
+
+def dyno() -> int:
+    return _run('dyno', sys.argv[1:])
+
+
+def monitor() -> int:
+    return _run('monitor', sys.argv[1:])
+
+
+def record() -> int:
+    return _run('record', sys.argv[1:])
+
+
+def replay() -> int:
+    return _run('replay', sys.argv[1:])
+
+
+def viz() -> int:
+    return _run('viz', sys.argv[1:])
