@@ -55,3 +55,6 @@ def main(argv: list[str] | None = None) -> int:
     except ValveTwinError as exc:
         print(f'valve-twin {args.verb}: error: {exc}', file=sys.stderr)
         return 2
+    except BrokenPipeError:           # e.g. piped into `head`: not an error of ours
+        sys.stderr.close()
+        return 0

@@ -14,7 +14,7 @@ HELP = 'equilibria per flow rate: paper closed form, full-model root, settled st
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--q', default='2,4,8,14,20', metavar='LPM[,LPM...]',
-                        help='flow rates in L/min (default: the paper\'s 2,4,8,14,20)')
+                        help="flow rates in L/min (default: the paper's 2,4,8,14,20)")
     parser.add_argument('--settle-time', type=float, default=SETTLE_TIME_S, metavar='S',
                         help=f'integrate from rest this long [s] (0: skip; default '
                              f'{SETTLE_TIME_S})')

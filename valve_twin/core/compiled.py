@@ -9,13 +9,13 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from valve_twin.core import kernels as K
+from valve_twin.core import kernels as kn
 
 
 @numba.njit(cache=True)
 def rhs_into(y, q, pv, out):
     """Write f(y, q) into out (shape (3,)); y = (x [m], v [m/s], p [Pa]), q [m^3/s]."""
-    dx, dv, dp = K.derivatives(y[0], y[1], y[2], q, pv)
+    dx, dv, dp = kn.derivatives(y[0], y[1], y[2], q, pv)
     out[0] = dx
     out[1] = dv
     out[2] = dp
@@ -24,7 +24,7 @@ def rhs_into(y, q, pv, out):
 @numba.njit(cache=True)
 def jacobian_into(y, pv, out):
     """Write df/dy into out (shape (3, 3))."""
-    j10, j11, j12, j20, j22 = K.jacobian_entries(y[0], y[1], y[2], pv)
+    j10, j11, j12, j20, j22 = kn.jacobian_entries(y[0], y[1], y[2], pv)
     out[:] = 0.0
     out[0, 1] = 1.0
     out[1, 0] = j10

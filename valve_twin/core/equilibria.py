@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
 
-from valve_twin.core import kernels as K
+from valve_twin.core import kernels as kn
 from valve_twin.core.model import ValveModel
 
 BISECTION_STEPS = 110          # halvings of the pressure bracket: below 1 ulp of any p
@@ -151,14 +151,15 @@ def pressure_for_flow(model: ValveModel, x: NDArray[np.float64], q: float) -> ND
         return np.zeros_like(x)
 
     def total(p: NDArray[np.float64]) -> NDArray[np.float64]:
-        q_v, q_b = K.fluid_terms(x, p, pv)[:2]
+        q_v, q_b = kn.fluid_terms(x, p, pv)[:2]
         return q_v + q_b
 
     prm = model.params
     area = prm.cd_valve_max * prm.perimeter * np.maximum(x - prm.lift_min, 0.0) \
         + prm.cd_bleed_max * prm.bleed_area
     with np.errstate(divide='ignore'):
-        bound = np.maximum(4.0 * 0.5 * prm.density * (q / area) ** 2, 10 * prm.pressure_regularisation)
+        bound = np.maximum(2.0 * prm.density * (q / area) ** 2,
+                           10.0 * prm.pressure_regularisation)
     bound = np.where(np.isfinite(bound), bound, 1e12)
     sign = np.sign(q)
     for _ in range(40):                     # widen until the bracket holds q (tanh law)
@@ -177,7 +178,7 @@ def pressure_for_flow(model: ValveModel, x: NDArray[np.float64], q: float) -> ND
 
 def _force_along_balance(model: ValveModel, x: NDArray[np.float64], q: float):
     p = pressure_for_flow(model, x, q)
-    return K.net_force(x, 0.0, p, model.pv), p
+    return kn.net_force(x, 0.0, p, model.pv), p
 
 
 def _polish(model: ValveModel, x: float, p: float, q: float) -> tuple[float, float]:
@@ -209,11 +210,12 @@ def solve_equilibria(model: ValveModel, q: float) -> list[Equilibrium]:
     """
     prm = model.params
     x1, x2 = prm.lift_min, prm.lift_max
-    p_seat = pressure_for_flow(model, np.array([x1]), q)[0]
-    if not np.isfinite(p_seat):
+    # the largest pressure balancing q: at the seat, or just off it when there is no bleed
+    p_top = np.nanmax(pressure_for_flow(model, np.array([x1, x1 + 1e-6 * prm.stroke]), q))
+    if not np.isfinite(p_top):
         return []
     force_scale = prm.pretension + prm.spring_stiffness * max(abs(x1), abs(x2)) \
-        + prm.pressure_area * abs(p_seat) + 1.0
+        + prm.pressure_area * abs(p_top) + 1.0
     margin = max(10.0 * force_scale / prm.impact_stiffness, 1e-12)
     outside = np.geomspace(1e-3 * margin, margin, 60)
     grid = np.unique(np.concatenate([x1 - outside, np.linspace(x1, x2, GRID_POINTS),

@@ -136,7 +136,7 @@ class ValveParams:
         min=0.0, max=100.0, min_open=True)
     discharge_law: str = _param(
         'constant', '', 'C_d(lambda)',
-        'choice: constant C_d = C_d,max as the paper\'s closed-form equilibria assume '
+        "choice: constant C_d = C_d,max as the paper's closed-form equilibria assume "
         '(docs/model.md#discharge)',
         "'constant' or 'tanh': C_d = C_d,max tanh(2 lambda / lambda_crit)",
         choices=DISCHARGE_LAWS)

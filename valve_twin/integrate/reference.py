@@ -64,10 +64,11 @@ def simulate_radau(model: ValveModel, flow: Flow, duration: float, *,
             raise IntegrationError(f'Radau failed at t = {solver.t:.6g} s: {message}')
         steps += 1
         if steps > max_steps:
-            raise IntegrationError(f'Radau exceeded max_steps = {max_steps} at t = {solver.t:.6g} s')
+            raise IntegrationError(
+                f'Radau exceeded max_steps = {max_steps} at t = {solver.t:.6g} s')
         dense = solver.dense_output()
         if t_first_stop is None and solver.y[0] >= x2:
-            t_first_stop = brentq(lambda s: dense(s)[0] - x2, solver.t_old, solver.t)
+            t_first_stop = brentq(lambda s, d=dense: d(s)[0] - x2, solver.t_old, solver.t)
         upto = np.searchsorted(grid, solver.t, side='right')
         if upto > filled:
             out[filled:upto] = dense(grid[filled:upto]).T

@@ -18,7 +18,7 @@ COLUMNS = ('t_s', 'x_m', 'v_m_s', 'p_pa', 'q_m3_s')
 
 def trajectory_columns(traj: Trajectory) -> dict[str, np.ndarray]:
     """The trajectory as named columns (SI units)."""
-    return dict(zip(COLUMNS, (traj.t, traj.x, traj.v, traj.p, traj.q)))
+    return dict(zip(COLUMNS, (traj.t, traj.x, traj.v, traj.p, traj.q), strict=True))
 
 
 def write_trajectory(traj: Trajectory, path: str | Path, metadata: dict[str, Any]) -> Path:

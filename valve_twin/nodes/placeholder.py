@@ -12,7 +12,7 @@ NODES = {
     'sim': 'simulation node: integrates the valve in soft real time and publishes telemetry',
     'dyno': 'dynamometer-profile node: publishes flow-rate commands on /dyno/flow_rate',
     'monitor': 'monitor node: online chatter alarm from FFT and chaos indicators',
-    'record': 'record node: writes the graph\'s topics to MCAP (rosbag2 layout)',
+    'record': "record node: writes the graph's topics to MCAP (rosbag2 layout)",
     'replay': 'replay node: plays an MCAP recording back into the graph',
     'viz': 'viz node: streams telemetry into a Rerun viewer',
 }

@@ -1,0 +1,92 @@
+"""colcon build in a temporary workspace, then resolve executables the way `ros2 run` does.
+
+ros2cli is not on PyPI, so the resolution of `ros2 run valve_twin sim` is reproduced:
+ament_index_python.get_package_prefix('valve_twin') after sourcing install/setup.bash, then
+the one executable file named `sim` under <prefix>/lib/valve_twin.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from conftest import REPO
+
+VENV_BIN = Path(sys.executable).parent
+EXECUTABLES = ('sim', 'dyno', 'monitor', 'record', 'replay', 'viz')
+IGNORED = shutil.ignore_patterns('.venv', '.git', 'build', 'install', 'log', 'recordings',
+                                 '__pycache__', '*.egg-info', '.pytest_cache', '.ruff_cache')
+
+RESOLVE = r"""
+import os, sys, subprocess
+from ament_index_python.packages import get_package_prefix
+prefix = get_package_prefix('valve_twin')
+matches = []
+for root, dirs, files in os.walk(os.path.join(prefix, 'lib', 'valve_twin')):
+    dirs[:] = [d for d in dirs if not d.startswith('.')]
+    matches += [os.path.join(root, f) for f in files
+                if f == sys.argv[1] and os.access(os.path.join(root, f), os.X_OK)]
+assert len(matches) == 1, matches
+print(matches[0], flush=True)
+sys.exit(subprocess.run([matches[0]] + sys.argv[2:]).returncode)
+"""
+
+
+@pytest.fixture(scope='module')
+def workspace(tmp_path_factory):
+    ws = tmp_path_factory.mktemp('ws')
+    shutil.copytree(REPO, ws / 'src' / 'valve_twin', ignore=IGNORED)
+    env = dict(os.environ, PATH=f'{VENV_BIN}{os.pathsep}{os.environ["PATH"]}')
+    proc = subprocess.run(['colcon', 'build', '--event-handlers', 'console_direct-'], cwd=ws,
+                          env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return ws
+
+
+def ros2_run(ws: Path, executable: str, *args: str) -> subprocess.CompletedProcess:
+    script = ws / 'resolve.py'
+    script.write_text(RESOLVE)
+    argv = ' '.join([executable, *args])
+    cmd = (f'source install/setup.bash && export PATH={VENV_BIN}:$PATH && '
+           f'python {script} {argv}')
+    return subprocess.run(['bash', '-c', cmd], cwd=ws, capture_output=True, text=True,
+                          timeout=120, env={k: v for k, v in os.environ.items()
+                                            if not k.startswith(('AMENT', 'COLCON'))})
+
+
+def test_install_tree_has_the_ament_layout(workspace):
+    prefix = workspace / 'install' / 'valve_twin'
+    assert (prefix / 'share/ament_index/resource_index/packages/valve_twin').is_file()
+    assert (prefix / 'share/valve_twin/package.xml').is_file()
+    assert sorted(p.name for p in (prefix / 'share/valve_twin/config').glob('*.yaml'))
+    for name in EXECUTABLES:
+        assert os.access(prefix / 'lib' / 'valve_twin' / name, os.X_OK), name
+
+
+def test_ros2_run_resolves_sim_through_the_ament_index(workspace):
+    proc = ros2_run(workspace, 'sim', '--help')
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    resolved = proc.stdout.splitlines()[0]
+    assert resolved == str(workspace / 'install/valve_twin/lib/valve_twin/sim')
+    assert 'ros2 run valve_twin sim' in proc.stdout
+
+
+def test_installed_package_is_imported_from_the_install_tree(workspace):
+    cmd = ('source install/setup.bash && python -c '
+           '"import valve_twin.core.model as m; print(m.__file__)"')
+    env = dict(os.environ, PATH=f'{VENV_BIN}{os.pathsep}{os.environ["PATH"]}')
+    proc = subprocess.run(['bash', '-c', cmd], cwd=workspace, capture_output=True, text=True,
+                          env=env, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().startswith(str(workspace / 'install'))
+
+
+def test_unimplemented_nodes_exit_nonzero_with_a_clear_message(workspace):
+    proc = ros2_run(workspace, 'viz')
+    assert proc.returncode == 2
+    assert 'not implemented yet' in proc.stderr
