@@ -33,6 +33,7 @@ def test_params_table_is_human_readable():
     (['simulate', '--q', 'nan'], '--q = nan L/min must be finite'),
     (['simulate', '--duration', '-1'], '--duration'),
     (['fixed-points', '--q', '2,x'], '--q expects'),
+    (['simulate', '--sine', '20,-8'], '--sine expects'),
 ])
 def test_bad_input_gives_a_clear_error_and_no_traceback(args, fragment):
     proc = run_cli(*args, check=False)
@@ -66,7 +67,7 @@ def test_simulate_writes_data_and_plot_and_reports_json(tmp_path):
                              str(data), '--plot', str(plot), '--json').stdout)
     assert {'final', 'max_lift', 't_first_stop', 'steps', 'nfev', 'wall_s', 'rtf',
             'solver'} <= set(out)
-    assert out['solver'] == 'scipy-radau' and out['steps'] > 0 and out['rtf'] > 0
+    assert out['solver'] == 'rodas4' and out['steps'] > 0 and out['rtf'] > 0
     assert out['t_first_stop'] == pytest.approx(3.9e-3, rel=0.05)
     cols = read_trajectory_columns(data)
     assert list(cols) == ['t_s', 'x_m', 'v_m_s', 'p_pa', 'q_m3_s']
@@ -75,11 +76,23 @@ def test_simulate_writes_data_and_plot_and_reports_json(tmp_path):
     assert plot.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' and plot.stat().st_size > 20_000
 
 
-def test_simulate_csv_output(tmp_path):
+def test_simulate_csv_output_with_the_reference_solver(tmp_path):
     data = tmp_path / 'run.csv'
-    run_cli('simulate', '--q', '8', '--duration', '0.005', '--out', str(data))
+    out = json.loads(run_cli('simulate', '--q', '8', '--duration', '0.005', '--solver',
+                             'scipy-radau', '--out', str(data), '--json').stdout)
+    assert out['solver'] == 'scipy-radau'
     cols = read_trajectory_columns(data)
     assert cols['t_s'][-1] == pytest.approx(0.005) and np.isfinite(cols['p_pa']).all()
+
+
+def test_simulate_dyno_sine_with_rebound(tmp_path):
+    data = tmp_path / 'sine.parquet'
+    out = json.loads(run_cli('simulate', '--sine', '20,8', '--duration', '0.13', '--rate',
+                             '2000', '--out', str(data), '--json').stdout)
+    cols = read_trajectory_columns(data)
+    assert cols['q_m3_s'].min() < 0 < cols['q_m3_s'].max()
+    assert np.isfinite(cols['x_m']).all() and cols['p_pa'].min() < 0
+    assert out['max_lift'] > 1e-4
 
 
 def test_planned_verbs_say_not_implemented():

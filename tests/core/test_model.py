@@ -106,16 +106,17 @@ def test_momentum_force_opens_the_valve_for_positive_pressure(model):
     assert np.all(f_m >= 0.0)
 
 
-def test_regularised_orifice_root_is_c1_and_exact_above_p_r():
-    rho = 830.0
+def test_regularised_orifice_root_is_c1_and_exact_above_p_r(model):
+    rho = model.params.density
+    pv = model.pv
     eps = 1e-9 * P_R
-    u_lo, du_lo = kn.orifice_velocity(P_R - eps, rho, P_R)
-    u_hi, du_hi = kn.orifice_velocity(P_R + eps, rho, P_R)
+    u_lo, du_lo = kn.orifice_velocity(P_R - eps, pv)
+    u_hi, du_hi = kn.orifice_velocity(P_R + eps, pv)
     assert u_lo == pytest.approx(u_hi, rel=1e-8) and du_lo == pytest.approx(du_hi, rel=1e-6)
     p = np.array([P_R, 50.0, 3e5])
-    u, _ = kn.orifice_velocity(p, rho, P_R)
+    u, _ = kn.orifice_velocity(p, pv)
     np.testing.assert_allclose(u, np.sqrt(2 * p / rho), rtol=1e-15)
-    u_neg, du_zero = kn.orifice_velocity(np.array([-3e5, 0.0]), rho, P_R)
+    u_neg, du_zero = kn.orifice_velocity(np.array([-3e5, 0.0]), pv)
     assert u_neg[0] == -np.sqrt(2 * 3e5 / rho) and u_neg[1] == 0.0
     assert np.isfinite(du_zero).all() and du_zero[1] > 0
 

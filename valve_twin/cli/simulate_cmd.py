@@ -13,19 +13,22 @@ from valve_twin.core.params import describe
 from valve_twin.errors import ParameterError
 
 HELP = 'integrate the valve from rest at a flow step and write Parquet/CSV and a PNG'
-SOLVERS = ('scipy-radau',)
+SOLVERS = ('rodas4', 'scipy-radau')
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--q', type=float, default=50.0, metavar='LPM',
                         help='flow rate stepped on at t = 0 [L/min] (default 50)')
+    parser.add_argument('--sine', metavar='AMP,FREQ[,OFFSET]',
+                        help='instead of --q: a dyno sine, amplitude [L/min], frequency [Hz], '
+                             'offset [L/min] (negative half-waves allowed)')
     parser.add_argument('--duration', type=float, default=0.05, metavar='S',
                         help='simulated time [s] (default 0.05)')
     parser.add_argument('--rate', type=float, default=20000.0, metavar='HZ',
                         help='output sample rate [Hz] (default 20000)')
     parser.add_argument('--rtol', type=float, default=1e-6, help='relative tolerance')
     parser.add_argument('--solver', choices=SOLVERS, default=SOLVERS[0],
-                        help='integrator (default scipy-radau)')
+                        help='integrator: rodas4 (default, compiled) or scipy-radau (reference)')
     parser.add_argument('--out', metavar='PATH', help='write the trajectory (.parquet or .csv)')
     parser.add_argument('--plot', metavar='PATH', help='write a figure (.png)')
     add_param_options(parser)
@@ -45,22 +48,45 @@ def _check(args: argparse.Namespace) -> None:
         raise ParameterError(f'--out {args.out}: use a .parquet or .csv file')
 
 
+def _flow_spec(args: argparse.Namespace) -> np.ndarray:
+    from valve_twin.core.flow_input import constant_flow, sine_flow
+    if not args.sine:
+        return constant_flow(lpm_to_si(args.q))
+    try:
+        parts = [float(v) for v in args.sine.split(',')]
+    except ValueError:
+        raise ParameterError(f'--sine expects AMP,FREQ[,OFFSET] numbers, got {args.sine!r}') \
+            from None
+    if len(parts) not in (2, 3) or not all(math.isfinite(v) for v in parts) or parts[1] <= 0:
+        raise ParameterError(f'--sine expects AMP [L/min], FREQ > 0 [Hz] and an optional '
+                             f'OFFSET [L/min], got {args.sine!r}')
+    offset = parts[2] if len(parts) == 3 else 0.0
+    return sine_flow(lpm_to_si(parts[0]), parts[1], offset=lpm_to_si(offset))
+
+
 def run(args: argparse.Namespace) -> int:
     _check(args)
     params = load_params(args)
     model = ValveModel(params)
-    from valve_twin.integrate.reference import simulate_radau
-    traj = simulate_radau(model, lpm_to_si(args.q), args.duration, rate_hz=args.rate,
-                          rtol=args.rtol)
+    spec = _flow_spec(args)
+    if args.solver == 'rodas4':
+        from valve_twin.integrate.session import simulate_rodas
+        traj = simulate_rodas(model, spec, args.duration, rate_hz=args.rate, rtol=args.rtol)
+    else:
+        from valve_twin.core.flow_input import flow_at
+        from valve_twin.integrate.reference import simulate_radau
+        traj = simulate_radau(model, lambda t: flow_at(t, spec), args.duration,
+                              rate_hz=args.rate, rtol=args.rtol)
     files = []
     if args.out:
         from valve_twin.io.tables import write_trajectory
-        meta = {'q_lpm': args.q, 'solver': traj.solver, 'rtol': args.rtol,
+        meta = {'q_lpm': args.q, 'sine': args.sine, 'solver': traj.solver, 'rtol': args.rtol,
                 'params': {k: v['value'] for k, v in describe(params).items()}}
         files.append(str(write_trajectory(traj, args.out, meta)))
     if args.plot:
         from valve_twin.io.figures import plot_trajectory
-        title = f'Q = {args.q:g} L/min, m = {params.mass:g} kg, F0 = {params.pretension:g} N'
+        flow = f'sine {args.sine} (L/min, Hz)' if args.sine else f'Q = {args.q:g} L/min'
+        title = f'{flow}, m = {params.mass:g} kg, F0 = {params.pretension:g} N'
         files.append(str(plot_trajectory(traj, args.plot, title=title,
                                          lift_max=params.lift_max)))
     final = traj.y[-1]
@@ -77,7 +103,8 @@ def run(args: argparse.Namespace) -> int:
         emit_json(summary)
         return 0
     stop = 'never' if traj.t_first_stop is None else f'{traj.t_first_stop * 1e3:.3f} ms'
-    print(f'Q = {args.q:g} L/min for {traj.duration:g} s with {traj.solver}: '
+    flow = f'sine {args.sine} (L/min, Hz)' if args.sine else f'Q = {args.q:g} L/min'
+    print(f'{flow} for {traj.duration:g} s with {traj.solver}: '
           f'{traj.stats.steps} steps, {traj.stats.nfev} f-evals, '
           f'{traj.stats.wall_s:.3f} s wall, RTF {traj.rtf:.3g}')
     print(f'final x = {final[0] * 1e3:.5f} mm, v = {final[1]:.3g} m/s, '

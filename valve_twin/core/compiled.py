@@ -9,6 +9,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import valve_twin._numba_cache  # noqa: F401  (before any cached njit)
 from valve_twin.core import kernels as kn
 
 

@@ -25,28 +25,30 @@ from numba.extending import register_jitable
 # Layout of the packed parameter vector (see model.pack).
 P_MASS, P_K, P_KI, P_C, P_F0, P_AP, P_AB, P_CDV, P_CDB, P_CF = range(10)
 P_RHO, P_BETA_V, P_NU, P_X1, P_X2, P_S, P_LAW, P_LCRIT, P_PREG, P_DHB = range(10, 20)
-N_PACKED = 20
+# derived entries (precomputed so that the compiled kernels multiply instead of divide)
+P_UREG, P_INV_RHO, P_INV_PREG, P_INV_MASS, P_INV_BETA_V, P_GAIN_FM = range(20, 26)
+N_PACKED = 26
 
 
 @register_jitable
-def orifice_velocity(p, rho, p_r):
+def orifice_velocity(p, pv):
     """Signed orifice velocity u = sign(p) sqrt(2|p|/rho) [m/s] and du/dp [m/(s Pa)].
 
     Below |p| = p_r the root is replaced by the odd cubic u_r (5 s - s^3) / 4, s = p / p_r,
     u_r = sqrt(2 p_r / rho), which matches value and slope at |p| = p_r (C1) and keeps
     du/dp finite at p = 0. Above p_r the root is exact.
     """
+    p_r = pv[P_PREG]
     a = np.abs(p)
     exact = 1.0 * (a >= p_r)
     a_safe = np.maximum(a, p_r)
-    u_exact = np.sign(p) * np.sqrt(2.0 * a_safe / rho)
-    du_exact = 1.0 / np.sqrt(2.0 * a_safe * rho)
-    s = np.minimum(np.maximum(p / p_r, -1.0), 1.0)
-    u_r = np.sqrt(2.0 * p_r / rho)
-    u_cubic = u_r * (5.0 * s - s * s * s) / 4.0
-    du_cubic = u_r * (5.0 - 3.0 * s * s) / (4.0 * p_r)
-    u = exact * u_exact + (1.0 - exact) * u_cubic
-    du = exact * du_exact + (1.0 - exact) * du_cubic
+    root = np.sqrt(2.0 * a_safe * pv[P_INV_RHO])
+    s = np.minimum(np.maximum(p * pv[P_INV_PREG], -1.0), 1.0)
+    u_r = pv[P_UREG]
+    u_cubic = 0.25 * u_r * (5.0 - s * s) * s
+    du_cubic = 0.25 * u_r * (5.0 - 3.0 * s * s) * pv[P_INV_PREG]
+    u = exact * (np.sign(p) * root) + (1.0 - exact) * u_cubic
+    du = exact * (0.5 * root / a_safe) + (1.0 - exact) * du_cubic
     return u, du
 
 
@@ -58,6 +60,8 @@ def discharge_coefficient(c_max, d_h, d_dh_dx, u, du_dp, p, pv):
     with the flow number lambda = (d_h / nu) |u|.
     """
     law = pv[P_LAW]
+    if law == 0.0:
+        return c_max, 0.0, 0.0
     lam_scale = 2.0 / (pv[P_NU] * pv[P_LCRIT])
     th = np.tanh(lam_scale * d_h * np.abs(u))
     slope = c_max * (1.0 - th * th) * lam_scale
@@ -73,7 +77,7 @@ def fluid_terms(x, p, pv):
 
     Returns (q_v, q_b, f_m, dqv_dx, dqv_dp, dqb_dp, dfm_dx, dfm_dp).
     """
-    u, du = orifice_velocity(p, pv[P_RHO], pv[P_PREG])
+    u, du = orifice_velocity(p, pv)
     opening = x - pv[P_X1]
     h = np.maximum(opening, 0.0)
     is_open = 1.0 * (opening > 0.0)
@@ -88,7 +92,7 @@ def fluid_terms(x, p, pv):
     dqv_dx = darea_dx * u
     dqv_dp = darea_dp * u + area_v * du
     dqb_dp = pv[P_AB] * (dcb_dp * u + cb * du)
-    gain = 2.0 * pv[P_CF] / pv[P_AP]
+    gain = pv[P_GAIN_FM]
     f_m = gain * area_v * area_v * p
     dfm_dx = gain * 2.0 * area_v * darea_dx * p
     dfm_dp = gain * (area_v * area_v + 2.0 * area_v * darea_dp * p)
@@ -118,7 +122,7 @@ def derivatives(x, v, p, q, pv):
     q_v, q_b, f_m, _, _, _, _, _ = fluid_terms(x, p, pv)
     f_i = impact_force(x, pv)[0]
     force = -pv[P_C] * v - pv[P_K] * x + pv[P_AP] * p + f_m + f_i - pv[P_F0]
-    return v + 0.0 * x, force / pv[P_MASS], (q - q_v - q_b) / pv[P_BETA_V]
+    return v + 0.0 * x, force * pv[P_INV_MASS], (q - q_v - q_b) * pv[P_INV_BETA_V]
 
 
 @register_jitable
@@ -126,10 +130,10 @@ def jacobian_entries(x, v, p, pv):
     """Non-constant Jacobian entries (J10, J11, J12, J20, J22); J01 = 1, the rest are 0."""
     _, _, _, dqv_dx, dqv_dp, dqb_dp, dfm_dx, dfm_dp = fluid_terms(x, p, pv)
     dfi_dx = impact_force(x, pv)[1]
-    m = pv[P_MASS]
-    j10 = (-pv[P_K] + dfm_dx + dfi_dx) / m
-    j11 = -pv[P_C] / m + 0.0 * v
-    j12 = (pv[P_AP] + dfm_dp) / m
-    j20 = -dqv_dx / pv[P_BETA_V]
-    j22 = -(dqv_dp + dqb_dp) / pv[P_BETA_V]
+    inv_m = pv[P_INV_MASS]
+    j10 = (-pv[P_K] + dfm_dx + dfi_dx) * inv_m
+    j11 = -pv[P_C] * inv_m + 0.0 * v
+    j12 = (pv[P_AP] + dfm_dp) * inv_m
+    j20 = -dqv_dx * pv[P_INV_BETA_V]
+    j22 = -(dqv_dp + dqb_dp) * pv[P_INV_BETA_V]
     return j10, j11, j12, j20, j22

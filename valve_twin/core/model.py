@@ -55,6 +55,12 @@ def pack(params: ValveParams) -> Array:
     pv[kn.P_LCRIT] = params.critical_flow_number
     pv[kn.P_PREG] = params.pressure_regularisation
     pv[kn.P_DHB] = math.sqrt(4.0 * params.bleed_area / math.pi)
+    pv[kn.P_UREG] = math.sqrt(2.0 * params.pressure_regularisation / params.density)
+    pv[kn.P_INV_RHO] = 1.0 / params.density
+    pv[kn.P_INV_PREG] = 1.0 / params.pressure_regularisation
+    pv[kn.P_INV_MASS] = 1.0 / params.mass
+    pv[kn.P_INV_BETA_V] = 1.0 / pv[kn.P_BETA_V]
+    pv[kn.P_GAIN_FM] = 2.0 * params.momentum_coefficient / params.pressure_area
     return pv
 
 

@@ -1,0 +1,87 @@
+"""Flow-rate inputs Q(t) [m^3/s] as flat float64 specs that numba code can evaluate.
+
+Pure module (numpy + numba's `register_jitable`). A spec is a 1-D array whose first entry
+is the kind; `flow_at(t, spec)` and `flow_slope(t, spec)` evaluate Q(t) [m^3/s] and
+dQ/dt [m^3/s^2] from Python (scalars) or inside compiled integrators.
+
+Kinds and layouts::
+
+    CONSTANT  [0, q]
+    SINE      [1, offset, amplitude, frequency_hz, phase_rad]   q = offset + A sin(2 pi f t + phi)
+    TABLE     [2, n, period, t_0 .. t_(n-1), q_0 .. q_(n-1)]   piecewise linear, held beyond
+              the ends; with period > 0 the table repeats with that period [s]
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba.extending import register_jitable
+
+CONSTANT, SINE, TABLE = 0, 1, 2
+
+
+def constant_flow(q: float) -> np.ndarray:
+    """Q(t) = q [m^3/s] for all t (the paper's step applied at t = 0 from rest)."""
+    return np.array([CONSTANT, float(q)])
+
+
+def sine_flow(amplitude: float, frequency_hz: float, offset: float = 0.0,
+              phase_rad: float = 0.0) -> np.ndarray:
+    """Q(t) = offset + amplitude sin(2 pi f t + phase) [m^3/s]; negative half-waves allowed."""
+    if not frequency_hz > 0 or not math.isfinite(frequency_hz):
+        raise ValueError(f'frequency_hz = {frequency_hz} Hz must be positive and finite')
+    return np.array([SINE, offset, amplitude, frequency_hz, phase_rad], dtype=float)
+
+
+def table_flow(times, values, period: float = 0.0) -> np.ndarray:
+    """Piecewise-linear Q through (times [s], values [m^3/s]); repeats if period > 0 [s]."""
+    times = np.asarray(times, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if times.ndim != 1 or times.shape != values.shape or times.size < 1:
+        raise ValueError('times and values must be 1-D arrays of the same, non-zero length')
+    if np.any(np.diff(times) <= 0) or not (np.isfinite(times).all() and np.isfinite(values).all()):
+        raise ValueError('times must be finite and strictly increasing; values finite')
+    return np.concatenate([[TABLE, times.size, period], times, values])
+
+
+@register_jitable
+def _table_position(t, spec):
+    n = int(spec[1])
+    period = spec[2]
+    t0 = spec[3]
+    if period > 0.0:
+        t = t0 + (t - t0) % period
+    times = spec[3:3 + n]
+    values = spec[3 + n:3 + 2 * n]
+    if t <= times[0]:
+        return values[0], 0.0
+    if t >= times[n - 1]:
+        return values[n - 1], 0.0
+    i = np.searchsorted(times, t, side='right') - 1
+    slope = (values[i + 1] - values[i]) / (times[i + 1] - times[i])
+    return values[i] + slope * (t - times[i]), slope
+
+
+@register_jitable
+def flow_at(t, spec):
+    """Q(t) [m^3/s]."""
+    kind = int(spec[0])
+    if kind == CONSTANT:
+        return spec[1]
+    if kind == SINE:
+        return spec[1] + spec[2] * np.sin(2.0 * np.pi * spec[3] * t + spec[4])
+    return _table_position(t, spec)[0]
+
+
+@register_jitable
+def flow_slope(t, spec):
+    """dQ/dt [m^3/s^2] (one-sided at table corners)."""
+    kind = int(spec[0])
+    if kind == CONSTANT:
+        return 0.0
+    if kind == SINE:
+        w = 2.0 * np.pi * spec[3]
+        return spec[2] * w * np.cos(w * t + spec[4])
+    return _table_position(t, spec)[1]

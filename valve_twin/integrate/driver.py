@@ -1,0 +1,212 @@
+"""The integration loop: steps, step-size control, stop-crossing location, dense sampling.
+
+Pure module (numpy + numba's register_jitable); generic over the system, which is passed
+as four functions (register_jitable, so that compiled callers can be cached)::
+
+    rhs(t, y, args, out)      f(t, y)
+    jac(t, y, args, out)      df/dy
+    dfdt(t, y, args, out)     df/dt (explicit time dependence, e.g. a flow profile)
+    region(y, args) -> int    which smooth piece of a piecewise RHS y lies in
+
+Switch location: after a step that passes the error test, the region is checked at the
+step's end and at interior points of its dense output; if it changed, the crossing is
+bracketed by bisection on the dense output and the step is redone to end just past it,
+so no accepted step straddles a switch of the piecewise force. The step sequence never
+depends on where `advance` is asked to stop (steps may overshoot t_target; the samples
+beyond it are emitted by the next call), so chunked and one-shot runs are identical.
+
+Two measures keep switches cheap. A rejected step whose dense output crosses a switch is
+retried with the step that reaches the switch (one retry instead of a cascade of
+step-size cuts); a switch found at the very start of a step makes the next attempt use
+the Jacobian of the piece beyond it. The first step in a region starts from the largest
+step the controller chose on the previous visit of that region (h_mem), since the pieces
+differ in time scale by orders of magnitude (free flight against the stiff contact).
+
+Session state (all arrays, owned by the caller and updated in place): fs[F_*] floats,
+ist[I_*] counters, cs controller state, y / y_old / dense of the last step, aux (row 0:
+a state just past the last switch for the Jacobian, row 1: the same for a pending
+redo), h_mem (last step size per region).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba.extending import register_jitable
+
+from valve_twin.integrate import controller, rodas4
+
+(F_T, F_T_OLD, F_H, F_T0, F_DT, F_RTOL, F_H_MAX, F_JAC_PAST, F_EVENT_RETRY, F_H_CUT,
+ F_VISIT_MAX) = range(11)
+N_F = 11
+I_EMITTED, I_STEPS, I_REJECTED, I_NFEV, I_NJEV, I_NLU, I_EVENTS, I_STATUS = range(8)
+N_I = 8
+
+PROBE_THETAS = (0.25, 0.5, 0.75, 1.0)   # where a step's dense output is checked for a switch
+BISECTIONS = 48                          # halvings of the crossing bracket (2^-48 of a step)
+THETA_MIN = 1e-3                         # a switch this close to a step's start counts as at it
+NONFINITE_RETRIES = 30
+H_INITIAL_MAX = 1e-6                     # [s] cap of the automatic first step
+
+S_SUCCESS, S_MAX_STEPS, S_STEP_TOO_SMALL, S_NONFINITE, S_OUTPUT_FULL = range(5)
+
+
+@register_jitable
+def _initial_step(rhs, args, t, y, rtol, atol, h_max, f):
+    rhs(t, y, args, f)
+    d0 = 0.0
+    d1 = 0.0
+    for i in range(y.size):
+        sk = atol[i] + rtol * abs(y[i])
+        d0 += (y[i] / sk) ** 2
+        d1 += (f[i] / sk) ** 2
+    d0 = np.sqrt(d0 / y.size)
+    d1 = np.sqrt(d1 / y.size)
+    h = 0.01 * d0 / d1 if (d0 > 1e-5 and d1 > 1e-5) else 1e-9
+    return min(h, H_INITIAL_MAX, h_max)
+
+
+@register_jitable
+def _crossing(region, args, y, y1, dense, r0, tmp):
+    """Fraction theta of the step at which the region first differs from r0 (or -1)."""
+    lo = 0.0
+    hi = -1.0
+    for theta in PROBE_THETAS:
+        rodas4.dense_eval(y, y1, dense, theta, tmp)
+        if region(tmp, args) != r0:
+            hi = theta
+            break
+        lo = theta
+    if hi < 0.0:
+        return -1.0
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        rodas4.dense_eval(y, y1, dense, mid, tmp)
+        if region(tmp, args) != r0:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+@register_jitable
+def _emit(fs, ist, y_old, y, dense, t_target, out_t, out_y, n_out, tmp):
+    """Write the grid samples inside the last step and <= t_target; returns the new count."""
+    t, t_old, t0, dt = fs[F_T], fs[F_T_OLD], fs[F_T0], fs[F_DT]
+    slack = 1e-9 * dt
+    while True:
+        tk = t0 + ist[I_EMITTED] * dt
+        if tk > t_target + slack or tk > t + slack:
+            return n_out
+        if n_out >= out_t.size:
+            ist[I_STATUS] = S_OUTPUT_FULL
+            return n_out
+        if t == t_old:
+            tmp[:] = y
+        else:
+            rodas4.dense_eval(y_old, y, dense, (tk - t_old) / (t - t_old), tmp)
+        out_t[n_out] = tk
+        out_y[n_out, :] = tmp
+        n_out += 1
+        ist[I_EMITTED] += 1
+
+
+@register_jitable
+def advance_loop(rhs, jac, dfdt, region, args, fs, ist, cs, y, y_old, dense, atol, aux,
+                 h_mem, first_entry, t_target, out_t, out_y, max_steps):
+    """Integrate until t >= t_target, emitting grid samples; returns the number written.
+
+    first_entry[r] is set to the end time of the first accepted step that enters region r
+    (just past the located switch), if it is still negative.
+    """
+    n = y.size
+    cs_saved = np.empty(cs.size)
+    ws = rodas4.workspace(n)
+    y1 = np.empty(n)
+    dense1 = np.empty((2, n))
+    tmp = np.empty(n)
+    y_jac = aux[0]
+    y_past = aux[1]
+    rtol = fs[F_RTOL]
+    ist[I_STATUS] = S_SUCCESS
+    n_out = _emit(fs, ist, y_old, y, dense, t_target, out_t, out_y, 0, tmp)
+    if fs[F_H] <= 0.0:
+        fs[F_H] = _initial_step(rhs, args, fs[F_T], y, rtol, atol, fs[F_H_MAX], tmp)
+        ist[I_NFEV] += 1
+    attempts = 0
+    bad = 0
+    while fs[F_T] < t_target and ist[I_STATUS] == S_SUCCESS:
+        if attempts >= max_steps:
+            ist[I_STATUS] = S_MAX_STEPS
+            break
+        attempts += 1
+        t = fs[F_T]
+        h = min(fs[F_H], fs[F_H_MAX])
+        if h <= 16.0 * np.finfo(np.float64).eps * max(abs(t), 1e-6):
+            ist[I_STATUS] = S_STEP_TOO_SMALL
+            break
+        r0 = region(y, args)
+        use_past = fs[F_JAC_PAST] > 0.0 and region(y_jac, args) != r0
+        fs[F_JAC_PAST] = 0.0                     # applies to this attempt only
+        err = rodas4.rodas4_step(rhs, jac, dfdt, args, t, y, y_jac if use_past else y, h,
+                                 rtol, atol, y1, dense1, ws)
+        ist[I_NFEV] += rodas4.N_FEV_PER_STEP
+        ist[I_NJEV] += 1
+        ist[I_NLU] += 1
+        bad = bad + 1 if err == np.inf else 0
+        if bad > NONFINITE_RETRIES:
+            ist[I_STATUS] = S_NONFINITE
+            break
+        cs_saved[:] = cs
+        accept, h_new = controller.propose(err, h, rodas4.ORDER, cs)
+        event_retry = fs[F_EVENT_RETRY] > 0.0
+        fs[F_EVENT_RETRY] = 0.0
+        h_was_cut = fs[F_H_CUT] > 0.0
+        fs[F_H_CUT] = 0.0
+        if not accept:
+            ist[I_REJECTED] += 1
+            fs[F_H] = h_new
+            if err < np.inf and not event_retry:   # predict a switch from the failed step
+                theta = _crossing(region, args, y, y1, dense1, r0, tmp)
+                if theta > THETA_MIN:
+                    fs[F_H] = theta * h
+                    fs[F_H_CUT] = 1.0
+                elif theta > 0.0:                  # the switch is at the start
+                    rodas4.dense_eval(y, y1, dense1, theta, y_jac)
+                    fs[F_JAC_PAST] = 1.0
+            continue
+        if not event_retry:
+            theta = _crossing(region, args, y, y1, dense1, r0, tmp)
+            if theta > THETA_MIN:
+                rodas4.dense_eval(y, y1, dense1, theta, y_past)
+                fs[F_H] = theta * h              # redo the step to end just past the switch
+                cs[:] = cs_saved
+                ist[I_EVENTS] += 1
+                fs[F_EVENT_RETRY] = 1.0
+                fs[F_H_CUT] = 1.0
+                continue
+        r1 = region(y1, args)
+        if use_past and r1 == r0:                # the switch was not crossed after all:
+            continue                             # redo with the Jacobian at the start
+        if event_retry and r1 == r0:             # landed just short of the switch
+            y_jac[:] = y_past
+            fs[F_JAC_PAST] = 1.0
+        if r1 == r0:
+            if not (use_past or h_was_cut):
+                fs[F_VISIT_MAX] = max(fs[F_VISIT_MAX], h)
+        else:
+            if fs[F_VISIT_MAX] > 0.0:
+                h_mem[r0] = fs[F_VISIT_MAX]
+            fs[F_VISIT_MAX] = 0.0
+            if h_mem[r1] > 0.0:
+                h_new = h_mem[r1]                # the time scale of the piece just entered
+        if r1 != r0 and first_entry[r1] < 0.0:
+            first_entry[r1] = t + h
+        fs[F_T_OLD] = t
+        fs[F_T] = t + h
+        y_old[:] = y
+        y[:] = y1
+        dense[:, :] = dense1
+        ist[I_STEPS] += 1
+        fs[F_H] = h_new
+        n_out = _emit(fs, ist, y_old, y, dense, t_target, out_t, out_y, n_out, tmp)
+    return n_out
