@@ -46,7 +46,7 @@ def table_flow(times, values, period: float = 0.0) -> np.ndarray:
     return np.concatenate([[TABLE, times.size, period], times, values])
 
 
-@register_jitable
+@register_jitable(inline='always')
 def _table_position(t, spec):
     n = int(spec[1])
     period = spec[2]
@@ -64,7 +64,7 @@ def _table_position(t, spec):
     return values[i] + slope * (t - times[i]), slope
 
 
-@register_jitable
+@register_jitable(inline='always')
 def flow_at(t, spec):
     """Q(t) [m^3/s]."""
     kind = int(spec[0])
@@ -75,7 +75,7 @@ def flow_at(t, spec):
     return _table_position(t, spec)[0]
 
 
-@register_jitable
+@register_jitable(inline='always')
 def flow_slope(t, spec):
     """dQ/dt [m^3/s^2] (one-sided at table corners)."""
     kind = int(spec[0])

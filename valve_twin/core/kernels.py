@@ -30,7 +30,7 @@ P_UREG, P_INV_RHO, P_INV_PREG, P_INV_MASS, P_INV_BETA_V, P_GAIN_FM = range(20, 2
 N_PACKED = 26
 
 
-@register_jitable
+@register_jitable(inline='always')
 def orifice_velocity(p, pv):
     """Signed orifice velocity u = sign(p) sqrt(2|p|/rho) [m/s] and du/dp [m/(s Pa)].
 
@@ -52,7 +52,7 @@ def orifice_velocity(p, pv):
     return u, du
 
 
-@register_jitable
+@register_jitable(inline='always')
 def discharge_coefficient(c_max, d_h, d_dh_dx, u, du_dp, p, pv):
     """Discharge coefficient C_d and its partials (dC/dx, dC/dp) for hydraulic diameter d_h [m].
 
@@ -71,7 +71,7 @@ def discharge_coefficient(c_max, d_h, d_dh_dx, u, du_dp, p, pv):
     return (1.0 - law) * c_max + law * c_tanh, dc_dx, dc_dp
 
 
-@register_jitable
+@register_jitable(inline='always')
 def fluid_terms(x, p, pv):
     """Valve flow Q_v, bleed flow Q_b [m^3/s], momentum force F_m [N] and their partials.
 
@@ -99,7 +99,7 @@ def fluid_terms(x, p, pv):
     return q_v, q_b, f_m, dqv_dx, dqv_dp, dqb_dp, dfm_dx, dfm_dp
 
 
-@register_jitable
+@register_jitable(inline='always')
 def impact_force(x, pv):
     """Penalty force of the stops F_i [N] (Eq. 2A-5) and its slope dF_i/dx [N/m]."""
     below = np.minimum(x - pv[P_X1], 0.0)
@@ -108,7 +108,7 @@ def impact_force(x, pv):
     return -pv[P_KI] * (below + above), -pv[P_KI] * in_contact
 
 
-@register_jitable
+@register_jitable(inline='always')
 def net_force(x, v, p, pv):
     """Sum of the forces on the poppet [N]: -c v - k x + A_p p + F_m + F_i - F_0."""
     f_m = fluid_terms(x, p, pv)[2]
@@ -116,7 +116,7 @@ def net_force(x, v, p, pv):
     return (-pv[P_C] * v - pv[P_K] * x + pv[P_AP] * p + f_m + f_i - pv[P_F0])
 
 
-@register_jitable
+@register_jitable(inline='always')
 def derivatives(x, v, p, q, pv):
     """Time derivatives (x', v', p') in (m/s, m/s^2, Pa/s)."""
     q_v, q_b, f_m, _, _, _, _, _ = fluid_terms(x, p, pv)
@@ -125,7 +125,7 @@ def derivatives(x, v, p, q, pv):
     return v + 0.0 * x, force * pv[P_INV_MASS], (q - q_v - q_b) * pv[P_INV_BETA_V]
 
 
-@register_jitable
+@register_jitable(inline='always')
 def jacobian_entries(x, v, p, pv):
     """Non-constant Jacobian entries (J10, J11, J12, J20, J22); J01 = 1, the rest are 0."""
     _, _, _, dqv_dx, dqv_dp, dqb_dp, dfm_dx, dfm_dp = fluid_terms(x, p, pv)

@@ -44,6 +44,7 @@ N_I = 8
 PROBE_THETAS = (0.25, 0.5, 0.75, 1.0)   # where a step's dense output is checked for a switch
 BISECTIONS = 48                          # halvings of the crossing bracket (2^-48 of a step)
 THETA_MIN = 1e-3                         # a switch this close to a step's start counts as at it
+PREDICT_MAX = 0.9                        # a predicted switch must cut a failed step by 10 %
 NONFINITE_RETRIES = 30
 H_INITIAL_MAX = 1e-6                     # [s] cap of the automatic first step
 
@@ -165,9 +166,9 @@ def advance_loop(rhs, jac, dfdt, region, args, fs, ist, cs, y, y_old, dense, ato
         if not accept:
             ist[I_REJECTED] += 1
             fs[F_H] = h_new
-            if err < np.inf and not event_retry:   # predict a switch from the failed step
+            if err < np.inf and not (event_retry or h_was_cut):   # predict the switch
                 theta = _crossing(region, args, y, y1, dense1, r0, tmp)
-                if theta > THETA_MIN:
+                if THETA_MIN < theta < PREDICT_MAX:
                     fs[F_H] = theta * h
                     fs[F_H_CUT] = 1.0
                 elif theta > 0.0:                  # the switch is at the start

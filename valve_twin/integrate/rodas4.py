@@ -53,37 +53,19 @@ N_FEV_PER_STEP = 6
 
 
 @register_jitable
-def _stage_state(y, k, coeffs, count, out):
-    for i in range(y.size):
-        s = y[i]
-        for j in range(count):
-            s += coeffs[j] * k[j, i]
-        out[i] = s
-
-
-@register_jitable
-def _stage_rhs(k, coeffs, count, inv_h, f, ft, hd, out):
-    for i in range(f.size):
-        s = f[i] + hd * ft[i]
-        for j in range(count):
-            s += coeffs[j] * inv_h * k[j, i]
-        out[i] = s
-
-
-@register_jitable
 def rodas4_step(rhs, jac, dfdt, args, t, y, yj, h, rtol, atol, y1, dense, ws):
     """One RODAS4 step from (t, y) with step h; the Jacobian is evaluated at yj.
 
     yj is y except right after a switch of a piecewise RHS, where the driver passes a
     state just past the switch so that the step uses the Jacobian of the piece it
-    integrates.
-
-    Writes the new state into y1 and the dense-output coefficients (K1, K2) into the rows
-    of dense (shape (2, n)); `ws` is a workspace from `workspace(n)`. Returns the RMS
-    error norm of the embedded estimate, scaled by atol + rtol max(|y|, |y1|), or inf
-    when the step produced a non-finite value or a singular iteration matrix.
+    integrates. Writes the new state into y1 and the dense-output coefficients (K1, K2)
+    into the rows of dense (shape (2, n)); `ws` is a workspace from `workspace(n)`.
+    Returns the RMS error norm of the embedded estimate, scaled by
+    atol + rtol max(|y|, |y1|), or inf when the step produced a non-finite value or a
+    singular iteration matrix.
     """
-    k, mat, piv, ytmp, f, ft, b, coef = ws
+    k, mat, piv, ytmp, f, ft, b, _ = ws
+    k1, k2, k3, k4, k5, k6 = k[0], k[1], k[2], k[3], k[4], k[5]
     n = y.size
     jac(t, yj, args, mat)
     dfdt(t, y, args, ft)
@@ -95,60 +77,60 @@ def rodas4_step(rhs, jac, dfdt, args, t, y, yj, h, rtol, atol, y1, dense, ws):
     if not lu_factor(mat, piv):
         return np.inf
     inv_h = 1.0 / h
-    # stage 1
+    c21, c31, c32 = C21 * inv_h, C31 * inv_h, C32 * inv_h
+    c41, c42, c43 = C41 * inv_h, C42 * inv_h, C43 * inv_h
+    c51, c52, c53, c54 = C51 * inv_h, C52 * inv_h, C53 * inv_h, C54 * inv_h
+    c61, c62, c63 = C61 * inv_h, C62 * inv_h, C63 * inv_h
+    c64, c65 = C64 * inv_h, C65 * inv_h
+    hd1, hd2, hd3, hd4 = h * D1, h * D2, h * D3, h * D4
+
     rhs(t, y, args, f)
-    _stage_rhs(k, coef, 0, inv_h, f, ft, h * D1, b)
-    lu_solve(mat, piv, b)
-    k[0, :] = b
-    # stage 2
-    coef[0] = A21
-    _stage_state(y, k, coef, 1, ytmp)
-    rhs(t + CT2 * h, ytmp, args, f)
-    coef[0] = C21
-    _stage_rhs(k, coef, 1, inv_h, f, ft, h * D2, b)
-    lu_solve(mat, piv, b)
-    k[1, :] = b
-    # stage 3
-    coef[0], coef[1] = A31, A32
-    _stage_state(y, k, coef, 2, ytmp)
-    rhs(t + CT3 * h, ytmp, args, f)
-    coef[0], coef[1] = C31, C32
-    _stage_rhs(k, coef, 2, inv_h, f, ft, h * D3, b)
-    lu_solve(mat, piv, b)
-    k[2, :] = b
-    # stage 4
-    coef[0], coef[1], coef[2] = A41, A42, A43
-    _stage_state(y, k, coef, 3, ytmp)
-    rhs(t + CT4 * h, ytmp, args, f)
-    coef[0], coef[1], coef[2] = C41, C42, C43
-    _stage_rhs(k, coef, 3, inv_h, f, ft, h * D4, b)
-    lu_solve(mat, piv, b)
-    k[3, :] = b
-    # stage 5 (its state is the embedded order-3 solution)
-    coef[0], coef[1], coef[2], coef[3] = A51, A52, A53, A54
-    _stage_state(y, k, coef, 4, ytmp)
-    rhs(t + h, ytmp, args, f)
-    coef[0], coef[1], coef[2], coef[3] = C51, C52, C53, C54
-    _stage_rhs(k, coef, 4, inv_h, f, ft, 0.0, b)
-    lu_solve(mat, piv, b)
-    k[4, :] = b
-    # stage 6 (stiffly accurate: y + ... + u5 is the stage-6 state)
     for i in range(n):
-        ytmp[i] += k[4, i]
+        k1[i] = f[i] + hd1 * ft[i]
+    lu_solve(mat, piv, k1)
+
+    for i in range(n):
+        ytmp[i] = y[i] + A21 * k1[i]
+    rhs(t + CT2 * h, ytmp, args, f)
+    for i in range(n):
+        k2[i] = f[i] + hd2 * ft[i] + c21 * k1[i]
+    lu_solve(mat, piv, k2)
+
+    for i in range(n):
+        ytmp[i] = y[i] + A31 * k1[i] + A32 * k2[i]
+    rhs(t + CT3 * h, ytmp, args, f)
+    for i in range(n):
+        k3[i] = f[i] + hd3 * ft[i] + c31 * k1[i] + c32 * k2[i]
+    lu_solve(mat, piv, k3)
+
+    for i in range(n):
+        ytmp[i] = y[i] + A41 * k1[i] + A42 * k2[i] + A43 * k3[i]
+    rhs(t + CT4 * h, ytmp, args, f)
+    for i in range(n):
+        k4[i] = f[i] + hd4 * ft[i] + c41 * k1[i] + c42 * k2[i] + c43 * k3[i]
+    lu_solve(mat, piv, k4)
+
+    for i in range(n):                  # stage-5 state: the embedded order-3 solution
+        ytmp[i] = y[i] + A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]
     rhs(t + h, ytmp, args, f)
-    coef[0], coef[1], coef[2], coef[3], coef[4] = C61, C62, C63, C64, C65
-    _stage_rhs(k, coef, 5, inv_h, f, ft, 0.0, b)
-    lu_solve(mat, piv, b)
-    k[5, :] = b
+    for i in range(n):
+        k5[i] = f[i] + c51 * k1[i] + c52 * k2[i] + c53 * k3[i] + c54 * k4[i]
+    lu_solve(mat, piv, k5)
+
+    for i in range(n):                  # stiffly accurate: stage-6 state = y + ... + u5
+        ytmp[i] += k5[i]
+    rhs(t + h, ytmp, args, f)
+    for i in range(n):
+        k6[i] = f[i] + c61 * k1[i] + c62 * k2[i] + c63 * k3[i] + c64 * k4[i] + c65 * k5[i]
+    lu_solve(mat, piv, k6)
+
     err = 0.0
     for i in range(n):
-        y1[i] = ytmp[i] + k[5, i]
+        y1[i] = ytmp[i] + k6[i]
         scale = atol[i] + rtol * max(abs(y[i]), abs(y1[i]))
-        err += (k[5, i] / scale) ** 2
-        dense[0, i] = H21 * k[0, i] + H22 * k[1, i] + H23 * k[2, i] + H24 * k[3, i] \
-            + H25 * k[4, i]
-        dense[1, i] = H31 * k[0, i] + H32 * k[1, i] + H33 * k[2, i] + H34 * k[3, i] \
-            + H35 * k[4, i]
+        err += (k6[i] / scale) ** 2
+        dense[0, i] = H21 * k1[i] + H22 * k2[i] + H23 * k3[i] + H24 * k4[i] + H25 * k5[i]
+        dense[1, i] = H31 * k1[i] + H32 * k2[i] + H33 * k3[i] + H34 * k4[i] + H35 * k5[i]
     err = np.sqrt(err / n)
     if not np.isfinite(err):
         return np.inf

@@ -35,6 +35,7 @@ def default_atol(rtol: float) -> np.ndarray:
     return ATOL_AT_RTOL_1E6 * (rtol / 1e-6)
 
 
+
 @dataclasses.dataclass(frozen=True)
 class Chunk:
     """Samples of one advance: t [s] (n,), y (n, 3), q [m^3/s] (n,), and its cost."""

@@ -1,0 +1,168 @@
+"""The RODAS4 integrator: order, accuracy on the valve, cost caps, chunking, failure status."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from valve_twin.core.flow_input import constant_flow, sine_flow
+from valve_twin.core.model import lpm_to_si, ValveModel
+from valve_twin.core.params import ValveParams
+from valve_twin.errors import IntegrationError
+from valve_twin.integrate import rodas4
+from valve_twin.integrate.reference import simulate_radau
+from valve_twin.integrate.session import advance, simulate_rodas, ValveSession
+from valve_twin.integrate.status import Status
+
+A_LINEAR = np.array([[-0.5, 2.0, 0.0], [-2.0, -0.5, 0.3], [0.1, 0.0, -50.0]])
+Y0_LINEAR = np.array([1.0, 0.5, -0.2])
+
+
+def fun_linear(t, y, args, out):
+    out[:] = A_LINEAR @ y
+
+
+def jac_linear(t, y, args, out):
+    out[:, :] = A_LINEAR
+
+
+def dfdt_linear(t, y, args, out):
+    out[:] = 0.0
+
+
+def _fixed_step_error(n_steps: int, t_end: float = 2.0) -> tuple[float, float]:
+    """Errors at t_end and of the dense output at mid-step, with n fixed steps."""
+    h = t_end / n_steps
+    ws = rodas4.workspace(3)
+    y = Y0_LINEAR.copy()
+    y1, dense, mid = np.empty(3), np.empty((2, 3)), np.empty(3)
+    atol = np.ones(3)
+    dense_err = 0.0
+    for i in range(n_steps):
+        rodas4.rodas4_step(fun_linear, jac_linear, dfdt_linear, (), i * h, y, y, h, 1e-6,
+                           atol, y1, dense, ws)
+        rodas4.dense_eval(y, y1, dense, 0.5, mid)
+        exact_mid = expm((i + 0.5) * h * A_LINEAR) @ Y0_LINEAR
+        dense_err = max(dense_err, float(np.max(np.abs(mid - exact_mid))))
+        y = y1.copy()
+    return float(np.max(np.abs(y - expm(t_end * A_LINEAR) @ Y0_LINEAR))), dense_err
+
+
+def test_convergence_order_on_a_linear_system_against_expm():
+    ns = np.array([20, 40, 80, 160])
+    errors = np.array([_fixed_step_error(n) for n in ns])
+    slope_step = -np.polyfit(np.log(ns), np.log(errors[:, 0]), 1)[0]
+    slope_dense = -np.polyfit(np.log(ns), np.log(errors[:, 1]), 1)[0]
+    assert 3.5 < slope_step < 4.8, slope_step          # order 4
+    assert 2.5 < slope_dense < 4.8, slope_dense        # dense output: order 3 (or better)
+
+
+def test_l_stability_damps_the_stiff_mode_at_large_steps():
+    """One step with h lambda = -1e8 must not amplify the stiff component (L-stable)."""
+    a = np.diag([-1e8, -1.0, -1.0])
+    ws = rodas4.workspace(3)
+    y1, dense = np.empty(3), np.empty((2, 3))
+
+    def f(t, y, args, out):
+        out[:] = a @ y
+
+    def j(t, y, args, out):
+        out[:, :] = a
+
+    rodas4.rodas4_step(f, j, dfdt_linear, (), 0.0, np.ones(3), np.ones(3), 1.0, 1e-6,
+                       np.ones(3), y1, dense, ws)
+    assert abs(y1[0]) < 1e-6
+    assert y1[1] == pytest.approx(np.exp(-1.0), rel=0.05)
+
+
+@pytest.mark.parametrize('overrides, q_lpm', [({}, 8.0), ({}, 500.0),
+                                              ({'pretension': 30.0}, 500.0)])
+def test_accuracy_against_scipy_radau_reference(overrides, q_lpm):
+    """A stable and two pinned cells: within 1e-5 of the stroke of a tight Radau run."""
+    model = ValveModel(ValveParams(**overrides))
+    ours = simulate_rodas(model, constant_flow(lpm_to_si(q_lpm)), 0.02)
+    ref = simulate_radau(model, lpm_to_si(q_lpm), 0.02, rtol=1e-10)
+    err = np.max(np.abs(ours.x - ref.x)) / model.params.stroke
+    assert err < 1e-5, err
+    assert ours.y[-1, 2] == pytest.approx(ref.y[-1, 2], rel=1e-5)
+
+
+def test_chattering_cell_keeps_the_reference_frequency():
+    """m = 0.0205 kg at 100 L/min chatters at ~700 Hz; rtol 1e-6 keeps the frequency."""
+    model = ValveModel(ValveParams(mass=0.0205))
+    spec = constant_flow(lpm_to_si(100.0))
+    ours = simulate_rodas(model, spec, 0.06)
+    ref = simulate_rodas(model, spec, 0.06, rtol=1e-10, atol=np.array([1e-14, 1e-10, 1e-5]))
+
+    def frequency(x):
+        tail = x[ours.t > 0.02] - x[ours.t > 0.02].mean()
+        spec_ = np.abs(np.fft.rfft(tail * np.hanning(tail.size), 16 * tail.size))
+        return np.argmax(spec_[1:]) + 1
+
+    f_ours, f_ref = frequency(ours.x), frequency(ref.x)
+    assert abs(f_ours - f_ref) / f_ref < 0.01
+    hz = f_ref / (16 * np.sum(ours.t > 0.02)) * 20000.0
+    assert 400 < hz < 1200                             # the paper's heavy-poppet band
+
+
+def test_stop_crossings_are_located_on_the_trajectory():
+    model = ValveModel()
+    ours = simulate_rodas(model, constant_flow(lpm_to_si(50.0)), 0.01)
+    ref = simulate_radau(model, lpm_to_si(50.0), 0.01, rtol=1e-10)
+    assert ours.t_first_stop == pytest.approx(ref.t_first_stop, abs=1e-7)
+
+
+@pytest.mark.parametrize('overrides, q_lpm, max_nfev', [
+    ({}, 8.0, 3_000),                    # stable, smooth
+    ({}, 500.0, 300_000),                # pinned after a bouncing opening
+    ({'mass': 0.0105}, 50.0, 300_000),   # heavy poppet: micro-bounce sequence at the stop
+])
+def test_evaluation_counts_stay_capped(overrides, q_lpm, max_nfev):
+    """Caps 3-10x above the measured cost: a broken stiff path needs orders more."""
+    model = ValveModel(ValveParams(**overrides))
+    traj = simulate_rodas(model, constant_flow(lpm_to_si(q_lpm)), 0.2)
+    assert traj.stats.nfev < max_nfev, traj.stats
+
+
+def test_chunked_integration_equals_one_call():
+    model = ValveModel(ValveParams(mass=0.0105))
+    spec = constant_flow(lpm_to_si(50.0))
+    one = ValveSession(model, spec)
+    whole = advance(one, 0.03)
+    chunked = ValveSession(model, spec)
+    edges = np.cumsum(np.random.default_rng(4).uniform(1e-4, 2e-3, 40))
+    edges = np.append(edges[edges < 0.03], 0.03)
+    parts = [advance(chunked, t) for t in edges]
+    t = np.concatenate([p.t for p in parts])
+    y = np.concatenate([p.y for p in parts])
+    np.testing.assert_array_equal(t, whole.t)
+    np.testing.assert_array_equal(y, whole.y)
+    assert one.stats == chunked.stats
+
+
+def test_sine_flow_with_negative_half_waves_stays_finite():
+    model = ValveModel()
+    traj = simulate_rodas(model, sine_flow(lpm_to_si(40.0), 8.0), 0.25, rate_hz=2000.0)
+    assert np.isfinite(traj.y).all()
+    assert traj.q.min() < 0 < traj.q.max()
+    assert traj.x[traj.p < -1e6].max() <= 1e-9          # seated under rebound pressure
+
+
+def test_failure_is_a_status_not_a_nan():
+    session = ValveSession(ValveModel(), constant_flow(lpm_to_si(50.0)))
+    chunk = advance(session, 0.01, max_steps=50)
+    assert chunk.status == Status.MAX_STEPS and 'max_steps' in chunk.status.message
+    assert np.isfinite(chunk.y).all() and chunk.t.size < 201
+    with pytest.raises(IntegrationError, match='max_steps'):
+        advance(session, 0.01, max_steps=5, throw=True)
+
+
+def test_bad_session_arguments_are_refused():
+    model = ValveModel()
+    with pytest.raises(ValueError, match='y0'):
+        ValveSession(model, 1e-4, y0=(0.0, np.inf, 0.0))
+    with pytest.raises(ValueError, match='rtol'):
+        ValveSession(model, 1e-4, rtol=0.5)
+    with pytest.raises(ValueError, match='atol'):
+        ValveSession(model, 1e-4, atol=(1e-10, -1.0, 0.1))
