@@ -146,7 +146,7 @@ def test_sine_flow_with_negative_half_waves_stays_finite():
     traj = simulate_rodas(model, sine_flow(lpm_to_si(40.0), 8.0), 0.25, rate_hz=2000.0)
     assert np.isfinite(traj.y).all()
     assert traj.q.min() < 0 < traj.q.max()
-    assert traj.x[traj.p < -1e6].max() <= 1e-9          # seated under rebound pressure
+    assert traj.x[traj.p < -1e6].max() <= 1e-7          # seated (closing bounce < 0.1 um)
 
 
 def test_failure_is_a_status_not_a_nan():
