@@ -25,5 +25,8 @@ test: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
+bench: $(STAMP)
+	$(BIN)/python bench/integrator.py --json bench/results/integrator.json
+
 clean:
 	rm -rf $(VENV) build install log .pytest_cache .ruff_cache

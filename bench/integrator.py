@@ -6,7 +6,7 @@ RTF (median of 3), steps, f-evaluations, the error max|x - x_ref| / x2 against a
 tight-tolerance reference (the same integrator at rtol 1e-10 with 1e-4 times tighter
 absolute tolerances, itself cross-checked against scipy Radau at rtol 1e-10 on three
 cells), and for cells that chatter the dominant frequency against the reference's.
-scipy Radau and LSODA run the same cells over the opening transient (0.01 s) at the
+scipy Radau and LSODA run the same cells over the first 0.05 s at the
 same tolerances, and the speed ratio is measured there, in the same run.
 
     .venv/bin/python bench/integrator.py [--quick] [--json bench/results/integrator.json]
@@ -40,7 +40,8 @@ DURATION = 0.2        # s, from rest
 RATE = 20000.0        # Hz output grid
 RTOL = 1e-6
 REF_RTOL = 1e-10
-SCIPY_HORIZON = 0.01  # s: the opening transient, where scipy's cost is
+SCIPY_HORIZON = 0.05  # s: opening transient and settling (scipy is too slow for 0.2 s)
+CROSS_CHECK_HORIZON = 0.01  # s: our rtol-1e-10 reference against Radau at rtol 1e-10
 REPEATS = 3
 
 
@@ -55,6 +56,13 @@ def dominant_frequency(t: np.ndarray, x: np.ndarray) -> float:
         a, b, c = np.log(spec[k - 1:k + 2] + 1e-300)
         k = k + 0.5 * (a - c) / (a - 2 * b + c)
     return float(k * (freqs[1] - freqs[0]))
+
+
+def spectral_centroid(t: np.ndarray, x: np.ndarray) -> float:
+    """Power-weighted mean frequency of the Welch PSD of x [Hz] (for broadband motion)."""
+    from scipy.signal import welch
+    freqs, psd = welch(x - x.mean(), fs=1.0 / (t[1] - t[0]), nperseg=min(512, x.size))
+    return float(np.sum(freqs * psd) / np.sum(psd))
 
 
 def chatters(t: np.ndarray, x: np.ndarray, stroke: float) -> bool:
@@ -83,10 +91,17 @@ def run_cell(cell, repeats: int) -> dict:
         'chatters': chatters(ref.t, ref.x, stroke),
     }
     if row['chatters']:
+        # Periodic chatter: the spectral peak. Irregular chatter (the trajectories of the
+        # two tolerances part by more than 1 % of the stroke, as chaotic motion does):
+        # a broadband spectrum whose peak location is not a stable statistic, so the
+        # power-weighted centroid is compared instead.
         half = ref.t >= DURATION / 2
-        f_ref = dominant_frequency(ref.t[half], ref.x[half])
-        f_fast = dominant_frequency(fast.t[half], fast.x[half])
-        row.update(f_ref_hz=f_ref, f_hz=f_fast, f_rel_error=abs(f_fast - f_ref) / f_ref)
+        irregular = row['error'] > 0.01
+        measure = spectral_centroid if irregular else dominant_frequency
+        f_ref = measure(ref.t[half], ref.x[half])
+        f_fast = measure(fast.t[half], fast.x[half])
+        row.update(irregular=irregular, f_ref_hz=f_ref, f_hz=f_fast,
+                   f_rel_error=abs(f_fast - f_ref) / f_ref)
     return row
 
 
@@ -117,9 +132,9 @@ def cross_check_reference() -> list[dict]:
     rows = []
     for overrides, q_lpm in picks:
         model = ValveModel(ValveParams().replace(**overrides))
-        ref = simulate_rodas(model, constant_flow(lpm_to_si(q_lpm)), SCIPY_HORIZON,
+        ref = simulate_rodas(model, constant_flow(lpm_to_si(q_lpm)), CROSS_CHECK_HORIZON,
                              rate_hz=RATE, rtol=REF_RTOL, atol=default_atol(1e-6) * 1e-4)
-        rad = simulate_radau(model, lpm_to_si(q_lpm), SCIPY_HORIZON, rate_hz=RATE,
+        rad = simulate_radau(model, lpm_to_si(q_lpm), CROSS_CHECK_HORIZON, rate_hz=RATE,
                              rtol=REF_RTOL, atol=radau_atol(1e-6) * 1e-4)
         rows.append({'overrides': overrides, 'q_lpm': q_lpm,
                      'max_dx_over_stroke': float(np.max(np.abs(ref.x - rad.x)))
@@ -161,7 +176,8 @@ def main() -> None:
     for cell in cells:
         row = run_cell(cell, repeats)
         rows.append(row)
-        freq = (f'{row["f_ref_hz"]:9.1f} {row["f_rel_error"]:8.1e}' if row['chatters']
+        freq = (f'{row["f_ref_hz"]:9.1f} {row["f_rel_error"]:8.1e}'
+                f'{" (centroid)" if row["irregular"] else ""}' if row['chatters']
                 else f'{"-":>9} {"-":>8}')
         print(f'{row["cell"]:22} {row["rtf"]:8.3g} {row["steps"]:8d} {row["rejected"]:6d} '
               f'{row["nfev"]:9d} {row["error"]:9.1e} {freq}', flush=True)

@@ -9,6 +9,7 @@ The controller state is a small float array passed in and out (nothing hidden).
 
 from __future__ import annotations
 
+import numpy as np
 from numba.extending import register_jitable
 
 SAFETY = 0.9           # aim at err = 0.9^q instead of 1
@@ -23,14 +24,21 @@ N_STATE = 4
 
 
 @register_jitable
+def _root(value, order):
+    """value ** (1 / order), with two square roots for order 4 (pow costs ~10x more)."""
+    if order == 4:
+        return np.sqrt(np.sqrt(value))
+    return value ** (1.0 / order)
+
+
+@register_jitable
 def propose(err, h, order, cs):
     """Return (accept, h_new) for a step of size h with error norm err; updates cs."""
-    expo = 1.0 / order
-    fac = max(1.0 / MAX_GROWTH, min(MAX_SHRINK, err ** expo / SAFETY))
+    fac = max(1.0 / MAX_GROWTH, min(MAX_SHRINK, _root(err, order) / SAFETY))
     if err <= 1.0:
         h_new = h / fac
         if cs[C_HAVE_ACC] > 0.0:
-            fac_gus = (cs[C_H_ACC] / h) * (err * err / cs[C_ERR_ACC]) ** expo / SAFETY
+            fac_gus = (cs[C_H_ACC] / h) * _root(err * err / cs[C_ERR_ACC], order) / SAFETY
             fac_gus = max(1.0 / MAX_GROWTH, min(MAX_SHRINK, fac_gus))
             h_new = h / max(fac, fac_gus)
         if cs[C_LAST_REJECTED] > 0.0:

@@ -11,17 +11,32 @@ import numpy as np
 from numba.extending import register_jitable
 
 
-@register_jitable
+@register_jitable(inline='always')
 def lu_factor(a, piv):
     """Factor the square matrix a in place (L unit-lower, U upper); pivots into piv.
 
     The diagonal holds the reciprocals 1/u_ii, so that solves multiply instead of
     divide (three dependent divisions per 3x3 solve were its main cost). Returns False
-    if a is singular to working precision.
+    if a is singular to working precision. Inlined into the caller; the loops of the
+    general case stay in a separate function.
     """
-    n = a.shape[0]
-    if n == 3:
+    if a.shape[0] == 3:
         return _lu3_factor(a, piv)
+    return _lu_factor_n(a, piv)
+
+
+@register_jitable(inline='always')
+def lu_solve(a, piv, b):
+    """Solve A x = b in place in b, with a and piv from lu_factor."""
+    if a.shape[0] == 3:
+        _lu3_solve(a, piv, b)
+    else:
+        _lu_solve_n(a, piv, b)
+
+
+@register_jitable
+def _lu_factor_n(a, piv):
+    n = a.shape[0]
     for k in range(n):
         p = k
         big = abs(a[k, k])
@@ -50,12 +65,8 @@ def lu_factor(a, piv):
 
 
 @register_jitable
-def lu_solve(a, piv, b):
-    """Solve A x = b in place in b, with a and piv from lu_factor."""
+def _lu_solve_n(a, piv, b):
     n = a.shape[0]
-    if n == 3:
-        _lu3_solve(a, piv, b)
-        return
     for k in range(n):
         p = piv[k]
         if p != k:
@@ -74,15 +85,14 @@ def lu_solve(a, piv, b):
         b[i] = s * a[i, i]
 
 
-@register_jitable
-def _swap_rows(a, i, j):
-    for c in range(a.shape[1]):
-        tmp = a[i, c]
-        a[i, c] = a[j, c]
-        a[j, c] = tmp
+@register_jitable(inline='always')
+def _swap_rows3(a, i, j):
+    t0, t1, t2 = a[i, 0], a[i, 1], a[i, 2]
+    a[i, 0], a[i, 1], a[i, 2] = a[j, 0], a[j, 1], a[j, 2]
+    a[j, 0], a[j, 1], a[j, 2] = t0, t1, t2
 
 
-@register_jitable
+@register_jitable(inline='always')
 def _lu3_factor(a, piv):
     p = 0
     if abs(a[1, 0]) > abs(a[0, 0]):
@@ -93,7 +103,7 @@ def _lu3_factor(a, piv):
     if a[p, 0] == 0.0 or not np.isfinite(a[p, 0]):
         return False
     if p != 0:
-        _swap_rows(a, 0, p)
+        _swap_rows3(a, 0, p)
     inv = 1.0 / a[0, 0]
     l1 = a[1, 0] * inv
     l2 = a[2, 0] * inv
@@ -108,7 +118,7 @@ def _lu3_factor(a, piv):
     if a[p, 1] == 0.0 or not np.isfinite(a[p, 1]):
         return False
     if p != 1:
-        _swap_rows(a, 1, 2)
+        _swap_rows3(a, 1, 2)
     l3 = a[2, 1] / a[1, 1]             # (a[1, 1] is replaced by its reciprocal below)
     a[2, 1] = l3
     a[2, 2] -= l3 * a[1, 2]
@@ -121,7 +131,7 @@ def _lu3_factor(a, piv):
     return True
 
 
-@register_jitable
+@register_jitable(inline='always')
 def _lu3_solve(a, piv, b):
     p = piv[0]
     if p != 0:

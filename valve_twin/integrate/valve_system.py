@@ -20,7 +20,7 @@ REGION_SEAT, REGION_FREE, REGION_UPPER = 0, 1, 2
 N_REGIONS = 3
 
 
-@register_jitable(inline='always')
+@register_jitable
 def valve_rhs(t, y, args, out):
     pv, spec = args
     dx, dv, dp = kn.derivatives(y[0], y[1], y[2], flow_at(t, spec), pv)
@@ -29,7 +29,7 @@ def valve_rhs(t, y, args, out):
     out[2] = dp
 
 
-@register_jitable(inline='always')
+@register_jitable
 def valve_jac(t, y, args, out):
     pv = args[0]
     j10, j11, j12, j20, j22 = kn.jacobian_entries(y[0], y[1], y[2], pv)
@@ -44,7 +44,7 @@ def valve_jac(t, y, args, out):
     out[2, 2] = j22
 
 
-@register_jitable(inline='always')
+@register_jitable
 def valve_dfdt(t, y, args, out):
     pv, spec = args
     out[0] = 0.0
@@ -52,7 +52,7 @@ def valve_dfdt(t, y, args, out):
     out[2] = flow_slope(t, spec) / pv[kn.P_BETA_V]
 
 
-@register_jitable(inline='always')
+@register_jitable
 def valve_region(y, args):
     pv = args[0]
     if y[0] <= pv[kn.P_X1]:
