@@ -166,3 +166,17 @@ def test_bad_session_arguments_are_refused():
         ValveSession(model, 1e-4, rtol=0.5)
     with pytest.raises(ValueError, match='atol'):
         ValveSession(model, 1e-4, atol=(1e-10, -1.0, 0.1))
+
+
+def test_a_delayed_step_profile_reproduces_the_shifted_step_response():
+    """Flow stepped on at 5 ms from rest = the t = 0 step response, 5 ms later."""
+    from valve_twin.core.profiles import build_profile
+    model = ValveModel()
+    q = lpm_to_si(50.0)
+    delayed = simulate_rodas(model, build_profile('step', q0=0.0, q1=q, t_step=0.005), 0.02)
+    direct = simulate_rodas(model, constant_flow(q), 0.015)
+    shift = 100                                          # samples in 5 ms at 20 kHz
+    assert np.max(np.abs(delayed.x[:shift])) < 1e-9      # seated before the step
+    err = np.max(np.abs(delayed.x[shift:] - direct.x)) / model.params.stroke
+    assert err < 1e-4, err
+    assert delayed.t_first_stop == pytest.approx(direct.t_first_stop + 0.005, abs=2e-6)

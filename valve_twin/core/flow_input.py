@@ -8,8 +8,13 @@ Kinds and layouts::
 
     CONSTANT  [0, q]
     SINE      [1, offset, amplitude, frequency_hz, phase_rad]   q = offset + A sin(2 pi f t + phi)
-    TABLE     [2, n, period, t_0 .. t_(n-1), q_0 .. q_(n-1)]   piecewise linear, held beyond
-              the ends; with period > 0 the table repeats with that period [s]
+    TABLE     [2, n, period, hold, t_0 .. t_(n-1), q_0 .. q_(n-1)]
+              piecewise linear (hold = 0) or piecewise constant (hold = 1, each value
+              kept until the next time), held beyond the ends; with period > 0 the table
+              repeats with that period [s]
+    CHIRP     [3, offset, amplitude, f0_hz, f1_hz, duration]
+              linear sweep f0 -> f1 over [0, duration], then a sine at f1 with
+              continuous phase
 """
 
 from __future__ import annotations
@@ -19,7 +24,8 @@ import math
 import numpy as np
 from numba.extending import register_jitable
 
-CONSTANT, SINE, TABLE = 0, 1, 2
+CONSTANT, SINE, TABLE, CHIRP = 0, 1, 2, 3
+TABLE_HEADER = 4          # kind, n, period, hold
 
 
 def constant_flow(q: float) -> np.ndarray:
@@ -35,33 +41,61 @@ def sine_flow(amplitude: float, frequency_hz: float, offset: float = 0.0,
     return np.array([SINE, offset, amplitude, frequency_hz, phase_rad], dtype=float)
 
 
-def table_flow(times, values, period: float = 0.0) -> np.ndarray:
-    """Piecewise-linear Q through (times [s], values [m^3/s]); repeats if period > 0 [s]."""
+def table_flow(times, values, period: float = 0.0, hold: bool = False) -> np.ndarray:
+    """Q through (times [s], values [m^3/s]): linear, or held until the next time if hold.
+
+    The table repeats with period [s] if period > 0 (it must then cover the period).
+    """
     times = np.asarray(times, dtype=float)
     values = np.asarray(values, dtype=float)
     if times.ndim != 1 or times.shape != values.shape or times.size < 1:
         raise ValueError('times and values must be 1-D arrays of the same, non-zero length')
     if np.any(np.diff(times) <= 0) or not (np.isfinite(times).all() and np.isfinite(values).all()):
         raise ValueError('times must be finite and strictly increasing; values finite')
-    return np.concatenate([[TABLE, times.size, period], times, values])
+    if not (period >= 0 and math.isfinite(period)):
+        raise ValueError(f'period = {period} s must be >= 0 and finite')
+    if period > 0 and times[-1] - times[0] > period:
+        raise ValueError(f'the table spans {times[-1] - times[0]} s, more than period = {period} s')
+    return np.concatenate([[TABLE, times.size, period, 1.0 if hold else 0.0], times, values])
+
+
+def chirp_flow(amplitude: float, f0_hz: float, f1_hz: float, duration: float,
+               offset: float = 0.0) -> np.ndarray:
+    """Linear frequency sweep f0 -> f1 [Hz] over duration [s], then a sine at f1."""
+    if not (f0_hz > 0 and f1_hz > 0 and duration > 0):
+        raise ValueError('chirp frequencies [Hz] and duration [s] must be positive')
+    return np.array([CHIRP, offset, amplitude, f0_hz, f1_hz, duration], dtype=float)
 
 
 @register_jitable(inline='always')
 def _table_position(t, spec):
     n = int(spec[1])
     period = spec[2]
-    t0 = spec[3]
+    h = TABLE_HEADER
+    t0 = spec[h]
     if period > 0.0:
         t = t0 + (t - t0) % period
-    times = spec[3:3 + n]
-    values = spec[3 + n:3 + 2 * n]
+    times = spec[h:h + n]
+    values = spec[h + n:h + 2 * n]
     if t <= times[0]:
         return values[0], 0.0
     if t >= times[n - 1]:
         return values[n - 1], 0.0
     i = np.searchsorted(times, t, side='right') - 1
+    if spec[3] > 0.0:
+        return values[i], 0.0
     slope = (values[i + 1] - values[i]) / (times[i + 1] - times[i])
     return values[i] + slope * (t - times[i]), slope
+
+
+@register_jitable(inline='always')
+def _chirp_phase(t, spec):
+    """Phase [rad] and instantaneous angular frequency [rad/s] of a CHIRP spec."""
+    f0, f1, dur = spec[3], spec[4], spec[5]
+    if t <= dur:
+        rate = (f1 - f0) / dur
+        return 2.0 * np.pi * (f0 * t + 0.5 * rate * t * t), 2.0 * np.pi * (f0 + rate * t)
+    return 2.0 * np.pi * (0.5 * (f0 + f1) * dur + f1 * (t - dur)), 2.0 * np.pi * f1
 
 
 @register_jitable(inline='always')
@@ -72,6 +106,8 @@ def flow_at(t, spec):
         return spec[1]
     if kind == SINE:
         return spec[1] + spec[2] * np.sin(2.0 * np.pi * spec[3] * t + spec[4])
+    if kind == CHIRP:
+        return spec[1] + spec[2] * np.sin(_chirp_phase(t, spec)[0])
     return _table_position(t, spec)[0]
 
 
@@ -84,4 +120,7 @@ def flow_slope(t, spec):
     if kind == SINE:
         w = 2.0 * np.pi * spec[3]
         return spec[2] * w * np.cos(w * t + spec[4])
+    if kind == CHIRP:
+        phase, omega = _chirp_phase(t, spec)
+        return spec[2] * omega * np.cos(phase)
     return _table_position(t, spec)[1]
