@@ -55,7 +55,8 @@ def table_flow(times, values, period: float = 0.0, hold: bool = False) -> np.nda
     if not (period >= 0 and math.isfinite(period)):
         raise ValueError(f'period = {period} s must be >= 0 and finite')
     if period > 0 and times[-1] - times[0] > period:
-        raise ValueError(f'the table spans {times[-1] - times[0]} s, more than period = {period} s')
+        raise ValueError(f'the table spans {times[-1] - times[0]} s, '
+                         f'more than period = {period} s')
     return np.concatenate([[TABLE, times.size, period, 1.0 if hold else 0.0], times, values])
 
 
