@@ -180,3 +180,20 @@ def test_a_delayed_step_profile_reproduces_the_shifted_step_response():
     err = np.max(np.abs(delayed.x[shift:] - direct.x)) / model.params.stroke
     assert err < 1e-4, err
     assert delayed.t_first_stop == pytest.approx(direct.t_first_stop + 0.005, abs=2e-6)
+
+
+def test_a_new_flow_command_applies_from_the_next_sample():
+    model = ValveModel()
+    session = ValveSession(model, constant_flow(lpm_to_si(8.0)))
+    first = advance(session, 0.01)
+    assert session.t > first.t[-1] or session.t == first.t[-1]
+    session.set_flow(constant_flow(lpm_to_si(50.0)))
+    second = advance(session, 0.02)
+    assert second.t[0] == pytest.approx(first.t[-1] + 5e-5)    # no sample lost or repeated
+    assert np.all(second.q == lpm_to_si(50.0)) and np.all(first.q == lpm_to_si(8.0))
+    # the same as a run that starts from the last sample of the first chunk
+    fresh = ValveSession(model, constant_flow(lpm_to_si(50.0)), y0=first.y[-1],
+                         t0=first.t[-1])
+    ref = advance(fresh, 0.02)
+    np.testing.assert_allclose(second.y[:, 0], ref.y[1:, 0], atol=1e-5 * 1.7e-3)
+    assert second.y[-1, 2] > first.y[-1, 2]                      # more flow, more pressure

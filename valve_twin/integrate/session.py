@@ -84,6 +84,7 @@ class ValveSession:
         self.aux = np.tile(y0, (2, 1))
         self.h_mem = np.zeros(N_REGIONS)
         self.first_entry = np.full(N_REGIONS, -1.0)
+        self._last_sample: tuple[float, np.ndarray] | None = None
 
     @staticmethod
     def _spec(flow_spec) -> np.ndarray:
@@ -104,6 +105,34 @@ class ValveSession:
         names = ('steps', 'rejected', 'nfev', 'njev', 'nlu', 'events')
         idx = (drv.I_STEPS, drv.I_REJECTED, drv.I_NFEV, drv.I_NJEV, drv.I_NLU, drv.I_EVENTS)
         return {n: int(self.ist[i]) for n, i in zip(names, idx, strict=True)}
+
+    @property
+    def last_sample(self) -> tuple[float, np.ndarray] | None:
+        """(t [s], y) of the last emitted sample, or None before the first advance."""
+        return self._last_sample
+
+    def set_flow(self, flow_spec) -> None:
+        """Follow a new flow input from the next output sample on.
+
+        The step in progress may already reach beyond the last emitted sample with the old
+        input; the integration restarts from the last emitted sample (its dense-output
+        state), so every sample after it sees the new input. The step size and
+        controller memory are kept.
+        """
+        self.flow_spec = self._spec(flow_spec)
+        if self._last_sample is None:
+            return
+        t_last, y_last = self._last_sample
+        self.fs[[drv.F_T, drv.F_T_OLD]] = t_last
+        self.fs[[drv.F_JAC_PAST, drv.F_EVENT_RETRY, drv.F_H_CUT]] = 0.0
+        self.y[:] = y_last
+        self.y_old[:] = y_last
+        self.dense[:] = 0.0
+
+    def set_model(self, model: ValveModel) -> None:
+        """Use new parameters from the next output sample on (same restart as set_flow)."""
+        self.model = model
+        self.set_flow(self.flow_spec)
 
     @property
     def t_first_upper_stop(self) -> float | None:
@@ -137,6 +166,8 @@ def advance(session: ValveSession, t_target: float, *, max_steps: int = 50_000_0
     if throw and status != Status.SUCCESS:
         raise IntegrationError(f'valve integration stopped at t = {session.t:.6g} s: '
                                f'{status.message}')
+    if n:
+        session._last_sample = (float(out_t[n - 1]), out_y[n - 1].copy())
     delta = ist - before
     return Chunk(t=out_t[:n], y=out_y[:n], q=out_q[:n], status=status,
                  steps=int(delta[drv.I_STEPS]), rejected=int(delta[drv.I_REJECTED]),
