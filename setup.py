@@ -5,7 +5,8 @@ from glob import glob
 from setuptools import find_packages, setup
 
 PACKAGE = 'valve_twin'
-NODES = ('sim', 'dyno', 'monitor', 'record', 'replay', 'viz')
+IMPLEMENTED = {'sim': 'sim_node'}
+PLANNED = ('dyno', 'monitor', 'record', 'replay', 'viz')
 
 setup(
     name=PACKAGE,
@@ -26,6 +27,7 @@ setup(
     python_requires='>=3.11',
     entry_points={
         'console_scripts': [f'{PACKAGE.replace("_", "-")} = {PACKAGE}.cli:main'] + [
-            f'{node} = {PACKAGE}.nodes.placeholder:{node}' for node in NODES],
+            f'{node} = {PACKAGE}.nodes.{module}:main' for node, module in IMPLEMENTED.items()
+        ] + [f'{node} = {PACKAGE}.nodes.placeholder:{node}' for node in PLANNED],
     },
 )

@@ -31,3 +31,14 @@ def run_cli(*args: str, check: bool = True, timeout: float = 300) -> subprocess.
         raise AssertionError(f'valve-twin {" ".join(args)} failed ({proc.returncode}):\n'
                              f'{proc.stdout}\n{proc.stderr}')
     return proc
+
+
+@pytest.fixture
+def context():
+    """An isolated rclpy Context (own domain id, localhost discovery), shut down after."""
+    rclpy = pytest.importorskip('rclpy')
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=90 + os.getpid() % 100)
+    yield ctx
+    rclpy.shutdown(context=ctx)

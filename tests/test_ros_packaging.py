@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 import shutil
+import signal
 import subprocess
 import sys
 
@@ -84,6 +85,26 @@ def test_installed_package_is_imported_from_the_install_tree(workspace):
                           env=env, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().startswith(str(workspace / 'install'))
+
+
+def test_installed_sim_runs_with_a_params_file_and_stops_cleanly_on_sigint(workspace):
+    resolved = ros2_run(workspace, 'sim', '--help').stdout.splitlines()[0]
+    params = workspace / 'install/valve_twin/share/valve_twin/config/heavy_poppet.yaml'
+    cmd = (f'source install/setup.bash && exec {resolved} --ros-args --params-file {params} '
+           f'-p initial_flow:=0.00167 --log-level error')
+    env = {k: v for k, v in os.environ.items() if not k.startswith(('AMENT', 'COLCON'))}
+    env['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)
+    proc = subprocess.Popen(['bash', '-c', cmd], cwd=workspace, env=env, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        proc.wait(timeout=5)
+        raise AssertionError(f'sim exited early: {proc.returncode} {proc.stderr.read()}')
+    except subprocess.TimeoutExpired:
+        pass
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    assert 'Traceback' not in err
 
 
 def test_unimplemented_nodes_exit_nonzero_with_a_clear_message(workspace):

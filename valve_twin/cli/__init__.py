@@ -16,7 +16,7 @@ VERBS = {
 }
 PLANNED = {
     'up': 'start the whole ROS graph (sim, dyno, monitor, record, viz)',
-    'sim': 'run the simulation node', 'dyno': 'run the dynamometer-profile node',
+    'dyno': 'run the dynamometer-profile node',
     'monitor': 'run the chatter-monitor node', 'viz': 'run the Rerun viewer node',
     'record': 'record the graph to MCAP', 'replay': 'play an MCAP recording back',
     'indicators': 'Lyapunov spectrum and SALI of a run',
@@ -35,14 +35,25 @@ def build_parser() -> argparse.ArgumentParser:
         verb = sub.add_parser(name, help=module.HELP, description=module.HELP)
         module.add_arguments(verb)
         verb.set_defaults(run=module.run)
+    for name in NODE_VERBS:
+        sub.add_parser(name, help=f'run the {name} node (arguments go to it: --ros-args ...)',
+                       add_help=False)
     for name, text in PLANNED.items():
         verb = sub.add_parser(name, help=f'{text} (not implemented yet)', add_help=False)
         verb.set_defaults(run=None, planned=name)
     return parser
 
 
+NODE_VERBS = {'sim': 'valve_twin.nodes.sim_node'}
+"""Verbs that run one ROS node; everything after the verb goes to the node (--ros-args)."""
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of `valve-twin`; returns the process exit status."""
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] in NODE_VERBS:
+        module = importlib.import_module(NODE_VERBS[argv[0]])
+        return module.main([f'valve-twin {argv[0]}', *argv[1:]])
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
     if args.run is None:

@@ -62,12 +62,20 @@ class FieldSpec:
         return f'{"(" if self.min_open else "["}{lo}, {hi}] {self.unit}'.rstrip()
 
 
-def _param(default: Any, unit: str, symbol: str, source: str, doc: str, *,
-           min: float | None = None, max: float | None = None, min_open: bool = False,
-           choices: tuple[str, ...] | None = None) -> Any:
+def param_field(default: Any, unit: str, symbol: str, source: str, doc: str, *,
+                min: float | None = None, max: float | None = None, min_open: bool = False,
+                choices: tuple[str, ...] | None = None) -> Any:
+    """A dataclass field carrying its unit, bounds, symbol, source and description."""
     meta = dict(unit=unit, symbol=symbol, source=source, doc=doc, min=min, max=max,
                 min_open=min_open, choices=choices)
     return dataclasses.field(default=default, metadata=meta)
+
+
+
+def validate_fields(instance: Any) -> None:
+    """Check (and normalise to float) every field of a frozen parameter dataclass."""
+    for spec in field_specs(type(instance)):
+        object.__setattr__(instance, spec.name, spec.check(getattr(instance, spec.name)))
 
 
 #: d_v read literally: the diameter of a circle of area A_p [m] (about 9.585 mm).
@@ -83,76 +91,75 @@ class ValveParams:
     ``S = flow_area_factor * pi * valve_diameter`` enters the equations.
     """
 
-    mass: float = _param(6.8768e-4, 'kg', 'm', PAPER_VALVE, 'poppet mass',
-                         min=0.0, max=10.0, min_open=True)
-    spring_stiffness: float = _param(200.0, 'N/m', 'k', PAPER_VALVE, 'valve spring stiffness',
-                                     min=0.0, max=1e7)
-    impact_stiffness: float = _param(1e10, 'N/m', 'k_i', PAPER_VALVE,
-                                     'penalty stiffness of the seat and the upper stop',
-                                     min=0.0, max=1e13, min_open=True)
-    damping: float = _param(10.0, 'N s/m', 'c', PAPER_VALVE, 'viscous damping of the poppet',
-                            min=0.0, max=1e5)
-    pretension: float = _param(0.35, 'N', 'F_0', PAPER_VALVE, 'spring pretension (preload)',
-                               min=0.0, max=1e4)
-    pressure_area: float = _param(7.2150e-5, 'm^2', 'A_p', PAPER_VALVE,
-                                  'area on which the upstream pressure acts',
-                                  min=0.0, max=0.1, min_open=True)
-    bleed_area: float = _param(2.7e-6, 'm^2', 'A_b', PAPER_VALVE, 'bleed orifice section',
-                               min=0.0, max=0.01)
-    cd_valve_max: float = _param(0.6, '', 'C_d,max,v', PAPER_VALVE,
-                                 'discharge coefficient of the valve opening (maximum)',
-                                 min=0.0, max=1.0, min_open=True)
-    cd_bleed_max: float = _param(0.6, '', 'C_d,max,b', PAPER_VALVE,
-                                 'discharge coefficient of the bleed orifice (maximum)',
-                                 min=0.0, max=1.0, min_open=True)
-    momentum_coefficient: float = _param(0.3, '', 'C_f', PAPER_VALVE,
-                                         'share of jet momentum transferred to the poppet',
-                                         min=0.0, max=2.0)
-    density: float = _param(830.0, 'kg/m^3', 'rho_0', PAPER_OIL,
-                            'oil density (constant: docs/model.md#fluid)',
-                            min=1.0, max=5000.0)
-    compressibility: float = _param(7.6e-10, '1/Pa', 'beta_0', PAPER_OIL,
-                                    'oil compressibility (constant: docs/model.md#fluid)',
-                                    min=0.0, max=1e-6, min_open=True)
-    viscosity: float = _param(2.3e-5, 'm^2/s', 'nu', PAPER_OIL,
-                              'kinematic viscosity (used by the tanh discharge law only)',
-                              min=0.0, max=0.1, min_open=True)
-    control_volume: float = _param(1e-4, 'm^3', 'V', PAPER_OIL,
-                                   'upstream control volume', min=0.0, max=1.0, min_open=True)
-    lift_min: float = _param(0.0, 'm', 'x_1', PAPER_STOPS, 'seat position (lower stop)',
-                             min=-0.1, max=0.1)
-    lift_max: float = _param(1.7e-3, 'm', 'x_2', PAPER_STOPS, 'upper stop (maximum lift)',
-                             min=-0.1, max=0.1)
-    valve_diameter: float = _param(
+    mass: float = param_field(6.8768e-4, 'kg', 'm', PAPER_VALVE, 'poppet mass',
+                              min=0.0, max=10.0, min_open=True)
+    spring_stiffness: float = param_field(200.0, 'N/m', 'k', PAPER_VALVE, 'valve spring stiffness',
+                                          min=0.0, max=1e7)
+    impact_stiffness: float = param_field(1e10, 'N/m', 'k_i', PAPER_VALVE,
+                                          'penalty stiffness of the seat and the upper stop',
+                                          min=0.0, max=1e13, min_open=True)
+    damping: float = param_field(10.0, 'N s/m', 'c', PAPER_VALVE, 'viscous damping of the poppet',
+                                 min=0.0, max=1e5)
+    pretension: float = param_field(0.35, 'N', 'F_0', PAPER_VALVE, 'spring pretension (preload)',
+                                    min=0.0, max=1e4)
+    pressure_area: float = param_field(7.2150e-5, 'm^2', 'A_p', PAPER_VALVE,
+                                       'area on which the upstream pressure acts',
+                                       min=0.0, max=0.1, min_open=True)
+    bleed_area: float = param_field(2.7e-6, 'm^2', 'A_b', PAPER_VALVE, 'bleed orifice section',
+                                    min=0.0, max=0.01)
+    cd_valve_max: float = param_field(0.6, '', 'C_d,max,v', PAPER_VALVE,
+                                      'discharge coefficient of the valve opening (maximum)',
+                                      min=0.0, max=1.0, min_open=True)
+    cd_bleed_max: float = param_field(0.6, '', 'C_d,max,b', PAPER_VALVE,
+                                      'discharge coefficient of the bleed orifice (maximum)',
+                                      min=0.0, max=1.0, min_open=True)
+    momentum_coefficient: float = param_field(0.3, '', 'C_f', PAPER_VALVE,
+                                              'share of jet momentum transferred to the poppet',
+                                              min=0.0, max=2.0)
+    density: float = param_field(830.0, 'kg/m^3', 'rho_0', PAPER_OIL,
+                                 'oil density (constant: docs/model.md#fluid)',
+                                 min=1.0, max=5000.0)
+    compressibility: float = param_field(7.6e-10, '1/Pa', 'beta_0', PAPER_OIL,
+                                         'oil compressibility (constant: docs/model.md#fluid)',
+                                         min=0.0, max=1e-6, min_open=True)
+    viscosity: float = param_field(2.3e-5, 'm^2/s', 'nu', PAPER_OIL,
+                                   'kinematic viscosity (used by the tanh discharge law only)',
+                                   min=0.0, max=0.1, min_open=True)
+    control_volume: float = param_field(1e-4, 'm^3', 'V', PAPER_OIL,
+                                        'upstream control volume', min=0.0, max=1.0, min_open=True)
+    lift_min: float = param_field(0.0, 'm', 'x_1', PAPER_STOPS, 'seat position (lower stop)',
+                                  min=-0.1, max=0.1)
+    lift_max: float = param_field(1.7e-3, 'm', 'x_2', PAPER_STOPS, 'upper stop (maximum lift)',
+                                  min=-0.1, max=0.1)
+    valve_diameter: float = param_field(
         LITERAL_VALVE_DIAMETER, 'm', 'd_v',
         'choice: diameter of a circle of area A_p, sqrt(4 A_p / pi) (docs/model.md#perimeter)',
         'valve seat diameter; only alpha * pi * d_v enters the model',
         min=0.0, max=1.0, min_open=True)
-    flow_area_factor: float = _param(
+    flow_area_factor: float = param_field(
         7.5, '', 'alpha',
         'calibrated: S = alpha pi d_v = 0.226 m fitted to Tab. 2 and the 2100-2900 Hz band '
         '(docs/model.md#perimeter)',
         'flow-area proportionality factor of the opening A_v = alpha pi d_v x',
         min=0.0, max=100.0, min_open=True)
-    discharge_law: str = _param(
+    discharge_law: str = param_field(
         'constant', '', 'C_d(lambda)',
         "choice: constant C_d = C_d,max as the paper's closed-form equilibria assume "
         '(docs/model.md#discharge)',
         "'constant' or 'tanh': C_d = C_d,max tanh(2 lambda / lambda_crit)",
         choices=DISCHARGE_LAWS)
-    critical_flow_number: float = _param(
+    critical_flow_number: float = param_field(
         1000.0, '', 'lambda_crit',
         'literature: MapleSim Orifice / Borutzky et al. (docs/model.md#discharge)',
         'critical flow number of the tanh discharge law', min=0.0, max=1e6, min_open=True)
-    pressure_regularisation: float = _param(
+    pressure_regularisation: float = param_field(
         10.0, 'Pa', 'p_r',
         'choice: C1 cubic below |p| = p_r, exact root above (docs/model.md#regularisation)',
         'pressure below which the orifice square root is replaced by a smooth odd cubic',
         min=0.0, max=1e5, min_open=True)
 
     def __post_init__(self) -> None:
-        for spec in field_specs(type(self)):
-            object.__setattr__(self, spec.name, spec.check(getattr(self, spec.name)))
+        validate_fields(self)
         if self.lift_max <= self.lift_min:
             raise ParameterError(
                 f'lift_max = {self.lift_max:g} m must exceed lift_min = {self.lift_min:g} m')
@@ -169,10 +176,15 @@ class ValveParams:
 
     def replace(self, **changes: Any) -> ValveParams:
         """Return a validated copy with some fields changed."""
-        unknown = set(changes) - set(field_names())
-        if unknown:
-            raise ParameterError(f'unknown parameter(s): {", ".join(sorted(unknown))}')
-        return dataclasses.replace(self, **changes)
+        return replace_checked(self, changes)
+
+
+def replace_checked(instance: Any, changes: Mapping[str, Any]) -> Any:
+    """Validated copy of a parameter dataclass; unknown names raise ParameterError."""
+    unknown = set(changes) - set(field_names(type(instance)))
+    if unknown:
+        raise ParameterError(f'unknown parameter(s): {", ".join(sorted(unknown))}')
+    return dataclasses.replace(instance, **changes)
 
 
 def field_specs(cls: type = ValveParams) -> Iterator[FieldSpec]:

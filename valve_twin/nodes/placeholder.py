@@ -9,7 +9,6 @@ from __future__ import annotations
 import sys
 
 NODES = {
-    'sim': 'simulation node: integrates the valve in soft real time and publishes telemetry',
     'dyno': 'dynamometer-profile node: publishes flow-rate commands on /dyno/flow_rate',
     'monitor': 'monitor node: online chatter alarm from FFT and chaos indicators',
     'record': "record node: writes the graph's topics to MCAP (rosbag2 layout)",
@@ -25,10 +24,6 @@ def _run(name: str, argv: list[str]) -> int:
         return 0
     print(f'valve_twin {name}: not implemented yet ({NODES[name]})', file=sys.stderr)
     return 2
-
-
-def sim() -> int:
-    return _run('sim', sys.argv[1:])
 
 
 def dyno() -> int:

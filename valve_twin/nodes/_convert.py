@@ -1,0 +1,33 @@
+"""The one place that converts between ROS messages and core arrays (no physics here)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from builtin_interfaces.msg import Time
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+TELEMETRY_COLUMNS = 't,x,v,p,q'
+
+
+def stamp(t: float) -> Time:
+    """Sim time [s] -> builtin_interfaces/Time (integer nanoseconds underneath)."""
+    ns = int(round(t * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def telemetry_block(t: np.ndarray, y: np.ndarray, q: np.ndarray) -> Float64MultiArray:
+    """[n x 5] row-major block t [s], x [m], v [m/s], p [Pa], q [m^3/s]."""
+    block = np.column_stack([t, y, q])
+    msg = Float64MultiArray()
+    n = block.shape[0]
+    msg.layout.dim = [MultiArrayDimension(label='sample', size=n, stride=5 * n),
+                      MultiArrayDimension(label=TELEMETRY_COLUMNS, size=5, stride=5)]
+    msg.data = block.ravel()
+    return msg
+
+
+def telemetry_array(msg: Float64MultiArray) -> np.ndarray:
+    """Inverse of telemetry_block: an (n, 5) array."""
+    return np.frombuffer(msg.data, dtype=np.float64).reshape(-1, 5) if len(msg.data) else \
+        np.zeros((0, 5))

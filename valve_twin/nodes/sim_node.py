@@ -1,0 +1,225 @@
+"""Simulation node: integrates the valve in soft real time and publishes its telemetry.
+
+Publishes (sim-time stamps): /valve/telemetry (Float64MultiArray, [n x 5] block of every
+sample t, x, v, p, q per chunk; reliable, keep-last 200), /valve/displacement and
+/valve/velocity (Float64), /valve/pressure (FluidPressure), /valve/joint_states
+(JointState 'poppet': x, v, net force) at `scalar_rate` (sensor QoS), /clock, and
+/diagnostics (timing, rejected commands, integrator status). Subscribes /dyno/flow_rate
+(Float64, m^3/s; reliable, keep-last 10). Parameters: every field of ValveParams and
+SimConfig, settable live.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import FluidPressure, JointState
+from std_msgs.msg import Float64, Float64MultiArray
+
+from valve_twin.core.flow_input import constant_flow
+from valve_twin.core.model import ValveModel
+from valve_twin.core.params import ValveParams
+from valve_twin.core.run_config import SimConfig
+from valve_twin.integrate.pacing import Pacer
+from valve_twin.integrate.session import advance, ValveSession
+from valve_twin.integrate.status import Status
+from valve_twin.nodes._convert import stamp, telemetry_block
+from valve_twin.nodes._ros_params import DataclassParameters
+
+TELEMETRY_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+FAST_SPAN_CHUNKS = 1.0      # as fast as possible: sim time per chunk = chunk_period
+
+
+class SimNode(Node):
+    """The valve twin's simulation node (see the module docstring for its interface)."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('valve_sim', **kwargs)
+        self.model_params = DataclassParameters(self, ValveParams(), self._on_model)
+        self.config_params = DataclassParameters(self, SimConfig(), self._on_config)
+        cfg = self.config_params.current
+        self.rejected_commands = 0
+        self.last_rejection = ''
+        self.samples_published = 0
+        self.failures = 0
+        self.holding = False
+        self._chunk_ms: list[float] = []
+        self._new_session(0.0, np.zeros(3))
+        now = time.monotonic()
+        self.pacer = Pacer(cfg.real_time_factor, 0.0, now, self._max_lag(cfg))
+        self._wall0, self._sim0 = now, 0.0
+        self.pub_telemetry = self.create_publisher(Float64MultiArray, '/valve/telemetry',
+                                                   TELEMETRY_QOS)
+        self.pub_x = self.create_publisher(Float64, '/valve/displacement',
+                                           qos_profile_sensor_data)
+        self.pub_v = self.create_publisher(Float64, '/valve/velocity', qos_profile_sensor_data)
+        self.pub_p = self.create_publisher(FluidPressure, '/valve/pressure',
+                                           qos_profile_sensor_data)
+        self.pub_joint = self.create_publisher(JointState, '/valve/joint_states',
+                                               qos_profile_sensor_data)
+        self.pub_clock = self.create_publisher(Clock, '/clock', 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(Float64, '/dyno/flow_rate', self._on_flow, COMMAND_QOS)
+        self._timer = self.create_timer(cfg.chunk_period, self.step_chunk)
+        self._diag_timer = self.create_timer(1.0 / cfg.diagnostics_rate, self.publish_diagnostics)
+
+    # -- configuration -------------------------------------------------------------------
+    @staticmethod
+    def _max_lag(cfg: SimConfig) -> float:
+        return 5.0 * cfg.chunk_period * max(cfg.real_time_factor, 1.0)
+
+    def _new_session(self, t0: float, y0: np.ndarray, flow: float | None = None) -> None:
+        cfg = self.config_params.current
+        q = cfg.initial_flow if flow is None else flow
+        self.session = ValveSession(ValveModel(self.model_params.current), constant_flow(q),
+                                    y0=y0, t0=t0, rate_hz=cfg.output_rate, rtol=cfg.rtol)
+        self.flow = q
+        self._decimation = max(1, int(round(cfg.output_rate / cfg.scalar_rate)))
+        self._sample_index = 0
+
+    def _on_model(self, params: ValveParams) -> None:
+        self.session.set_model(ValveModel(params))
+        self.holding = False
+
+    def _on_config(self, cfg: SimConfig) -> None:
+        last = self.session.last_sample
+        t, y = (last[0], last[1]) if last else (self.session.t, self.session.y.copy())
+        self._new_session(t, y, self.flow)
+        self.pacer = Pacer(cfg.real_time_factor, t, time.monotonic(), self._max_lag(cfg))
+        self._wall0, self._sim0 = time.monotonic(), t
+        self._timer.timer_period_ns = int(cfg.chunk_period * 1e9)
+        self.holding = False
+
+    # -- input ---------------------------------------------------------------------------
+    def _on_flow(self, msg: Float64) -> None:
+        cfg = self.config_params.current
+        q = float(msg.data)
+        if not math.isfinite(q):
+            self._reject(f'flow command {q} m^3/s is not finite')
+            return
+        if abs(q) > cfg.flow_limit:
+            if cfg.bad_command == 'reject':
+                self._reject(f'flow command {q:.6g} m^3/s exceeds the limit '
+                             f'{cfg.flow_limit:.6g} m^3/s')
+                return
+            q = math.copysign(cfg.flow_limit, q)
+            self._reject(f'flow command {msg.data:.6g} m^3/s clamped to {q:.6g} m^3/s')
+        if q != self.flow:
+            self.flow = q
+            self.session.set_flow(constant_flow(q))
+
+    def _reject(self, reason: str) -> None:
+        self.rejected_commands += 1
+        self.last_rejection = reason
+        self.get_logger().warning(reason, throttle_duration_sec=1.0)
+
+    # -- the real-time loop ----------------------------------------------------------------
+    def step_chunk(self) -> None:
+        """Advance to the pacer's target and publish the chunk (timer callback)."""
+        if self.holding:
+            return
+        cfg = self.config_params.current
+        wall = time.monotonic()
+        target = self.pacer.target(wall, self.session.t if self.session.last_sample is None
+                                   else self.session.last_sample[0],
+                                   FAST_SPAN_CHUNKS * cfg.chunk_period)
+        t0 = time.perf_counter()
+        chunk = advance(self.session, target)
+        self._chunk_ms.append((time.perf_counter() - t0) * 1e3)
+        if chunk.t.size:
+            self._publish(chunk)
+        if chunk.status != Status.SUCCESS:
+            self._on_failure(chunk.status)
+
+    def _on_failure(self, status: Status) -> None:
+        self.failures += 1
+        self.get_logger().error(f'integrator stopped: {status.message}')
+        cfg = self.config_params.current
+        if cfg.on_failure == 'hold':
+            self.holding = True
+            return
+        last = self.session.last_sample
+        t = last[0] if last else self.session.t
+        self._new_session(t, np.zeros(3), self.flow)
+
+    def _publish(self, chunk) -> None:
+        self.pub_telemetry.publish(telemetry_block(chunk.t, chunk.y, chunk.q))
+        self.samples_published += chunk.t.size
+        model = self.session.model
+        first = (-self._sample_index) % self._decimation
+        for i in range(first, chunk.t.size, self._decimation):
+            t, (x, v, p) = chunk.t[i], chunk.y[i]
+            self.pub_x.publish(Float64(data=float(x)))
+            self.pub_v.publish(Float64(data=float(v)))
+            msg_p = FluidPressure(fluid_pressure=float(p), variance=0.0)
+            msg_p.header.stamp, msg_p.header.frame_id = stamp(t), 'valve'
+            self.pub_p.publish(msg_p)
+            joint = JointState(name=['poppet'], position=[float(x)], velocity=[float(v)],
+                               effort=[float(model.net_force(chunk.y[i]))])
+            joint.header.stamp = stamp(t)
+            self.pub_joint.publish(joint)
+        self._sample_index += chunk.t.size
+        self.pub_clock.publish(Clock(clock=stamp(chunk.t[-1])))
+
+    # -- diagnostics -----------------------------------------------------------------------
+    def timing(self) -> dict[str, float]:
+        """Achieved RTF since the last (re)start, chunk compute times [ms], counters."""
+        last = self.session.last_sample
+        sim = (last[0] if last else self._sim0) - self._sim0
+        wall = time.monotonic() - self._wall0
+        ms = self._chunk_ms or [0.0]
+        return {'achieved_rtf': sim / wall if wall > 0 else 0.0,
+                'chunk_ms_mean': float(np.mean(ms)), 'chunk_ms_max': float(np.max(ms)),
+                'overruns': self.pacer.overruns, 'rejected_commands': self.rejected_commands,
+                'samples_published': self.samples_published, 'failures': self.failures,
+                'sim_time': last[0] if last else 0.0}
+
+    def publish_diagnostics(self) -> None:
+        stats = self.timing()
+        level = DiagnosticStatus.ERROR if self.holding else (
+            DiagnosticStatus.WARN if self.rejected_commands or stats['overruns']
+            else DiagnosticStatus.OK)
+        status = DiagnosticStatus(level=level, name='valve_sim: timing', hardware_id='valve_twin',
+                                  message=self.last_rejection or 'running')
+        status.values = [KeyValue(key=k, value=f'{v:.6g}') for k, v in stats.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(msg)
+        self._chunk_ms = self._chunk_ms[-100:]
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of `ros2 run valve_twin sim` and `valve-twin sim`."""
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    argv = sys.argv if args is None else args
+    if any(a in ('-h', '--help') for a in argv[1:]) and '--ros-args' not in argv:
+        print(__doc__)
+        print('usage: ros2 run valve_twin sim [--ros-args -p name:=value '
+              '--params-file FILE]')
+        return 0
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = SimNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
