@@ -16,7 +16,6 @@ VERBS = {
 }
 PLANNED = {
     'up': 'start the whole ROS graph (sim, dyno, monitor, record, viz)',
-    'dyno': 'run the dynamometer-profile node',
     'monitor': 'run the chatter-monitor node', 'viz': 'run the Rerun viewer node',
     'record': 'record the graph to MCAP', 'replay': 'play an MCAP recording back',
     'indicators': 'Lyapunov spectrum and SALI of a run',
@@ -44,7 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-NODE_VERBS = {'sim': 'valve_twin.nodes.sim_node'}
+NODE_VERBS = {'sim': 'valve_twin.nodes.sim_node', 'dyno': 'valve_twin.nodes.dyno_node'}
 """Verbs that run one ROS node; everything after the verb goes to the node (--ros-args)."""
 
 

@@ -32,9 +32,14 @@ class FieldSpec:
     max: float | None = None
     min_open: bool = False
     choices: tuple[str, ...] | None = None
+    text: bool = False          #: a free string (a file path, a list written as text)
 
     def check(self, value: Any) -> Any:
         """Return `value` if it is admissible, else raise ParameterError naming field and unit."""
+        if self.text:
+            if not isinstance(value, str):
+                raise ParameterError(f'{self.name} = {value!r} must be a string')
+            return value
         if self.choices is not None:
             if value not in self.choices:
                 raise ParameterError(
@@ -64,10 +69,10 @@ class FieldSpec:
 
 def param_field(default: Any, unit: str, symbol: str, source: str, doc: str, *,
                 min: float | None = None, max: float | None = None, min_open: bool = False,
-                choices: tuple[str, ...] | None = None) -> Any:
+                choices: tuple[str, ...] | None = None, text: bool = False) -> Any:
     """A dataclass field carrying its unit, bounds, symbol, source and description."""
     meta = dict(unit=unit, symbol=symbol, source=source, doc=doc, min=min, max=max,
-                min_open=min_open, choices=choices)
+                min_open=min_open, choices=choices, text=text)
     return dataclasses.field(default=default, metadata=meta)
 
 
@@ -204,7 +209,7 @@ def parse_value(name: str, text: str) -> Any:
     if name not in specs:
         raise ParameterError(
             f'unknown parameter {name!r}; known: {", ".join(specs)}')
-    if specs[name].choices is not None:
+    if specs[name].choices is not None or specs[name].text:
         return text
     try:
         return float(text)

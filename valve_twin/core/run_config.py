@@ -56,3 +56,60 @@ class SimConfig:
     def replace(self, **changes) -> SimConfig:
         """Validated copy with some fields changed."""
         return replace_checked(self, changes)
+
+
+DYNO = 'choice: the damper dyno of the paper (Sec. 2C: 8 Hz ground excitation)'
+
+
+@dataclasses.dataclass(frozen=True)
+class DynoConfig:
+    """The dynamometer profile node: which flow profile, its parameters, publish rate.
+
+    Flows in m^3/s (1 L/min = 1/60000 m^3/s), times in s of sim time. The default is the
+    dyno's 8 Hz sine between 0 and 100 L/min (compression only); set offset = 0 for
+    rebound half-waves.
+    """
+
+    profile: str = param_field('sine', '', '', DYNO, 'flow profile',
+                               choices=('constant', 'step', 'ramp', 'sine', 'chirp',
+                                        'sequence', 'csv'))
+    rate: float = param_field(1000.0, 'Hz', '', DYNO, 'publish rate of /dyno/flow_rate',
+                              min=1.0, max=1e5)
+    q: float = param_field(50.0 * LPM, 'm^3/s', 'Q', DYNO, 'constant: flow',
+                           min=-1.0, max=1.0)
+    q0: float = param_field(0.0, 'm^3/s', 'Q_0', DYNO, 'step, ramp: initial flow',
+                            min=-1.0, max=1.0)
+    q1: float = param_field(50.0 * LPM, 'm^3/s', 'Q_1', DYNO, 'step, ramp: final flow',
+                            min=-1.0, max=1.0)
+    t_step: float = param_field(0.01, 's', '', DYNO, 'step: time of the step',
+                                min=0.0, max=1e6)
+    t_start: float = param_field(0.0, 's', '', DYNO, 'ramp: start', min=0.0, max=1e6)
+    t_end: float = param_field(1.0, 's', '', DYNO, 'ramp: end', min=0.0, max=1e6)
+    amplitude: float = param_field(50.0 * LPM, 'm^3/s', 'A', DYNO, 'sine, chirp: amplitude',
+                                   min=0.0, max=1.0)
+    frequency: float = param_field(8.0, 'Hz', 'f', DYNO, 'sine: frequency',
+                                   min=0.0, max=1e4, min_open=True)
+    offset: float = param_field(50.0 * LPM, 'm^3/s', '', DYNO, 'sine, chirp: mean flow',
+                                min=-1.0, max=1.0)
+    phase: float = param_field(0.0, 'rad', '', DYNO, 'sine: phase', min=-1e3, max=1e3)
+    f0: float = param_field(1.0, 'Hz', '', DYNO, 'chirp: start frequency',
+                            min=0.0, max=1e4, min_open=True)
+    f1: float = param_field(20.0, 'Hz', '', DYNO, 'chirp: end frequency',
+                            min=0.0, max=1e4, min_open=True)
+    duration: float = param_field(2.0, 's', '', DYNO, 'chirp: sweep duration',
+                                  min=0.0, max=1e6, min_open=True)
+    levels: str = param_field('0.0, 0.000833, 0.001667', 'm^3/s', '', DYNO,
+                              'sequence: comma-separated flow levels', text=True)
+    dwell: float = param_field(0.05, 's', '', DYNO, 'sequence: time on each level',
+                               min=0.0, max=1e6, min_open=True)
+    loop: str = param_field('false', '', '', DYNO, 'sequence, csv: repeat the profile',
+                            choices=('false', 'true'))
+    csv_path: str = param_field('', '', '', DYNO,
+                                'csv: file of rows "time [s], flow [L/min]"', text=True)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+    def replace(self, **changes) -> DynoConfig:
+        """Validated copy with some fields changed."""
+        return replace_checked(self, changes)

@@ -30,3 +30,24 @@ def read_csv_profile(path: str | Path, *, loop: bool = False) -> np.ndarray:
     times, flows = data[:, 0], lpm_to_si(data[:, 1])
     period = float(times[-1] - times[0]) if loop else 0.0
     return build_profile('table', times=times, values=flows, period=period)
+
+
+def profile_from_config(cfg) -> np.ndarray:
+    """Flow spec of a DynoConfig (valve_twin.core.run_config); ParameterError if invalid."""
+    loop = cfg.loop == 'true'
+    if cfg.profile == 'csv':
+        if not cfg.csv_path:
+            raise ParameterError('profile csv: csv_path is empty')
+        return read_csv_profile(cfg.csv_path, loop=loop)
+    if cfg.profile == 'sequence':
+        try:
+            levels = [float(v) for v in cfg.levels.split(',') if v.strip()]
+        except ValueError:
+            raise ParameterError(f'levels = {cfg.levels!r}: expected comma-separated flows '
+                                 f'[m^3/s]') from None
+        return build_profile('sequence', levels=levels, dwell=cfg.dwell, loop=loop)
+    names = {'constant': ('q',), 'step': ('q0', 'q1', 't_step'),
+             'ramp': ('q0', 'q1', 't_start', 't_end'),
+             'sine': ('amplitude', 'frequency', 'offset', 'phase'),
+             'chirp': ('amplitude', 'f0', 'f1', 'duration', 'offset')}[cfg.profile]
+    return build_profile(cfg.profile, **{n: getattr(cfg, n) for n in names})

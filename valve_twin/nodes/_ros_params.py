@@ -23,8 +23,10 @@ def descriptor(spec: FieldSpec) -> ParameterDescriptor:
     unit = f' [{spec.unit}]' if spec.unit else ''
     # dynamic typing: a YAML "damping: 10" (an integer) is accepted and checked like 10.0
     desc = ParameterDescriptor(description=f'{spec.doc}{unit}; source: {spec.source}',
-                               dynamic_typing=spec.choices is None)
-    if spec.choices is not None:
+                               dynamic_typing=spec.choices is None and not spec.text)
+    if spec.text:
+        pass
+    elif spec.choices is not None:
         desc.additional_constraints = 'one of: ' + ', '.join(spec.choices)
     elif spec.min is not None and spec.max is not None:
         desc.floating_point_range = [FloatingPointRange(
@@ -37,18 +39,21 @@ def descriptor(spec: FieldSpec) -> ParameterDescriptor:
 class DataclassParameters:
     """A frozen parameter dataclass bound to a node's ROS parameters.
 
-    `current` is always a valid instance; `on_change(new)` runs after an accepted change.
-    Overrides from a params file or `-p name:=value` apply at declaration.
+    `current` is always a valid instance; `check(candidate)` may refuse a change by raising
+    ParameterError (for constraints beyond one field); `on_change(new)` runs after an
+    accepted change. Overrides from a params file or `-p name:=value` apply at declaration.
     """
 
     def __init__(self, node: Node, default: Any,
-                 on_change: Callable[[Any], None] | None = None) -> None:
+                 on_change: Callable[[Any], None] | None = None,
+                 check: Callable[[Any], None] | None = None) -> None:
         self._node = node
         self._names = [s.name for s in field_specs(type(default))]
         for spec in field_specs(type(default)):
             value = getattr(default, spec.name)
             node.declare_parameter(spec.name, value, descriptor(spec))
         values = {name: node.get_parameter(name).value for name in self._names}
+        self._check = check
         self.current = self._build(default, values)
         self._on_change = on_change
         node.add_on_set_parameters_callback(self._validate)
@@ -56,7 +61,10 @@ class DataclassParameters:
     def _build(self, base: Any, values: dict[str, Any]) -> Any:
         coerced = {k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v
                    for k, v in values.items()}
-        return base.replace(**coerced)
+        candidate = base.replace(**coerced)
+        if self._check is not None:
+            self._check(candidate)
+        return candidate
 
     def _validate(self, params: list[Parameter]) -> SetParametersResult:
         changes = {p.name: p.value for p in params if p.name in self._names}

@@ -9,7 +9,6 @@ from __future__ import annotations
 import sys
 
 NODES = {
-    'dyno': 'dynamometer-profile node: publishes flow-rate commands on /dyno/flow_rate',
     'monitor': 'monitor node: online chatter alarm from FFT and chaos indicators',
     'record': "record node: writes the graph's topics to MCAP (rosbag2 layout)",
     'replay': 'replay node: plays an MCAP recording back into the graph',
@@ -24,10 +23,6 @@ def _run(name: str, argv: list[str]) -> int:
         return 0
     print(f'valve_twin {name}: not implemented yet ({NODES[name]})', file=sys.stderr)
     return 2
-
-
-def dyno() -> int:
-    return _run('dyno', sys.argv[1:])
 
 
 def monitor() -> int:
