@@ -13,9 +13,12 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
 	$(BIN)/python -m pip install --quiet --no-deps -e .
 	touch $(STAMP)
 
-# Main job (no ROS install, viewer or server needed): a heavy poppet chattering at a
-# 100 L/min flow step, simulated offline; writes data and a figure into recordings/.
+# Main job (no ROS install, viewer or server needed; the ROS 2 wheels come from PyPI):
+# the twin's graph (sim + dyno, 8 Hz dyno sine, 0-100 L/min) in real time for 10 s with
+# a run summary, then an offline run of a heavy poppet chattering after a 100 L/min
+# step, written as data and a figure into recordings/.
 run: $(STAMP)
+	$(BIN)/valve-twin up --duration 10
 	$(BIN)/valve-twin simulate --q 100 --duration 0.05 --set mass=0.0205 \
 	    --out recordings/simulate.parquet --plot recordings/simulate.png
 

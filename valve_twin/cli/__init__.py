@@ -13,9 +13,9 @@ VERBS = {
     'params': 'valve_twin.cli.params_cmd',
     'fixed-points': 'valve_twin.cli.fixed_points_cmd',
     'simulate': 'valve_twin.cli.simulate_cmd',
+    'up': 'valve_twin.cli.up_cmd',
 }
 PLANNED = {
-    'up': 'start the whole ROS graph (sim, dyno, monitor, record, viz)',
     'monitor': 'run the chatter-monitor node', 'viz': 'run the Rerun viewer node',
     'record': 'record the graph to MCAP', 'replay': 'play an MCAP recording back',
     'indicators': 'Lyapunov spectrum and SALI of a run',

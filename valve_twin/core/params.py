@@ -203,9 +203,9 @@ def field_names(cls: type = ValveParams) -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(cls))
 
 
-def parse_value(name: str, text: str) -> Any:
-    """Convert a command-line string to the type of field `name` (number or choice)."""
-    specs = {s.name: s for s in field_specs()}
+def parse_value(name: str, text: str, cls: type = None) -> Any:
+    """Convert a command-line string to the type of field `name` of cls (default ValveParams)."""
+    specs = {s.name: s for s in field_specs(cls or ValveParams)}
     if name not in specs:
         raise ParameterError(
             f'unknown parameter {name!r}; known: {", ".join(specs)}')

@@ -12,6 +12,7 @@ import os
 import sys
 
 import rclpy
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -21,6 +22,7 @@ from std_msgs.msg import Float64
 from valve_twin.core.flow_input import flow_at
 from valve_twin.core.run_config import DynoConfig
 from valve_twin.io.profile_files import profile_from_config
+from valve_twin.errors import ParameterError
 from valve_twin.nodes._ros_params import DataclassParameters
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -70,8 +72,15 @@ def main(args: list[str] | None = None) -> int:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except (ParameterError, InvalidParameterValueException) as exc:
+        print(f'valve_twin: invalid parameter: {exc}', file=sys.stderr)
+        return 2
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 import rclpy
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
@@ -32,9 +33,10 @@ from valve_twin.core.model import ValveModel
 from valve_twin.core.params import ValveParams
 from valve_twin.core.run_config import SimConfig
 from valve_twin.integrate.pacing import Pacer
-from valve_twin.integrate.session import advance, ValveSession
+from valve_twin.integrate.session import advance, ValveSession, warm_up
 from valve_twin.integrate.status import Status
 from valve_twin.nodes._convert import stamp, telemetry_block
+from valve_twin.errors import ParameterError
 from valve_twin.nodes._ros_params import DataclassParameters
 
 TELEMETRY_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
@@ -56,6 +58,7 @@ class SimNode(Node):
         self.failures = 0
         self.holding = False
         self._chunk_ms: list[float] = []
+        warm_up()                   # load (or compile) the integrator before the clock starts
         self._new_session(0.0, np.zeros(3))
         now = time.monotonic()
         self.pacer = Pacer(cfg.real_time_factor, 0.0, now, self._max_lag(cfg))
@@ -218,8 +221,15 @@ def main(args: list[str] | None = None) -> int:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except (ParameterError, InvalidParameterValueException) as exc:
+        print(f'valve_twin: invalid parameter: {exc}', file=sys.stderr)
+        return 2
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,88 @@
+"""`valve-twin up` end to end: separate processes over DDS on localhost, real time, no loss."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from conftest import REPO
+
+VALVE_TWIN = [sys.executable, '-m', 'valve_twin.cli']
+
+
+@pytest.fixture(scope='module', autouse=True)
+def compiled_integrator():
+    """Compile (or load) the integrator here, so the child processes find the cache."""
+    from valve_twin.integrate.session import warm_up
+    warm_up()
+
+
+def _domain(offset: int) -> int:
+    return 10 + (os.getpid() + offset) % 100
+
+
+def test_up_runs_the_graph_in_real_time_without_losing_telemetry(context):
+    """A flow step at 1.5 s sim time shows in the pressure; every sample arrives."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import Float64MultiArray
+    from valve_twin.nodes._convert import telemetry_array
+    from valve_twin.nodes.sim_node import TELEMETRY_QOS
+
+    domain = context.get_domain_id()
+    listener = rclpy.create_node('test_listener', context=context)
+    blocks = []
+    listener.create_subscription(Float64MultiArray, '/valve/telemetry',
+                                 lambda m: blocks.append(telemetry_array(m)), TELEMETRY_QOS)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(listener)
+    proc = subprocess.Popen(
+        VALVE_TWIN + ['up', '--duration', '5', '--json', '--domain-id', str(domain),
+                      '--profile', 'step', '--dyno-set', 'q1=0.000833',
+                      '--dyno-set', 't_step=1.5'],
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while proc.poll() is None and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    out, err = proc.communicate(timeout=30)
+    listener.destroy_node()
+    assert proc.returncode == 0, err
+    summary = json.loads(out)
+    assert summary['samples_lost'] == 0 and summary['telemetry_gaps'] == 0
+    assert summary['samples_received'] > 20000 * 3
+    assert summary['rtf_achieved'] == pytest.approx(1.0, abs=0.05)
+    assert summary['exit_codes'] == {'sim': 0, 'dyno': 0}
+    data = np.concatenate(blocks)
+    assert np.allclose(np.diff(data[:, 0]), 1 / 20000, rtol=1e-6)
+    before, after = data[data[:, 0] < 1.4], data[data[:, 0] > 2.0]
+    assert before[:, 3].max() < 10.0 and after[:, 3].min() > 1e3      # p [Pa] follows Q
+
+
+def test_ctrl_c_stops_every_child_cleanly():
+    proc = subprocess.Popen(VALVE_TWIN + ['up', '--json', '--domain-id', str(_domain(1))],
+                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    time.sleep(4)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    summary = json.loads(out)
+    assert summary['stopped_by'] == 'SIGINT' and summary['exit_codes'] == {'sim': 0, 'dyno': 0}
+    assert 'Traceback' not in err
+
+
+def test_up_refuses_bad_options_before_starting_anything():
+    for args, fragment in [(['--duration', '-1'], '--duration'),
+                           (['--set', 'mass=-1'], 'mass'),
+                           (['--dyno-set', 'frequency=abc'], 'frequency'),
+                           (['--record', 'x.mcap'], 'not implemented yet')]:
+        proc = subprocess.run(VALVE_TWIN + ['up', *args], cwd=REPO, capture_output=True,
+                              text=True, timeout=60)
+        assert proc.returncode == 2 and fragment in proc.stderr, (args, proc.stderr)

@@ -1,0 +1,100 @@
+"""`valve-twin up`: start the ROS graph (sim, dyno) as processes and print a run summary."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from valve_twin.cli._common import add_json_option, emit_json
+from valve_twin.core.params import parse_assignments, parse_value
+from valve_twin.core.run_config import DynoConfig, SimConfig
+from valve_twin.errors import ParameterError
+
+HELP = 'start the graph (sim, dyno) as separate processes; Ctrl-C stops it cleanly'
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--duration', type=float, metavar='S',
+                        help='stop after this many wall seconds (default: run until Ctrl-C)')
+    parser.add_argument('--rtf', type=float, metavar='X',
+                        help='real-time factor of the sim (0: as fast as possible)')
+    parser.add_argument('--profile', choices=DynoConfig.__dataclass_fields__['profile']
+                        .metadata['choices'], help='dyno profile (default: 8 Hz sine)')
+    parser.add_argument('--dyno-set', metavar='NAME=VALUE', action='append', default=[],
+                        help='a dyno parameter (SI units), repeatable')
+    parser.add_argument('--set', metavar='NAME=VALUE', action='append', default=[],
+                        help='a model or sim parameter (SI units), repeatable')
+    parser.add_argument('--params', metavar='FILE',
+                        help='ROS params file passed to every node (--params-file)')
+    parser.add_argument('--record', metavar='PATH', help='record to MCAP (issue 6)')
+    parser.add_argument('--rerun', default='none', help='Rerun sink (issue 7); only "none" yet')
+    parser.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID of the graph')
+    add_json_option(parser)
+
+
+def _ros_params(items: dict) -> list[str]:
+    out = []
+    for name, value in items.items():
+        out += ['-p', f'{name}:={value}']
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise ParameterError(f'--duration = {args.duration} s must be positive')
+    if args.record:
+        raise ParameterError('--record is not implemented yet (MCAP recording, issue 6)')
+    if args.rerun != 'none':
+        raise ParameterError('--rerun is not implemented yet (Rerun views, issue 7)')
+    sim_items = _split(args.set, SimConfig)
+    _validate(sim_items)
+    if args.rtf is not None:
+        sim_items['real_time_factor'] = SimConfig().replace(real_time_factor=args.rtf) \
+            .real_time_factor
+    dyno_items = _split(args.dyno_set, DynoConfig, model=False)
+    if args.profile:
+        dyno_items['profile'] = args.profile
+    DynoConfig().replace(**{k: v for k, v in dyno_items.items()})      # validate early
+    common = ['--params-file', args.params] if args.params else []
+    from valve_twin.nodes.graph_launcher import GraphOptions, launch_graph
+    output_rate = float(sim_items.get('output_rate', SimConfig().output_rate))
+    summary = launch_graph(GraphOptions(
+        duration=args.duration, sim_args=common + _ros_params(sim_items),
+        dyno_args=common + _ros_params(dyno_items), output_rate=output_rate,
+        domain_id=args.domain_id))
+    failed = bool(summary['crashed']) or any(rc != 0 for rc in summary['exit_codes'].values())
+    if args.json:
+        emit_json(summary)
+    else:
+        print(f'ran {summary["duration_s"]:.2f} s wall, sim time {summary["sim_time_s"]:.3f} s, '
+              f'achieved RTF {summary["rtf_achieved"]:.3f}; telemetry: '
+              f'{summary["samples_received"]} samples received, {summary["samples_lost"]} '
+              f'lost, {summary["telemetry_gaps"]} gaps; rejected commands '
+              f'{summary["rejected_commands"]}; exit codes {summary["exit_codes"]}')
+    return 1 if failed else 0
+
+
+def _validate(sim_items: dict) -> None:
+    """Refuse invalid model or sim parameters before any process starts."""
+    from valve_twin.core.params import field_names, ValveParams
+    config = {k: v for k, v in sim_items.items() if k in field_names(SimConfig)}
+    SimConfig().replace(**config)
+    ValveParams().replace(**{k: v for k, v in sim_items.items() if k not in config})
+
+
+def _split(items: list[str], cls, model: bool = True) -> dict:
+    """Parse NAME=VALUE items for a node: model parameters and fields of cls."""
+    from valve_twin.core.params import field_names
+    out = {}
+    config_names = set(field_names(cls))
+    for item in items:
+        name, sep, value = item.partition('=')
+        if not sep:
+            raise ParameterError(f'expected name=value, got {item!r}')
+        if name in config_names:
+            out[name] = parse_value(name, value, cls)
+        elif model:
+            out.update(parse_assignments([item]))
+        else:
+            raise ParameterError(f'unknown dyno parameter {name!r}')
+    return out

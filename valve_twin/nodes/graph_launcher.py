@@ -1,0 +1,141 @@
+"""`valve-twin up`: the graph as separate OS processes, like a launch file, plus an observer.
+
+Starts the sim and dyno nodes as child processes (localhost discovery, one domain id),
+watches /valve/telemetry and /diagnostics from this process, forwards Ctrl-C/SIGTERM,
+stops every child cleanly (SIGINT, then SIGTERM, then SIGKILL), and returns a run summary.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+from diagnostic_msgs.msg import DiagnosticArray
+from std_msgs.msg import Float64MultiArray
+
+from valve_twin.io.telemetry import TelemetryCounter
+from valve_twin.nodes._convert import telemetry_array
+from valve_twin.nodes.sim_node import TELEMETRY_QOS
+
+STOP_GRACE_S = 10.0
+STARTUP_TIMEOUT_S = 120.0     # first telemetry must arrive by then (a cold numba cache: ~40 s)
+
+
+@dataclasses.dataclass
+class GraphOptions:
+    """What `up` starts: run time, node arguments, environment."""
+
+    duration: float | None = None  #: wall s from the first telemetry; None: until a signal
+    sim_args: list[str] = dataclasses.field(default_factory=list)    #: after --ros-args
+    dyno_args: list[str] = dataclasses.field(default_factory=list)
+    output_rate: float = 20000.0
+    domain_id: int | None = None
+
+
+def _child(module: str, ros_args: list[str], env: dict[str, str]) -> subprocess.Popen:
+    cmd = [sys.executable, '-m', module, '--ros-args', *ros_args]
+    return subprocess.Popen(cmd, env=env)
+
+
+def _stop(procs: dict[str, subprocess.Popen]) -> dict[str, int]:
+    for proc in procs.values():
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + STOP_GRACE_S
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        for proc in procs.values():
+            try:
+                proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                proc.send_signal(sig)
+        deadline = time.monotonic() + 2.0
+    return {name: proc.wait() for name, proc in procs.items()}
+
+
+def launch_graph(options: GraphOptions) -> dict:
+    """Run the graph until options.duration elapses or a signal arrives; the summary."""
+    env = dict(os.environ)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if options.domain_id is not None:
+        env['ROS_DOMAIN_ID'] = str(options.domain_id)
+    os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE',) if k in env})
+    stop = {'signal': None}
+
+    def on_signal(signum, _frame):
+        stop['signal'] = signum
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    counter = TelemetryCounter(options.output_rate)
+    last_diag: dict[str, dict[str, str]] = {}
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=options.domain_id,
+               signal_handler_options=SignalHandlerOptions.NO)
+    observer = rclpy.create_node('valve_twin_up', context=ctx)
+    observer.create_subscription(Float64MultiArray, '/valve/telemetry',
+                                 lambda m: counter.add(telemetry_array(m)), TELEMETRY_QOS)
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            last_diag[status.name] = {kv.key: kv.value for kv in status.values}
+
+    observer.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(observer)
+    procs = {'sim': _child('valve_twin.nodes.sim_node', options.sim_args, env),
+             'dyno': _child('valve_twin.nodes.dyno_node', options.dyno_args, env)}
+    started = time.monotonic()
+    wall0 = None
+    crashed = None
+    try:
+        while stop['signal'] is None:
+            now = time.monotonic()
+            if wall0 is None and counter.received:
+                wall0 = now                       # the graph runs: the duration starts
+            if wall0 is None and now - started > STARTUP_TIMEOUT_S:
+                crashed = {'sim': 'no telemetry within the startup timeout'}
+                break
+            if options.duration is not None and wall0 is not None and \
+                    now - wall0 >= options.duration:
+                break
+            finished = {n: p.poll() for n, p in procs.items() if p.poll() is not None}
+            if finished:
+                crashed = finished
+                break
+            executor.spin_once(timeout_sec=0.05)
+        wall = time.monotonic() - (wall0 if wall0 is not None else started)
+        codes = _stop(procs)
+        for _ in range(10):                       # drain what is still in flight
+            executor.spin_once(timeout_sec=0.02)
+    finally:
+        observer.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        for s, handler in old.items():
+            signal.signal(s, handler)
+    timing = last_diag.get('valve_sim: timing', {})
+    sim_span = (counter.t_last - counter.t_first) if counter.t_first is not None else 0.0
+    return {
+        'duration_s': wall,
+        'rtf_achieved': float(timing.get('achieved_rtf', 'nan')),
+        'sim_time_s': counter.t_last or 0.0,
+        'observed_rtf': sim_span / wall if wall > 0 else 0.0,
+        'samples_published': max(int(float(timing.get('samples_published', '0'))),
+                                 counter.received),
+        'samples_received': counter.received,
+        'samples_lost': counter.lost,
+        'telemetry_gaps': counter.gaps,
+        'rejected_commands': int(float(timing.get('rejected_commands', '0'))),
+        'overruns': int(float(timing.get('overruns', '0'))),
+        'alarms': [],
+        'files': [],
+        'exit_codes': codes,
+        'crashed': crashed,
+        'stopped_by': signal.Signals(stop['signal']).name if stop['signal'] else 'duration',
+    }
