@@ -17,10 +17,14 @@ class TelemetryCounter:
     gaps: int = 0               #: places where consecutive samples are not one period apart
     t_first: float | None = None
     t_last: float | None = None
+    arrivals: list[tuple[float, float]] = dataclasses.field(default_factory=list)
 
-    def add(self, block: np.ndarray) -> None:
+    def add(self, block: np.ndarray, received_at: float | None = None) -> None:
+        """Count a block; received_at [s, time.monotonic] keeps its last sample's arrival."""
         if block.shape[0] == 0:
             return
+        if received_at is not None:
+            self.arrivals.append((float(block[-1, 0]), received_at))
         t = block[:, 0]
         steps = np.diff(t) if self.t_last is None else np.diff(np.concatenate([[self.t_last], t]))
         self.gaps += int(np.sum(np.abs(steps * self.rate_hz - 1.0) > 1e-6))
@@ -41,3 +45,17 @@ class TelemetryCounter:
     def lost(self) -> int:
         """Samples missing between the first and the last received."""
         return self.expected - self.received
+
+
+def latencies(arrivals: list[tuple[float, float]], wall0: float, sim0: float,
+              rtf: float) -> np.ndarray:
+    """Arrival minus due time [s] of each block's newest sample, for a clock-locked run.
+
+    A sample at sim time t is due at wall0 + (t - sim0) / rtf (the sim's wall-clock lock);
+    samples computed before the last lock re-base are left out.
+    """
+    if rtf <= 0 or not arrivals:
+        return np.zeros(0)
+    t, arrived = np.array(arrivals).T
+    keep = t >= sim0
+    return arrived[keep] - (wall0 + (t[keep] - sim0) / rtf)

@@ -14,6 +14,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
@@ -21,7 +22,7 @@ from rclpy.signals import SignalHandlerOptions
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Float64MultiArray
 
-from valve_twin.io.telemetry import TelemetryCounter
+from valve_twin.io.telemetry import latencies, TelemetryCounter
 from valve_twin.nodes._convert import telemetry_array
 from valve_twin.nodes.sim_node import TELEMETRY_QOS
 
@@ -60,6 +61,19 @@ def _stop(procs: dict[str, subprocess.Popen]) -> dict[str, int]:
     return {name: proc.wait() for name, proc in procs.items()}
 
 
+def _cpu_seconds(procs: dict[str, subprocess.Popen]) -> dict[str, float]:
+    """User + system CPU seconds of each running child (psutil)."""
+    import psutil
+    out = {}
+    for name, proc in procs.items():
+        try:
+            times = psutil.Process(proc.pid).cpu_times()
+            out[name] = times.user + times.system
+        except psutil.Error:
+            out[name] = float('nan')
+    return out
+
+
 def launch_graph(options: GraphOptions) -> dict:
     """Run the graph until options.duration elapses or a signal arrives; the summary."""
     env = dict(os.environ)
@@ -79,8 +93,9 @@ def launch_graph(options: GraphOptions) -> dict:
     rclpy.init(context=ctx, domain_id=options.domain_id,
                signal_handler_options=SignalHandlerOptions.NO)
     observer = rclpy.create_node('valve_twin_up', context=ctx)
-    observer.create_subscription(Float64MultiArray, '/valve/telemetry',
-                                 lambda m: counter.add(telemetry_array(m)), TELEMETRY_QOS)
+    observer.create_subscription(
+        Float64MultiArray, '/valve/telemetry',
+        lambda m: counter.add(telemetry_array(m), time.monotonic()), TELEMETRY_QOS)
 
     def on_diag(msg: DiagnosticArray) -> None:
         for status in msg.status:
@@ -111,15 +126,19 @@ def launch_graph(options: GraphOptions) -> dict:
                 break
             executor.spin_once(timeout_sec=0.05)
         wall = time.monotonic() - (wall0 if wall0 is not None else started)
+        cpu = _cpu_seconds(procs)
         codes = _stop(procs)
         for _ in range(10):                       # drain what is still in flight
             executor.spin_once(timeout_sec=0.02)
     finally:
+        _stop(procs)                              # never leave a child behind
         observer.destroy_node()
         rclpy.try_shutdown(context=ctx)
         for s, handler in old.items():
             signal.signal(s, handler)
     timing = last_diag.get('valve_sim: timing', {})
+    lock = [float(timing.get(k, 'nan')) for k in ('lock_wall0', 'lock_sim0', 'real_time_factor')]
+    lat = latencies(counter.arrivals, *lock) if all(np.isfinite(lock)) else np.zeros(0)
     sim_span = (counter.t_last - counter.t_first) if counter.t_first is not None else 0.0
     return {
         'duration_s': wall,
@@ -133,6 +152,10 @@ def launch_graph(options: GraphOptions) -> dict:
         'telemetry_gaps': counter.gaps,
         'rejected_commands': int(float(timing.get('rejected_commands', '0'))),
         'overruns': int(float(timing.get('overruns', '0'))),
+        'latency_ms': ({'p50': float(np.percentile(lat, 50)) * 1e3,
+                        'p99': float(np.percentile(lat, 99)) * 1e3,
+                        'max': float(lat.max()) * 1e3} if lat.size else None),
+        'cpu_s': cpu,
         'alarms': [],
         'files': [],
         'exit_codes': codes,

@@ -148,7 +148,8 @@ class SimNode(Node):
 
     def _on_failure(self, status: Status) -> None:
         self.failures += 1
-        self.get_logger().error(f'integrator stopped: {status.message}')
+        self.get_logger().error(f'integrator stopped ({self.failures} so far): {status.message}',
+                                throttle_duration_sec=5.0)
         cfg = self.config_params.current
         if cfg.on_failure == 'hold':
             self.holding = True
@@ -187,7 +188,11 @@ class SimNode(Node):
                 'chunk_ms_mean': float(np.mean(ms)), 'chunk_ms_max': float(np.max(ms)),
                 'overruns': self.pacer.overruns, 'rejected_commands': self.rejected_commands,
                 'samples_published': self.samples_published, 'failures': self.failures,
-                'sim_time': last[0] if last else 0.0}
+                'sim_time': last[0] if last else 0.0,
+                # the wall-clock lock (time.monotonic, the same clock in every process):
+                # sample t is due at lock_wall0 + (t - lock_sim0) / real_time_factor
+                'lock_wall0': self.pacer.wall0, 'lock_sim0': self.pacer.t_sim0,
+                'real_time_factor': self.pacer.rtf}
 
     def publish_diagnostics(self) -> None:
         stats = self.timing()
