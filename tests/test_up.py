@@ -29,7 +29,7 @@ def _domain(offset: int) -> int:
 
 
 def test_up_runs_the_graph_in_real_time_without_losing_telemetry(context):
-    """A flow step at 1.5 s sim time shows in the pressure; every sample arrives."""
+    """A flow step at 3 s sim time shows in the pressure; every sample arrives."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import Float64MultiArray
@@ -44,9 +44,9 @@ def test_up_runs_the_graph_in_real_time_without_losing_telemetry(context):
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(listener)
     proc = subprocess.Popen(
-        VALVE_TWIN + ['up', '--duration', '5', '--json', '--domain-id', str(domain),
+        VALVE_TWIN + ['up', '--duration', '6', '--json', '--domain-id', str(domain),
                       '--profile', 'step', '--dyno-set', 'q1=0.000833',
-                      '--dyno-set', 't_step=1.5'],
+                      '--dyno-set', 't_step=3.0'],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while proc.poll() is None and time.monotonic() < deadline:
@@ -56,12 +56,14 @@ def test_up_runs_the_graph_in_real_time_without_losing_telemetry(context):
     assert proc.returncode == 0, err
     summary = json.loads(out)
     assert summary['samples_lost'] == 0 and summary['telemetry_gaps'] == 0
-    assert summary['samples_received'] > 20000 * 3
+    assert summary['samples_received'] > 20000 * 5
     assert summary['rtf_achieved'] == pytest.approx(1.0, abs=0.05)
     assert summary['exit_codes'] == {'sim': 0, 'dyno': 0}
     data = np.concatenate(blocks)
     assert np.allclose(np.diff(data[:, 0]), 1 / 20000, rtol=1e-6)
-    before, after = data[data[:, 0] < 1.4], data[data[:, 0] > 2.0]
+    t = data[:, 0]            # (this listener may join a little after the start)
+    before, after = data[(t > 2.0) & (t < 2.95)], data[t > 3.5]
+    assert before.size and after.size
     assert before[:, 3].max() < 10.0 and after[:, 3].min() > 1e3      # p [Pa] follows Q
 
 

@@ -56,6 +56,7 @@ def test_the_profile_runs_on_sim_time(context, dyno):
 
 def test_the_dyno_sine_drives_the_sim(context, dyno):
     sim = SimNode(context=context, parameter_overrides=[Parameter('real_time_factor', value=0.0)])
+    sim._timer.cancel()            # the test drives the chunks itself (run_chunk)
     listener = rclpy.create_node('listener', context=context)
     blocks = []
     listener.create_subscription(Float64MultiArray, '/valve/telemetry',
@@ -64,7 +65,7 @@ def test_the_dyno_sine_drives_the_sim(context, dyno):
     for node in (sim, dyno, listener):
         executor.add_node(node)
     for _ in range(200):                       # 200 chunks of 0.02 s sim time = 4 s
-        sim.step_chunk()
+        sim.run_chunk()
         executor.spin_once(timeout_sec=0.005)
         executor.spin_once(timeout_sec=0.005)
     data = np.concatenate(blocks)

@@ -21,6 +21,7 @@ from valve_twin.nodes.sim_node import SimNode, TELEMETRY_QOS
 def node(context):
     sim = SimNode(context=context,
                   parameter_overrides=[Parameter('real_time_factor', value=0.0)])
+    sim._timer.cancel()            # the tests drive the chunks themselves (run_chunk)
     yield sim
     sim.destroy_node()
 
@@ -53,11 +54,11 @@ def test_valid_parameter_change_reaches_the_integrator(node):
 
 def test_bad_flow_commands_are_rejected_and_the_sim_keeps_publishing(node):
     node._on_flow(Float64(data=1e-3))
-    node.step_chunk()
+    node.run_chunk()
     published = node.samples_published
     for bad in (math.nan, math.inf, 5.0):
         node._on_flow(Float64(data=bad))
-        node.step_chunk()
+        node.run_chunk()
     assert node.rejected_commands == 3 and 'limit' in node.last_rejection
     assert node.flow == 1e-3
     assert node.samples_published > published
@@ -81,7 +82,7 @@ def test_telemetry_blocks_are_continuous_and_follow_a_flow_step(context, node):
     for i in range(40):
         if i == 10:
             node._on_flow(Float64(data=50 / 60000))
-        node.step_chunk()
+        node.run_chunk()
         executor.spin_once(timeout_sec=0.05)
     for _ in range(20):
         executor.spin_once(timeout_sec=0.05)

@@ -36,10 +36,10 @@ from numba.extending import register_jitable
 from valve_twin.integrate import controller, rodas4
 
 (F_T, F_T_OLD, F_H, F_T0, F_DT, F_RTOL, F_H_MAX, F_JAC_PAST, F_EVENT_RETRY, F_H_CUT,
- F_VISIT_MAX) = range(11)
-N_F = 11
-I_EMITTED, I_STEPS, I_REJECTED, I_NFEV, I_NJEV, I_NLU, I_EVENTS, I_STATUS = range(8)
-N_I = 8
+ F_VISIT_MAX, F_RECOVERED_AT) = range(12)
+N_F = 12
+I_EMITTED, I_STEPS, I_REJECTED, I_NFEV, I_NJEV, I_NLU, I_EVENTS, I_STATUS, I_RECOVERIES = range(9)
+N_I = 9
 
 PROBE_THETAS = (0.25, 0.5, 0.75, 1.0)   # where a step's dense output is checked for a switch
 BISECTIONS = 48                          # halvings of the crossing bracket (2^-48 of a step)
@@ -142,10 +142,21 @@ def advance_loop(rhs, jac, dfdt, region, args, fs, ist, cs, y, y_old, dense, ato
         attempts += 1
         t = fs[F_T]
         h = min(fs[F_H], fs[F_H_MAX])
-        if h <= 16.0 * np.finfo(np.float64).eps * max(abs(t), 1e-6):
-            ist[I_STATUS] = S_STEP_TOO_SMALL
-            break
         r0 = region(y, args)
+        if h <= 16.0 * np.finfo(np.float64).eps * max(abs(t), 1e-6):
+            # A grazing contact can drive the switch handling into ever shorter steps.
+            # Recover once per time point: drop the switch bookkeeping and restart from
+            # the region's step size; fail only if that collapses too.
+            if fs[F_RECOVERED_AT] == t:
+                ist[I_STATUS] = S_STEP_TOO_SMALL
+                break
+            fs[F_RECOVERED_AT] = t
+            fs[F_JAC_PAST] = 0.0
+            fs[F_EVENT_RETRY] = 0.0
+            fs[F_H_CUT] = 0.0
+            fs[F_H] = max(h_mem[r0], 1e3 * h)
+            ist[I_RECOVERIES] += 1
+            continue
         use_past = fs[F_JAC_PAST] > 0.0 and region(y_jac, args) != r0
         fs[F_JAC_PAST] = 0.0                     # applies to this attempt only
         err = rodas4.rodas4_step(rhs, jac, dfdt, args, t, y, y_jac if use_past else y, h,

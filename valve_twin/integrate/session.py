@@ -76,6 +76,7 @@ class ValveSession:
         self.fs[drv.F_DT] = 1.0 / rate_hz
         self.fs[drv.F_RTOL] = rtol
         self.fs[drv.F_H_MAX] = h_max
+        self.fs[drv.F_RECOVERED_AT] = np.nan
         self.ist = np.zeros(drv.N_I, dtype=np.int64)
         self.cs = np.zeros(controller.N_STATE)
         self.y = y0.copy()
@@ -101,15 +102,21 @@ class ValveSession:
 
     @property
     def stats(self) -> dict[str, int]:
-        """Cumulative counters: steps, rejected, nfev, njev, nlu, events."""
-        names = ('steps', 'rejected', 'nfev', 'njev', 'nlu', 'events')
-        idx = (drv.I_STEPS, drv.I_REJECTED, drv.I_NFEV, drv.I_NJEV, drv.I_NLU, drv.I_EVENTS)
+        """Cumulative counters: steps, rejected, nfev, njev, nlu, events, recoveries."""
+        names = ('steps', 'rejected', 'nfev', 'njev', 'nlu', 'events', 'recoveries')
+        idx = (drv.I_STEPS, drv.I_REJECTED, drv.I_NFEV, drv.I_NJEV, drv.I_NLU, drv.I_EVENTS,
+               drv.I_RECOVERIES)
         return {n: int(self.ist[i]) for n, i in zip(names, idx, strict=True)}
 
     @property
     def last_sample(self) -> tuple[float, np.ndarray] | None:
         """(t [s], y) of the last emitted sample, or None before the first advance."""
         return self._last_sample
+
+    def skip_first_sample(self) -> None:
+        """Do not emit the sample at t0 (it was published by the run this one continues)."""
+        if self.ist[drv.I_EMITTED] == 0:
+            self.ist[drv.I_EMITTED] = 1
 
     def set_flow(self, flow_spec) -> None:
         """Follow a new flow input from the next output sample on.
@@ -125,6 +132,7 @@ class ValveSession:
         t_last, y_last = self._last_sample
         self.fs[[drv.F_T, drv.F_T_OLD]] = t_last
         self.fs[[drv.F_JAC_PAST, drv.F_EVENT_RETRY, drv.F_H_CUT]] = 0.0
+        self.fs[drv.F_RECOVERED_AT] = np.nan
         self.y[:] = y_last
         self.y_old[:] = y_last
         self.dense[:] = 0.0

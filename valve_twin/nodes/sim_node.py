@@ -41,7 +41,9 @@ from valve_twin.nodes._ros_params import DataclassParameters
 
 TELEMETRY_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-FAST_SPAN_CHUNKS = 1.0      # as fast as possible: sim time per chunk = chunk_period
+FAST_SPAN_CHUNKS = 5.0      # as fast as possible: sim time per chunk = 5 chunk periods
+                            # (fewer, larger telemetry blocks for the subscribers)
+FAST_BUDGET = 0.8           # ... and chunks back to back for 80 % of each timer period
 
 
 class SimNode(Node):
@@ -83,11 +85,15 @@ class SimNode(Node):
     def _max_lag(cfg: SimConfig) -> float:
         return 5.0 * cfg.chunk_period * max(cfg.real_time_factor, 1.0)
 
-    def _new_session(self, t0: float, y0: np.ndarray, flow: float | None = None) -> None:
+    def _new_session(self, t0: float, y0: np.ndarray, flow: float | None = None,
+                     continues: bool = False) -> None:
+        """A fresh integration from (t0, y0); continues=True: t0 was already published."""
         cfg = self.config_params.current
         q = cfg.initial_flow if flow is None else flow
         self.session = ValveSession(ValveModel(self.model_params.current), constant_flow(q),
                                     y0=y0, t0=t0, rate_hz=cfg.output_rate, rtol=cfg.rtol)
+        if continues:
+            self.session.skip_first_sample()
         self.flow = q
         self._decimation = max(1, int(round(cfg.output_rate / cfg.scalar_rate)))
         self._sample_index = 0
@@ -99,7 +105,7 @@ class SimNode(Node):
     def _on_config(self, cfg: SimConfig) -> None:
         last = self.session.last_sample
         t, y = (last[0], last[1]) if last else (self.session.t, self.session.y.copy())
-        self._new_session(t, y, self.flow)
+        self._new_session(t, y, self.flow, continues=last is not None)
         self.pacer = Pacer(cfg.real_time_factor, t, time.monotonic(), self._max_lag(cfg))
         self._wall0, self._sim0 = time.monotonic(), t
         self._timer.timer_period_ns = int(cfg.chunk_period * 1e9)
@@ -130,13 +136,21 @@ class SimNode(Node):
 
     # -- the real-time loop ----------------------------------------------------------------
     def step_chunk(self) -> None:
-        """Advance to the pacer's target and publish the chunk (timer callback)."""
+        """Timer callback: one chunk when clock-locked; chunks back to back for 80 % of the
+        timer period when as fast as possible."""
         if self.holding:
             return
         cfg = self.config_params.current
-        wall = time.monotonic()
-        target = self.pacer.target(wall, self.session.t if self.session.last_sample is None
-                                   else self.session.last_sample[0],
+        start = time.perf_counter()
+        while self.run_chunk() and cfg.real_time_factor == 0 and \
+                time.perf_counter() - start < FAST_BUDGET * cfg.chunk_period:
+            pass
+
+    def run_chunk(self) -> bool:
+        """Advance to the pacer's target and publish the samples; False after a failure."""
+        cfg = self.config_params.current
+        last = self.session.last_sample
+        target = self.pacer.target(time.monotonic(), last[0] if last else self.session.t,
                                    FAST_SPAN_CHUNKS * cfg.chunk_period)
         t0 = time.perf_counter()
         chunk = advance(self.session, target)
@@ -145,9 +159,18 @@ class SimNode(Node):
             self._publish(chunk)
         if chunk.status != Status.SUCCESS:
             self._on_failure(chunk.status)
+            return False
+        return True
 
     def _on_failure(self, status: Status) -> None:
         self.failures += 1
+        dump = os.environ.get('VALVE_TWIN_DUMP_FAILURES')
+        if dump and self.failures <= 3:
+            ss = self.session
+            np.savez(f'{dump}_{os.getpid()}_{self.failures}.npz', fs=ss.fs, ist=ss.ist, cs=ss.cs,
+                     y=ss.y, y_old=ss.y_old, dense=ss.dense, aux=ss.aux, h_mem=ss.h_mem,
+                     spec=ss.flow_spec, pv=ss.model.pv, last=np.append(ss.last_sample[0],
+                                                                      ss.last_sample[1]))
         self.get_logger().error(f'integrator stopped ({self.failures} so far): {status.message}',
                                 throttle_duration_sec=5.0)
         cfg = self.config_params.current
@@ -156,7 +179,7 @@ class SimNode(Node):
             return
         last = self.session.last_sample
         t = last[0] if last else self.session.t
-        self._new_session(t, np.zeros(3), self.flow)
+        self._new_session(t, np.zeros(3), self.flow, continues=last is not None)
 
     def _publish(self, chunk) -> None:
         self.pub_telemetry.publish(telemetry_block(chunk.t, chunk.y, chunk.q))
