@@ -197,3 +197,16 @@ def test_a_new_flow_command_applies_from_the_next_sample():
     ref = advance(fresh, 0.02)
     np.testing.assert_allclose(second.y[:, 0], ref.y[1:, 0], atol=1e-5 * 1.7e-3)
     assert second.y[-1, 2] > first.y[-1, 2]                      # more flow, more pressure
+
+
+def test_a_collapsed_step_size_is_recovered_once_then_reported():
+    """The recovery path: a step below the time resolution restarts from the region's
+    step size (seen in the live graph at a grazing contact) instead of failing at once."""
+    from valve_twin.integrate import driver as drv
+    session = ValveSession(ValveModel(), constant_flow(lpm_to_si(50.0)))
+    advance(session, 0.01)
+    session.fs[drv.F_H] = 1e-20
+    session.fs[drv.F_EVENT_RETRY] = 1.0
+    chunk = advance(session, 0.02)
+    assert chunk.status == Status.SUCCESS and session.stats['recoveries'] == 1
+    assert chunk.t[-1] == pytest.approx(0.02)
