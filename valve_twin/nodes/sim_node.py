@@ -185,8 +185,13 @@ class SimNode(Node):
         self.pub_telemetry.publish(telemetry_block(chunk.t, chunk.y, chunk.q))
         self.samples_published += chunk.t.size
         model = self.session.model
-        first = (-self._sample_index) % self._decimation
-        for i in range(first, chunk.t.size, self._decimation):
+        rtf = self.config_params.current.real_time_factor
+        if rtf == 0.0:            # as fast as possible: one scalar sample per block
+            picks = range(chunk.t.size - 1, chunk.t.size)
+        else:                     # scalar_rate in sim time, at most scalar_rate per wall s
+            step = self._decimation * max(1, int(round(rtf)))
+            picks = range((-self._sample_index) % step, chunk.t.size, step)
+        for i in picks:
             t, (x, v, p) = chunk.t[i], chunk.y[i]
             self.pub_x.publish(Float64(data=float(x)))
             self.pub_v.publish(Float64(data=float(v)))
@@ -224,7 +229,7 @@ class SimNode(Node):
             else DiagnosticStatus.OK)
         status = DiagnosticStatus(level=level, name='valve_sim: timing', hardware_id='valve_twin',
                                   message=self.last_rejection or 'running')
-        status.values = [KeyValue(key=k, value=f'{v:.6g}') for k, v in stats.items()]
+        status.values = [KeyValue(key=k, value=repr(float(v))) for k, v in stats.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(msg)
