@@ -88,3 +88,15 @@ def test_up_refuses_bad_options_before_starting_anything():
         proc = subprocess.run(VALVE_TWIN + ['up', *args], cwd=REPO, capture_output=True,
                               text=True, timeout=60)
         assert proc.returncode == 2 and fragment in proc.stderr, (args, proc.stderr)
+
+
+def test_up_exits_nonzero_when_a_node_crashes(tmp_path):
+    params = tmp_path / 'bad.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    mass: -1.0\n')
+    proc = subprocess.run(VALVE_TWIN + ['up', '--duration', '3', '--json', '--params',
+                                        str(params), '--domain-id', str(_domain(2))],
+                          cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1, proc.stderr
+    summary = json.loads(proc.stdout)
+    assert summary['crashed'] and summary['exit_codes']['sim'] == 2
+    assert 'mass' in proc.stderr and 'Traceback' not in proc.stderr

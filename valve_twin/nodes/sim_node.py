@@ -58,6 +58,7 @@ class SimNode(Node):
         self.last_rejection = ''
         self.samples_published = 0
         self.failures = 0
+        self._failures_reported = 0
         self.holding = False
         self._chunk_ms: list[float] = []
         warm_up()                   # load (or compile) the integrator before the clock starts
@@ -224,11 +225,18 @@ class SimNode(Node):
 
     def publish_diagnostics(self) -> None:
         stats = self.timing()
-        level = DiagnosticStatus.ERROR if self.holding else (
-            DiagnosticStatus.WARN if self.rejected_commands or stats['overruns']
-            else DiagnosticStatus.OK)
+        failed = self.failures > self._failures_reported
+        self._failures_reported = self.failures
+        if self.holding or failed:
+            level, message = DiagnosticStatus.ERROR, (
+                'integrator failed; holding the last state' if self.holding
+                else f'integrator failed {self.failures} time(s); state reset to rest')
+        elif self.rejected_commands or stats['overruns']:
+            level, message = DiagnosticStatus.WARN, self.last_rejection or 'overruns'
+        else:
+            level, message = DiagnosticStatus.OK, 'running'
         status = DiagnosticStatus(level=level, name='valve_sim: timing', hardware_id='valve_twin',
-                                  message=self.last_rejection or 'running')
+                                  message=message)
         status.values = [KeyValue(key=k, value=repr(float(v))) for k, v in stats.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
