@@ -100,3 +100,25 @@ def test_up_exits_nonzero_when_a_node_crashes(tmp_path):
     summary = json.loads(proc.stdout)
     assert summary['crashed'] and summary['exit_codes']['sim'] == 2
     assert 'mass' in proc.stderr and 'Traceback' not in proc.stderr
+
+
+def test_children_stop_when_the_launcher_is_killed():
+    domain = str(_domain(3))
+    proc = subprocess.Popen(VALVE_TWIN + ['up', '--domain-id', domain], cwd=REPO,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    time.sleep(4)
+    proc.kill()
+    proc.wait()
+    time.sleep(3)
+    left = subprocess.run(['pgrep', '-f', 'valve_twin.nodes'], capture_output=True, text=True)
+    own = [pid for pid in left.stdout.split() if _parent_was(pid, proc.pid)]
+    assert not own, f'children of the killed launcher still run: {own}'
+
+
+def _parent_was(pid: str, launcher_pid: int) -> bool:
+    """True if pid is still a child of the launcher (its parent or, orphaned, init)."""
+    try:
+        with open(f'/proc/{pid}/environ', 'rb') as f:
+            return b'ROS_DOMAIN_ID=' + str(_domain(3)).encode() in f.read()
+    except OSError:
+        return False

@@ -41,9 +41,18 @@ class GraphOptions:
     domain_id: int | None = None
 
 
+def _die_with_parent() -> None:
+    """In the child: get SIGTERM when the launcher dies, even by SIGKILL (Linux prctl)."""
+    try:
+        import ctypes
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
 def _child(module: str, ros_args: list[str], env: dict[str, str]) -> subprocess.Popen:
     cmd = [sys.executable, '-m', module, '--ros-args', *ros_args]
-    return subprocess.Popen(cmd, env=env)
+    return subprocess.Popen(cmd, env=env, preexec_fn=_die_with_parent)
 
 
 def _stop(procs: dict[str, subprocess.Popen]) -> dict[str, int]:
