@@ -8,12 +8,8 @@ DynoConfig (profile kind and its parameters), settable live.
 
 from __future__ import annotations
 
-import os
 import sys
 
-import rclpy
-from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
@@ -22,8 +18,8 @@ from std_msgs.msg import Float64
 from valve_twin.core.flow_input import flow_at
 from valve_twin.core.run_config import DynoConfig
 from valve_twin.io.profile_files import profile_from_config
-from valve_twin.errors import ParameterError
 from valve_twin.nodes._ros_params import DataclassParameters
+from valve_twin.nodes._spin import run_node
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -56,30 +52,11 @@ class DynoNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run valve_twin dyno` and `valve-twin dyno`."""
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     argv = list(sys.argv if args is None else args)
-    if any(a in ('-h', '--help') for a in argv[1:]) and '--ros-args' not in argv:
-        print(__doc__)
-        return 0
-    if not any('use_sim_time' in a for a in argv):      # follow the sim's /clock by default
+    asks_help = any(a in ('-h', '--help') for a in argv[1:]) and '--ros-args' not in argv
+    if not asks_help and not any('use_sim_time' in a for a in argv):   # follow /clock
         argv += ['--ros-args', '-p', 'use_sim_time:=true']
-    rclpy.init(args=argv)
-    node = None
-    try:
-        node = DynoNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ParameterError, InvalidParameterValueException) as exc:
-        print(f'valve_twin: invalid parameter: {exc}', file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(DynoNode, argv, doc=__doc__, name='dyno')
 
 
 if __name__ == '__main__':

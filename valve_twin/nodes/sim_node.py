@@ -17,9 +17,6 @@ import sys
 import time
 
 import numpy as np
-import rclpy
-from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 
@@ -36,8 +33,8 @@ from valve_twin.integrate.pacing import Pacer
 from valve_twin.integrate.session import advance, ValveSession, warm_up
 from valve_twin.integrate.status import Status
 from valve_twin.nodes._convert import stamp, telemetry_block
-from valve_twin.errors import ParameterError
 from valve_twin.nodes._ros_params import DataclassParameters
+from valve_twin.nodes._spin import run_node
 
 TELEMETRY_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -246,30 +243,7 @@ class SimNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run valve_twin sim` and `valve-twin sim`."""
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    argv = sys.argv if args is None else args
-    if any(a in ('-h', '--help') for a in argv[1:]) and '--ros-args' not in argv:
-        print(__doc__)
-        print('usage: ros2 run valve_twin sim [--ros-args -p name:=value '
-              '--params-file FILE]')
-        return 0
-    rclpy.init(args=argv)
-    node = None
-    try:
-        node = SimNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ParameterError, InvalidParameterValueException) as exc:
-        print(f'valve_twin: invalid parameter: {exc}', file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(SimNode, list(sys.argv if args is None else args), doc=__doc__, name='sim')
 
 
 if __name__ == '__main__':

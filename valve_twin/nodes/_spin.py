@@ -1,0 +1,45 @@
+"""Run one node as a process: help, localhost discovery, spin, clean shutdown, exit code."""
+
+from __future__ import annotations
+
+import os
+import sys
+from typing import Callable
+
+import rclpy
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from valve_twin.errors import ParameterError
+
+
+def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: str) -> int:
+    """Spin factory() until Ctrl-C/SIGTERM; 0 on a clean stop, 2 on an invalid parameter.
+
+    `--help` (without --ros-args) prints doc. DDS discovery stays on localhost unless
+    ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise.
+    """
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if any(a in ('-h', '--help') for a in argv[1:]) and '--ros-args' not in argv:
+        print(doc)
+        print(f'usage: ros2 run valve_twin {name} [--ros-args -p name:=value '
+              '--params-file FILE]')
+        return 0
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = factory()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ParameterError, InvalidParameterValueException) as exc:
+        print(f'valve_twin {name}: invalid parameter: {exc}', file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
