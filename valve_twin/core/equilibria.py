@@ -61,7 +61,8 @@ class AnalyticEquilibrium:
     real_roots: tuple[float, ...]   #: all real roots of the cubic, as lifts [m]
 
 
-def _describe(model: ValveModel, x: float, p: float, q: float) -> Equilibrium:
+def describe_point(model: ValveModel, x: float, p: float, q: float) -> Equilibrium:
+    """Residual, eigenvalues and stop flag of the state (x, 0, p) at flow q."""
     y = np.array([x, 0.0, p])
     on_stop = ('seat' if x <= model.params.lift_min
                else 'upper' if x >= model.params.lift_max else None)
@@ -232,7 +233,7 @@ def solve_equilibria(model: ValveModel, q: float) -> list[Equilibrium]:
             xr = brentq(lambda s: _force_along_balance(model, np.array([s]), q)[0][0],
                         grid[i], grid[i + 1], xtol=1e-18, rtol=4 * np.finfo(float).eps)
         pr = pressure_for_flow(model, np.array([xr]), q)[0]
-        found.append(_describe(model, *_polish(model, xr, pr, q), q))
+        found.append(describe_point(model, *_polish(model, xr, pr, q), q))
     return sorted(found, key=lambda e: e.x)
 
 
@@ -242,8 +243,3 @@ def primary_equilibrium(equilibria: list[Equilibrium]) -> Equilibrium | None:
         return None
     stable = [e for e in equilibria if e.stable]
     return (stable or equilibria)[0]
-
-
-def describe_point(model: ValveModel, x: float, p: float, q: float) -> Equilibrium:
-    """Residual, eigenvalues and stop flag of the state (x, 0, p) at flow q."""
-    return _describe(model, x, p, q)

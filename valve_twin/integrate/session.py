@@ -109,6 +109,11 @@ class ValveSession:
         return {n: int(self.ist[i]) for n, i in zip(names, idx, strict=True)}
 
     @property
+    def t_emitted(self) -> float:
+        """Time of the last emitted sample [s], or t0 before the first advance."""
+        return self._last_sample[0] if self._last_sample else float(self.fs[drv.F_T0])
+
+    @property
     def last_sample(self) -> tuple[float, np.ndarray] | None:
         """(t [s], y) of the last emitted sample, or None before the first advance."""
         return self._last_sample

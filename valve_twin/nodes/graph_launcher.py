@@ -85,11 +85,10 @@ def _cpu_seconds(procs: dict[str, subprocess.Popen]) -> dict[str, float]:
 
 def launch_graph(options: GraphOptions) -> dict:
     """Run the graph until options.duration elapses or a signal arrives; the summary."""
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')   # observer too
     env = dict(os.environ)
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     if options.domain_id is not None:
         env['ROS_DOMAIN_ID'] = str(options.domain_id)
-    os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE',) if k in env})
     stop = {'signal': None}
 
     def on_signal(signum, _frame):

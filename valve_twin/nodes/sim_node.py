@@ -102,7 +102,8 @@ class SimNode(Node):
 
     def _on_config(self, cfg: SimConfig) -> None:
         last = self.session.last_sample
-        t, y = (last[0], last[1]) if last else (self.session.t, self.session.y.copy())
+        t = self.session.t_emitted
+        y = last[1] if last else self.session.y.copy()
         self._new_session(t, y, self.flow, continues=last is not None)
         self.pacer = Pacer(cfg.real_time_factor, t, time.monotonic(), self._max_lag(cfg))
         self._wall0, self._sim0 = time.monotonic(), t
@@ -147,8 +148,7 @@ class SimNode(Node):
     def run_chunk(self) -> bool:
         """Advance to the pacer's target and publish the samples; False after a failure."""
         cfg = self.config_params.current
-        last = self.session.last_sample
-        target = self.pacer.target(time.monotonic(), last[0] if last else self.session.t,
+        target = self.pacer.target(time.monotonic(), self.session.t_emitted,
                                    FAST_SPAN_CHUNKS * cfg.chunk_period)
         t0 = time.perf_counter()
         chunk = advance(self.session, target)
@@ -175,9 +175,8 @@ class SimNode(Node):
         if cfg.on_failure == 'hold':
             self.holding = True
             return
-        last = self.session.last_sample
-        t = last[0] if last else self.session.t
-        self._new_session(t, np.zeros(3), self.flow, continues=last is not None)
+        self._new_session(self.session.t_emitted, np.zeros(3), self.flow,
+                          continues=self.session.last_sample is not None)
 
     def _publish(self, chunk) -> None:
         self.pub_telemetry.publish(telemetry_block(chunk.t, chunk.y, chunk.q))
@@ -206,15 +205,14 @@ class SimNode(Node):
     # -- diagnostics -----------------------------------------------------------------------
     def timing(self) -> dict[str, float]:
         """Achieved RTF since the last (re)start, chunk compute times [ms], counters."""
-        last = self.session.last_sample
-        sim = (last[0] if last else self._sim0) - self._sim0
+        sim = self.session.t_emitted - self._sim0
         wall = time.monotonic() - self._wall0
         ms = self._chunk_ms or [0.0]
         return {'achieved_rtf': sim / wall if wall > 0 else 0.0,
                 'chunk_ms_mean': float(np.mean(ms)), 'chunk_ms_max': float(np.max(ms)),
                 'overruns': self.pacer.overruns, 'rejected_commands': self.rejected_commands,
                 'samples_published': self.samples_published, 'failures': self.failures,
-                'sim_time': last[0] if last else 0.0,
+                'sim_time': self.session.t_emitted,
                 # the wall-clock lock (time.monotonic, the same clock in every process):
                 # sample t is due at lock_wall0 + (t - lock_sim0) / real_time_factor
                 'lock_wall0': self.pacer.wall0, 'lock_sim0': self.pacer.t_sim0,
