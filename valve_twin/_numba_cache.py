@@ -16,7 +16,7 @@ from pathlib import Path
 import numba
 
 _PACKAGE = Path(__file__).resolve().parent
-_SOURCES = ('core', 'integrate')
+_SOURCES = ('core', 'integrate', 'chaos')
 
 
 def source_hash() -> str:
