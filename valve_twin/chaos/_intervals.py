@@ -39,7 +39,8 @@ def run_renormalised(flow: TangentFlow, t0: float, t_transient: float, t_total: 
                      progress: Callable[[float], None] | None = None) -> IntervalRecord:
     """Renormalise every renorm_dt from t0 to t0 + t_transient + t_total.
 
-    stop(sali_values) -> index or None: end the run early after that interval.
+    stop(end, sali) -> bool: end the run early after a batch (end: times reached, sali:
+    values, of the batch's intervals).
     """
     if not (t_total > 0 and renorm_dt > 0 and t_transient >= 0):
         raise ValueError('t_total and renorm_dt must be positive and t_transient >= 0 '
@@ -56,7 +57,7 @@ def run_renormalised(flow: TangentFlow, t0: float, t_transient: float, t_total: 
         parts.append(part)
         if progress is not None:
             progress(flow.t)
-        if stop is not None and stop(part.sali) is not None:
+        if stop is not None and stop(part.end, part.sali):
             break
     end = np.concatenate([p.end for p in parts])
     logs = np.concatenate([p.logs for p in parts])

@@ -75,8 +75,11 @@ def sali_of(system: TangentSystem, y0, t_total: float, *, t_transient: float = 0
         hits = np.flatnonzero(values <= floor)
         return int(hits[0]) if hits.size else None
 
+    def stop(end, values):
+        return at_floor(values[end >= t0 + t_transient]) is not None
+
     rec = run_renormalised(flow, t0, t_transient, t_total, renorm_dt, MODE_NORMALISE,
-                           stop=at_floor)
+                           stop=stop)
     values = np.maximum(rec.sali, floor)
     hit = at_floor(values)
     if hit is not None:

@@ -42,7 +42,7 @@ def welch_psd(x, rate_hz: float, *, segment: int = 1024) -> tuple[np.ndarray, np
 def dominant_frequency(freqs: np.ndarray, psd: np.ndarray, *, f_min: float = 0.0) -> float:
     """Frequency of the largest PSD value above f_min [Hz] (and above DC), refined by a
     parabola through the log PSD of the peak and its neighbours."""
-    sel = np.flatnonzero((freqs > max(f_min, 0.0)))
+    sel = np.flatnonzero(freqs > max(f_min, 0.0))
     if sel.size == 0 or not np.any(psd[sel] > 0):
         return float('nan')
     i = sel[np.argmax(psd[sel])]

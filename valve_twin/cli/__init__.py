@@ -14,11 +14,11 @@ VERBS = {
     'fixed-points': 'valve_twin.cli.fixed_points_cmd',
     'simulate': 'valve_twin.cli.simulate_cmd',
     'up': 'valve_twin.cli.up_cmd',
+    'indicators': 'valve_twin.cli.indicators_cmd',
 }
 PLANNED = {
-    'monitor': 'run the chatter-monitor node', 'viz': 'run the Rerun viewer node',
+    'viz': 'run the Rerun viewer node',
     'record': 'record the graph to MCAP', 'replay': 'play an MCAP recording back',
-    'indicators': 'Lyapunov spectrum and SALI of a run',
     'study': 'reproduce a figure or table of the paper', 'sweep': 'parameter sweep (dask)',
     'info': 'summarise an MCAP recording', 'view': 'open a recording in Rerun',
 }
@@ -43,7 +43,8 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-NODE_VERBS = {'sim': 'valve_twin.nodes.sim_node', 'dyno': 'valve_twin.nodes.dyno_node'}
+NODE_VERBS = {'sim': 'valve_twin.nodes.sim_node', 'dyno': 'valve_twin.nodes.dyno_node',
+              'monitor': 'valve_twin.nodes.monitor_node'}
 """Verbs that run one ROS node; everything after the verb goes to the node (--ros-args)."""
 
 

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 
 import numba
 import numpy as np
@@ -42,8 +41,6 @@ from valve_twin.integrate import controller
 from valve_twin.integrate import driver as drv
 from valve_twin.integrate.status import Status
 from valve_twin.integrate.tangent_system import SYSTEM_TYPE, TangentSystem
-
-warnings.filterwarnings('ignore', message='First-class function type feature is experimental')
 
 FD_STEP = 1e-6
 """Relative step (of each component's scale) of the differences of the Jacobian."""

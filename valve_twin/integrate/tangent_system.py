@@ -23,6 +23,8 @@ import numba
 import numpy as np
 from numba import types
 
+warnings.filterwarnings('ignore', message='First-class function type feature is experimental')
+
 F8 = types.float64
 RHS_SIG = types.void(F8, F8[::1], F8[::1], F8[::1])
 JAC_SIG = types.void(F8, F8[::1], F8[::1], F8[:, ::1])

@@ -31,7 +31,7 @@ class MonitorConfig:
         '(hysteresis, <= amplitude_on)', min=0.0, max=1.0)
     sustain_ratio: float = param_field(
         0.8, '', 'g_min', CHOICE, 'oscillation counts as sustained when the second half of '
-        'the window keeps this share of the first half\'s peak-to-peak', min=0.0, max=1.0)
+        "the window keeps this share of the first half's peak-to-peak", min=0.0, max=1.0)
     impact_rate_on: float = param_field(
         50.0, '1/s', 'r_on', CHOICE, 'impacts per second at the stops that make an '
         'oscillation chatter', min=0.0, max=1e6)

@@ -46,6 +46,15 @@ class StreamedExponent:
         self.rtol = float(rtol)
         self._block = np.empty((0, 5))
 
+    def warm_up(self) -> None:
+        """Compile (or load from the cache) the tangent integrator on a short window."""
+        t = np.arange(0.0, 4e-3, 5e-5)
+        block = np.column_stack([t, np.full_like(t, 1e-4), np.zeros_like(t),
+                                 np.full_like(t, 1e5), np.full_like(t, 1e-4)])
+        probe = StreamedExponent(self.model, keep=self.keep, rtol=self.rtol)
+        probe.push(block)
+        probe.estimate(1e-3, 1.0)
+
     def set_model(self, model: ValveModel) -> None:
         self.model = model
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 import sys
 
 NODES = {
-    'monitor': 'monitor node: online chatter alarm from FFT and chaos indicators',
     'record': "record node: writes the graph's topics to MCAP (rosbag2 layout)",
     'replay': 'replay node: plays an MCAP recording back into the graph',
     'viz': 'viz node: streams telemetry into a Rerun viewer',
@@ -23,10 +22,6 @@ def _run(name: str, argv: list[str]) -> int:
         return 0
     print(f'valve_twin {name}: not implemented yet ({NODES[name]})', file=sys.stderr)
     return 2
-
-
-def monitor() -> int:
-    return _run('monitor', sys.argv[1:])
 
 
 def record() -> int:

@@ -1,0 +1,62 @@
+"""The online monitor: chatter detector plus finite-time exponents on a schedule (pure).
+
+Pure module. `OnlineMonitor.push(block)` takes telemetry rows (t [s], x [m], v [m/s],
+p [Pa], q [m^3/s]) as they stream in, feeds the detector, and while the poppet oscillates
+estimates a finite-time lambda_1 every `ftle_interval` of sim time over `ftle_cycles`
+dominant periods. The monitor node is a thin shell around it; offline validation
+(bench/chatter_validation.py) runs the very same object over a simulated stream.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from valve_twin.core.model import ValveModel
+from valve_twin.monitor.config import MonitorConfig
+from valve_twin.monitor.detector import AlarmEvent, ChatterDetector
+from valve_twin.monitor.online_ftle import StreamedExponent
+
+
+class OnlineMonitor:
+    """Detector + streamed exponents for one valve model and detector configuration."""
+
+    def __init__(self, model: ValveModel, config: MonitorConfig, rate_hz: float):
+        self.model = model
+        self.config = config
+        p = model.params
+        self.detector = ChatterDetector(config, p.lift_min, p.lift_max, rate_hz)
+        self.exponents = StreamedExponent(model)
+        self.next_exponent_t = -math.inf
+        self.exponent_failures: list[str] = []
+        self.samples = 0
+        self.t_last = -math.inf
+
+    def push(self, block: np.ndarray) -> list[AlarmEvent]:
+        """Feed telemetry rows; returns the alarm changes they caused."""
+        block = np.asarray(block, dtype=np.float64).reshape(-1, 5)
+        if not block.shape[0]:
+            return []
+        self.samples += block.shape[0]
+        self.t_last = max(self.t_last, float(block[-1, 0]))
+        self.exponents.push(block)
+        events = self.detector.push(block[:, 0], block[:, 1])
+        self._maybe_estimate(float(block[-1, 0]))
+        return events
+
+    def _maybe_estimate(self, t_now: float) -> None:
+        det = self.detector
+        if not det.oscillating or t_now < self.next_exponent_t:
+            return
+        f = det.last.dominant_hz
+        if not (f > 0 and math.isfinite(f)):
+            return
+        self.next_exponent_t = t_now + self.config.ftle_interval
+        try:
+            est = self.exponents.estimate(1.0 / f, self.config.ftle_cycles)
+        except (ArithmeticError, ValueError, RuntimeError) as exc:
+            self.exponent_failures.append(f't = {t_now:.4f} s: {exc}')   # never fatal
+            return
+        if est is not None:
+            det.push_exponent(est.lambda_1, 1.0 / f, est.sali)

@@ -1,0 +1,137 @@
+"""Monitor node: the online chatter alarm, from the streamed telemetry.
+
+Subscribes /valve/telemetry (Float64MultiArray blocks [n x 5]: t, x, v, p, q; reliable,
+keep-last 200) and /dyno/flow_rate (Float64, m^3/s). Publishes /valve/chatter
+(std_msgs/Bool, reliable + transient-local, depth 1: the alarm state, on change and once
+at start) and its figures on /diagnostics ('valve_monitor: chatter': dominant frequency,
+band shares, impacts/s, amplitude, finite-time lambda_1, SALI, alarm times in sim time).
+Parameters: every field of MonitorConfig (the detector) and of ValveParams (the model the
+finite-time exponents integrate; set them as on the sim node), settable live.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from std_msgs.msg import Bool, Float64, Float64MultiArray
+
+from valve_twin.core.model import ValveModel, si_to_lpm
+from valve_twin.core.params import ValveParams
+from valve_twin.monitor.config import MonitorConfig
+from valve_twin.monitor.online import OnlineMonitor
+from valve_twin.monitor.online_ftle import StreamedExponent
+from valve_twin.nodes._convert import telemetry_array
+from valve_twin.nodes._ros_params import DataclassParameters
+from valve_twin.nodes._spin import run_node
+
+TELEMETRY_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+ALARM_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+DIAGNOSTICS_PERIOD = 0.5     # [s] wall
+
+
+class MonitorNode(Node):
+    """Chatter detector over /valve/telemetry; alarm on /valve/chatter."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('valve_monitor', **kwargs)
+        self.model_params = DataclassParameters(self, ValveParams(), self._on_model)
+        self.config_params = DataclassParameters(self, MonitorConfig(), self._on_config)
+        self.model = ValveModel(self.model_params.current)
+        StreamedExponent(self.model).warm_up()    # compile/load before data arrives
+        self.monitor: OnlineMonitor | None = None
+        self.commanded_flow = math.nan
+        self.alarm_times: list[tuple[float, bool, str]] = []
+        self.pub_alarm = self.create_publisher(Bool, '/valve/chatter', ALARM_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.pub_alarm.publish(Bool(data=False))
+        self.create_subscription(Float64MultiArray, '/valve/telemetry', self.on_telemetry,
+                                 TELEMETRY_QOS)
+        self.create_subscription(Float64, '/dyno/flow_rate', self.on_flow, COMMAND_QOS)
+        self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics)
+
+    def _on_model(self, params: ValveParams) -> None:
+        self.model = ValveModel(params)
+        self.monitor = None                       # new model and stops: start over
+
+    def _on_config(self, _cfg: MonitorConfig) -> None:
+        self.monitor = None
+
+    def on_flow(self, msg: Float64) -> None:
+        self.commanded_flow = float(msg.data)
+
+    def on_telemetry(self, msg: Float64MultiArray) -> None:
+        try:
+            block = telemetry_array(msg)
+        except ValueError as exc:
+            self.get_logger().warning(f'ignoring a malformed telemetry block: {exc}')
+            return
+        if block.shape[0] == 0:
+            return
+        if self.monitor is None or block[0, 0] < self.monitor.t_last:
+            self._restart(block)          # first block, new settings, or a replay/reset
+        failures = len(self.monitor.exponent_failures)
+        for event in self.monitor.push(block):
+            self.alarm_times.append((event.t, event.active, event.label))
+            self.pub_alarm.publish(Bool(data=event.active))
+            verb = 'raised' if event.active else 'cleared'
+            self.get_logger().info(f'chatter alarm {verb} at sim t = {event.t:.4f} s')
+        for text in self.monitor.exponent_failures[failures:]:
+            self.get_logger().warning(f'finite-time exponent failed at {text}')
+
+    def _restart(self, block: np.ndarray) -> None:
+        dt = np.diff(block[:, 0])
+        rate_hz = float(1.0 / np.median(dt)) if dt.size else 20000.0
+        self.monitor = OnlineMonitor(self.model, self.config_params.current, rate_hz)
+
+    def figures(self) -> dict[str, float | str]:
+        """The monitor's figures as they go to /diagnostics."""
+        out: dict[str, float | str] = {'commanded_flow_lpm': si_to_lpm(self.commanded_flow)}
+        if self.monitor is None:
+            return out
+        det = self.monitor.detector
+        out['samples'] = self.monitor.samples
+        out.update(alarm=str(det.active).lower(), label=det.label,
+                   alarms_raised=sum(1 for _, on, _ in self.alarm_times if on),
+                   finite_time_lambda_1=det.exponent, lambda_1_per_cycle=det.exponent_per_cycle,
+                   sali=det.sali, impacts_total=det.impacts.total)
+        if self.alarm_times:
+            out['last_alarm_change_sim_time'] = self.alarm_times[-1][0]
+        if det.last is not None:
+            f = det.last
+            out.update(dominant_hz=f.dominant_hz, peak_fraction=f.peak_fraction,
+                       amplitude_of_stroke=f.amplitude, sustain=f.sustain,
+                       impacts_per_s=f.impacts_per_s, window_end_sim_time=f.t,
+                       **{f'band_{k}': v for k, v in f.bands.items()})
+        return out
+
+    def publish_diagnostics(self) -> None:
+        figures = self.figures()
+        active = figures.get('alarm') == 'true'
+        level = DiagnosticStatus.WARN if active else DiagnosticStatus.OK
+        message = (f"chatter ({figures.get('label')}, {figures.get('dominant_hz', 0):.0f} Hz)"
+                   if active else 'no chatter')
+        status = DiagnosticStatus(level=level, name='valve_monitor: chatter',
+                                  hardware_id='valve_twin', message=message)
+        status.values = [KeyValue(key=k, value=v if isinstance(v, str) else repr(float(v)))
+                         for k, v in figures.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of `ros2 run valve_twin monitor` and `valve-twin monitor`."""
+    argv = list(sys.argv if args is None else args)
+    return run_node(MonitorNode, argv, doc=__doc__, name='monitor')
+
+
+if __name__ == '__main__':
+    sys.exit(main())
