@@ -127,4 +127,5 @@ def finite_time_exponents(result: LyapunovResult, window: float) -> tuple[np.nda
             continue
         t_out.append(ends[sel][-1])
         values.append(result.log_stretch[sel].sum(axis=0) / duration)
-    return np.array(t_out), np.array(values).reshape(len(t_out), -1)
+    k = result.log_stretch.shape[1]
+    return np.array(t_out), np.array(values, dtype=np.float64).reshape(len(t_out), k)

@@ -1,4 +1,4 @@
-"""`valve-twin up`: start the ROS graph (sim, dyno) as processes and print a run summary."""
+"""`valve-twin up`: start the ROS graph (sim, dyno, monitor) as processes; a run summary."""
 
 from __future__ import annotations
 
@@ -6,11 +6,12 @@ import argparse
 import math
 
 from valve_twin.cli._common import add_json_option, emit_json
-from valve_twin.core.params import parse_assignments, parse_value
+from valve_twin.core.params import field_names, parse_assignments, parse_value
 from valve_twin.core.run_config import DynoConfig, SimConfig
 from valve_twin.errors import ParameterError
+from valve_twin.monitor.config import MonitorConfig
 
-HELP = 'start the graph (sim, dyno) as separate processes; Ctrl-C stops it cleanly'
+HELP = 'start the graph (sim, dyno, monitor) as separate processes; Ctrl-C stops it cleanly'
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -22,6 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         .metadata['choices'], help='dyno profile (default: 8 Hz sine)')
     parser.add_argument('--dyno-set', metavar='NAME=VALUE', action='append', default=[],
                         help='a dyno parameter (SI units), repeatable')
+    parser.add_argument('--monitor-set', metavar='NAME=VALUE', action='append', default=[],
+                        help='a chatter-detector parameter (MonitorConfig); repeatable')
     parser.add_argument('--set', metavar='NAME=VALUE', action='append', default=[],
                         help='a model or sim parameter (SI units), repeatable')
     parser.add_argument('--params', metavar='FILE',
@@ -55,12 +58,16 @@ def run(args: argparse.Namespace) -> int:
     if args.profile:
         dyno_items['profile'] = args.profile
     DynoConfig().replace(**{k: v for k, v in dyno_items.items()})      # validate early
+    monitor_items = _split(args.monitor_set, MonitorConfig, model=False)
+    MonitorConfig().replace(**monitor_items)                           # validate early
+    model_items = {k: v for k, v in sim_items.items() if k not in field_names(SimConfig)}
     common = ['--params-file', args.params] if args.params else []
     from valve_twin.nodes.graph_launcher import GraphOptions, launch_graph
     output_rate = float(sim_items.get('output_rate', SimConfig().output_rate))
     summary = launch_graph(GraphOptions(
         duration=args.duration, sim_args=common + _ros_params(sim_items),
         dyno_args=common + _ros_params(dyno_items), output_rate=output_rate,
+        monitor_args=common + _ros_params({**model_items, **monitor_items}),
         domain_id=args.domain_id))
     failed = bool(summary['crashed']) or any(rc != 0 for rc in summary['exit_codes'].values())
     if args.json:
@@ -70,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
               f'achieved RTF {summary["rtf_achieved"]:.3f}; telemetry: '
               f'{summary["samples_received"]} samples received, {summary["samples_lost"]} '
               f'lost, {summary["telemetry_gaps"]} gaps; rejected commands '
-              f'{summary["rejected_commands"]}; exit codes {summary["exit_codes"]}')
+              f'{summary["rejected_commands"]}; chatter alarms {len(summary["alarms"])}; '
+              f'exit codes {summary["exit_codes"]}')
     return 1 if failed else 0
 
 
@@ -96,5 +104,5 @@ def _split(items: list[str], cls, model: bool = True) -> dict:
         elif model:
             out.update(parse_assignments([item]))
         else:
-            raise ParameterError(f'unknown dyno parameter {name!r}')
+            raise ParameterError(f'unknown {cls.__name__} parameter {name!r}')
     return out

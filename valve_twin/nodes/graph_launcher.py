@@ -1,8 +1,9 @@
 """`valve-twin up`: the graph as separate OS processes, like a launch file, plus an observer.
 
-Starts the sim and dyno nodes as child processes (localhost discovery, one domain id),
-watches /valve/telemetry and /diagnostics from this process, forwards Ctrl-C/SIGTERM,
-stops every child cleanly (SIGINT, then SIGTERM, then SIGKILL), and returns a run summary.
+Starts the sim, dyno and monitor nodes as child processes (localhost discovery, one
+domain id), watches /valve/telemetry, /valve/chatter and /diagnostics from this process,
+forwards Ctrl-C/SIGTERM, stops every child cleanly (SIGINT, then SIGTERM, then SIGKILL),
+and returns a run summary.
 """
 
 from __future__ import annotations
@@ -20,10 +21,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from diagnostic_msgs.msg import DiagnosticArray
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Bool, Float64MultiArray
 
 from valve_twin.io.telemetry import latencies, TelemetryCounter
 from valve_twin.nodes._convert import telemetry_array
+from valve_twin.nodes.monitor_node import ALARM_QOS
 from valve_twin.nodes.sim_node import TELEMETRY_QOS
 
 STOP_GRACE_S = 10.0
@@ -37,6 +39,7 @@ class GraphOptions:
     duration: float | None = None  #: wall s from the first telemetry; None: until a signal
     sim_args: list[str] = dataclasses.field(default_factory=list)    #: after --ros-args
     dyno_args: list[str] = dataclasses.field(default_factory=list)
+    monitor_args: list[str] = dataclasses.field(default_factory=list)
     output_rate: float = 20000.0
     domain_id: int | None = None
 
@@ -110,10 +113,19 @@ def launch_graph(options: GraphOptions) -> dict:
             last_diag[status.name] = {kv.key: kv.value for kv in status.values}
 
     observer.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+    alarms: list[dict] = []
+
+    def on_alarm(msg: Bool) -> None:
+        if alarms or msg.data:                    # the latched initial False is no event
+            alarms.append({'active': bool(msg.data), 'sim_time_s': counter.t_last,
+                           'wall_s': time.monotonic() - started})
+
+    observer.create_subscription(Bool, '/valve/chatter', on_alarm, ALARM_QOS)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(observer)
     procs = {'sim': _child('valve_twin.nodes.sim_node', options.sim_args, env),
-             'dyno': _child('valve_twin.nodes.dyno_node', options.dyno_args, env)}
+             'dyno': _child('valve_twin.nodes.dyno_node', options.dyno_args, env),
+             'monitor': _child('valve_twin.nodes.monitor_node', options.monitor_args, env)}
     started = time.monotonic()
     wall0 = None
     crashed = None
@@ -145,6 +157,7 @@ def launch_graph(options: GraphOptions) -> dict:
         for s, handler in old.items():
             signal.signal(s, handler)
     timing = last_diag.get('valve_sim: timing', {})
+    chatter = last_diag.get('valve_monitor: chatter', {})
     lock = [float(timing.get(k, 'nan')) for k in ('lock_wall0', 'lock_sim0', 'real_time_factor')]
     lat = latencies(counter.arrivals, *lock) if all(np.isfinite(lock)) else np.zeros(0)
     sim_span = (counter.t_last - counter.t_first) if counter.t_first is not None else 0.0
@@ -164,7 +177,8 @@ def launch_graph(options: GraphOptions) -> dict:
                         'p99': float(np.percentile(lat, 99)) * 1e3,
                         'max': float(lat.max()) * 1e3} if lat.size else None),
         'cpu_s': cpu,
-        'alarms': [],
+        'alarms': alarms,
+        'monitor': chatter,
         'files': [],
         'exit_codes': codes,
         'crashed': crashed,

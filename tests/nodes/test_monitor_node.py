@@ -1,0 +1,84 @@
+"""The monitor node in-process: parameters, the alarm topic and its diagnostics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from diagnostic_msgs.msg import DiagnosticArray
+from std_msgs.msg import Bool, Float64MultiArray
+
+from valve_twin.core.flow_input import constant_flow
+from valve_twin.core.model import ValveModel, lpm_to_si
+from valve_twin.core.params import ValveParams, field_names
+from valve_twin.integrate.session import simulate_rodas
+from valve_twin.monitor.config import MonitorConfig
+from valve_twin.nodes._convert import telemetry_block
+from valve_twin.nodes.monitor_node import ALARM_QOS, MonitorNode, TELEMETRY_QOS
+
+
+@pytest.fixture
+def monitor(context):
+    node = MonitorNode(context=context,
+                       parameter_overrides=[Parameter('pretension', value=30.0)])
+    yield node
+    node.destroy_node()
+
+
+def test_every_detector_and_model_field_is_a_parameter(monitor):
+    for name in field_names(MonitorConfig) + field_names(ValveParams):
+        assert monitor.has_parameter(name), name
+    result = monitor.set_parameters([Parameter('amplitude_off', value=0.5)])[0]
+    assert not result.successful and 'amplitude_off' in result.reason
+    assert monitor.config_params.current.amplitude_off == MonitorConfig().amplitude_off
+
+
+def test_streamed_chatter_raises_the_latched_alarm(context, monitor):
+    model = ValveModel(ValveParams(pretension=30.0))
+    traj = simulate_rodas(model, constant_flow(lpm_to_si(50.0)), 0.3, rate_hz=20000.0)
+    source = rclpy.create_node('telemetry_source', context=context)
+    pub = source.create_publisher(Float64MultiArray, '/valve/telemetry', TELEMETRY_QOS)
+    executor = SingleThreadedExecutor(context=context)
+    for node in (monitor, source):
+        executor.add_node(node)
+    for _ in range(20):                       # let discovery match the endpoints
+        executor.spin_once(timeout_sec=0.02)
+    for i in range(0, traj.t.size, 400):
+        pub.publish(telemetry_block(traj.t[i:i + 400], traj.y[i:i + 400],
+                                    traj.q[i:i + 400]))
+        executor.spin_once(timeout_sec=0.01)
+    for _ in range(100):
+        executor.spin_once(timeout_sec=0.01)
+        if monitor.monitor is not None and monitor.monitor.samples == traj.t.size:
+            break
+    assert monitor.monitor.samples == traj.t.size
+    assert [on for _, on, _ in monitor.alarm_times] == [True]
+    # a late subscriber gets the latched state (transient local)
+    late = rclpy.create_node('late_listener', context=context)
+    got, diags = [], []
+    late.create_subscription(Bool, '/valve/chatter', lambda m: got.append(m.data), ALARM_QOS)
+    late.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
+    executor.add_node(late)
+    for _ in range(200):
+        executor.spin_once(timeout_sec=0.02)
+        if got and diags:
+            break
+    assert got == [True]
+    status = next(s for d in diags for s in d.status if s.name == 'valve_monitor: chatter')
+    values = {kv.key: kv.value for kv in status.values}
+    assert values['alarm'] == 'true' and values['label'] == 'periodic'
+    assert 2100.0 <= float(values['dominant_hz']) <= 2900.0
+    for key in ('band_pretension', 'impacts_per_s', 'amplitude_of_stroke',
+                'finite_time_lambda_1', 'sali'):
+        assert np.isfinite(float(values[key])), key
+    for node in (source, late):
+        node.destroy_node()
+
+
+def test_malformed_telemetry_is_ignored(context, monitor):
+    bad = Float64MultiArray(data=[1.0, 2.0, 3.0])
+    monitor.on_telemetry(bad)
+    assert monitor.monitor is None
