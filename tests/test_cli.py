@@ -98,3 +98,24 @@ def test_simulate_dyno_sine_with_rebound(tmp_path):
 def test_planned_verbs_say_not_implemented():
     proc = run_cli('record', check=False)
     assert proc.returncode == 2 and 'not implemented yet' in proc.stderr
+
+
+def test_indicators_json_contract_and_paper_figures(tmp_path):
+    proc = run_cli('indicators', '--q', '10', '--set', 'pretension=30', '--duration', '0.2',
+                   '--rtol', '1e-7', '--json', '--plot', str(tmp_path))
+    out = json.loads(proc.stdout)
+    for key in ('exponents', 'sali_final', 'sali_min', 'dominant_hz', 'class'):
+        assert key in out, key
+    lam = out['exponents']
+    assert len(lam) == 3 and lam == sorted(lam, reverse=True)
+    assert sum(lam) == pytest.approx(out['trace_average'], rel=1e-4)   # Liouville
+    assert out['class'] == 'chaotic' and lam[0] > 1000.0      # docs/indicators.md
+    assert 1800.0 <= out['dominant_hz'] <= 2900.0    # irregular, about the 2.1-2.9 kHz band
+    for name in ('lyapunov.png', 'sali.png'):
+        assert (tmp_path / name).stat().st_size > 10_000
+
+
+def test_indicators_of_a_settled_valve_are_its_eigenvalues():
+    out = json.loads(run_cli('indicators', '--q', '10', '--duration', '0.05', '--json').stdout)
+    assert out['class'] == 'fixed_point' and out['exponents_method'] == 'eigenvalues'
+    assert out['dominant_hz'] is None and max(out['exponents']) < 0

@@ -18,7 +18,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='simulated time [s] (default 0.2)')
     parser.add_argument('--transient', type=float, metavar='S',
                         help='time discarded before the indicators [s] (default: half)')
-    parser.add_argument('--rtol', type=float, default=1e-6, help='relative tolerance')
+    parser.add_argument('--rtol', type=float, default=1e-9,
+                        help='relative tolerance (default 1e-9: deviation vectors through '
+                             'impacts need it, docs/indicators.md)')
     parser.add_argument('--plot', metavar='DIR',
                         help="write lyapunov.png and sali.png (the paper's figures) here")
     add_param_options(parser)
@@ -59,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
         title = f'Q = {args.q:g} L/min, ' + ', '.join(args.set) if args.set else \
             f'Q = {args.q:g} L/min'
         files = plot_indicators(report.lyapunov.times, report.lyapunov.history,
-                                report.sali.times, report.sali.values, args.plot, title=title)
+                                report.sali_times, report.sali_values, args.plot, title=title)
         result['files'] = [str(f) for f in files]
     if args.json:
         emit_json(result)

@@ -15,9 +15,11 @@ RODAS4 step, so a renormalisation w -> w M can be applied to the current state, 
 previous step and its dense output alike (`renormalise`) without restarting.
 
 Unlike f, the tangent field J w jumps at a switch of a piecewise f (the contact
-stiffness enters J). The driver may start a step a rounding sliver short of a switch,
-with the Jacobian of the piece beyond it; there the tangent field uses that piece's
-Jacobian too (at the Jacobian point), so no step integrates w across the jump.
+stiffness enters J). A step integrates one piece (the region of its Jacobian point), but
+a stage point may lie a sliver beyond it: where the driver starts a step a rounding
+sliver short of a switch with the Jacobian of the piece beyond, or where a step ends just
+past the switch it was shortened to. There the tangent field uses the piece's Jacobian
+at the boundary point (`_jacobian_of_piece`), so no step integrates w across the jump.
 
 `run_intervals` integrates through a list of times and renormalises after each, in one
 compiled call (a call from Python costs ~0.4 ms to unbox the function arguments, more
@@ -52,6 +54,31 @@ def _unpack(z, n, y):
         y[i] = z[i]
 
 
+BOUNDARY_BISECTIONS = 40
+
+
+@register_jitable
+def _jacobian_of_piece(t, y, args, jm):
+    """J of the step's piece at a stage point y that lies a sliver beyond its boundary.
+
+    The boundary point on the segment from the step's Jacobian point (inside the piece)
+    to y is found by bisection; J there, from inside, continues the piece's J to O(sliver).
+    """
+    fns, p, r_step, y_in, yb = args[0], args[1], args[13][0], args[14], args[15]
+    lo, hi = 0.0, 1.0
+    for _ in range(BOUNDARY_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        for i in range(y.size):
+            yb[i] = y_in[i] + mid * (y[i] - y_in[i])
+        if fns[3](yb, p) == r_step:
+            lo = mid
+        else:
+            hi = mid
+    for i in range(y.size):
+        yb[i] = y_in[i] + lo * (y[i] - y_in[i])
+    fns[1](t, yb, p, jm)
+
+
 @register_jitable
 def tangent_rhs(t, z, args, out):
     fns, p, n, k, y, fy, jm = args[0], args[1], args[2], args[3], args[5], args[6], args[7]
@@ -59,8 +86,8 @@ def tangent_rhs(t, z, args, out):
     fns[0](t, y, p, fy)
     if fns[3](y, p) == args[13][0]:
         fns[1](t, y, p, jm)
-    else:                  # a sliver short of a switch: the piece this step integrates
-        fns[1](t, args[14], p, jm)
+    else:
+        _jacobian_of_piece(t, y, args, jm)
     for i in range(n):
         out[i] = fy[i]
     tr = 0.0
@@ -149,11 +176,12 @@ def tangent_region(z, args):
 def make_args(fns, p, n, k, eps):
     return (fns, p, n, k, eps, np.empty(n), np.empty(n), np.empty((n, n)), np.empty((n, n)),
             np.empty((n, n)), np.empty((n, n)), np.empty(n), np.empty(n),
-            np.full(1, -1, dtype=np.int64), np.zeros(n))
+            np.full(1, -1, dtype=np.int64), np.zeros(n), np.zeros(n))
 
 
-MODE_QR, MODE_NORMALISE = 0, 1
-"""Renormalisation after each interval: Gram-Schmidt (Benettin) or unit length (SALI)."""
+MODE_QR, MODE_NORMALISE, MODE_NONE = 0, 1, 2
+"""After each interval: Gram-Schmidt (Benettin), unit length (SALI), or nothing (the raw
+tangent map, for tests)."""
 
 
 @register_jitable
@@ -178,6 +206,9 @@ def renormalise(fs, z, z_old, dense, aux, n, k, d, mode, logs):
     linear map to the previous step, its dense output and the switch states; returns
     SALI of the first two normalised vectors (nan if k < 2).
     """
+    if mode == MODE_NONE:
+        logs[:] = 0.0
+        return np.nan
     u = np.empty((k, n))
     r = np.zeros((k, k))
     for j in range(k):
@@ -278,6 +309,7 @@ class Intervals:
     sali: np.ndarray         # (m,) SALI after the interval (nan if k < 2)
     samples_t: np.ndarray
     samples_y: np.ndarray
+    samples_w: np.ndarray    # (s, n, k) deviation vectors at the sample times (as integrated)
 
 
 class TangentFlow:
@@ -376,5 +408,7 @@ class TangentFlow:
         if done < m:
             raise FloatingPointError('a deviation vector collapsed to zero at '
                                      f't = {self.t:.6g}: renormalise more often')
+        w = out_z[:count, self.n:self.n * (k + 1)].reshape(count, k, self.n).transpose(0, 2, 1)
         return Intervals(end=end, logs=logs, trace=trace, sali=sal,
-                         samples_t=out_t[:count], samples_y=out_z[:count, :self.n].copy())
+                         samples_t=out_t[:count], samples_y=out_z[:count, :self.n].copy(),
+                         samples_w=w.copy())

@@ -61,6 +61,13 @@ class MonitorConfig:
         8.0, '', 'N_cyc', CHOICE, 'length of a finite-time exponent window, in dominant '
         'periods (>= 3, docs/indicators.md); the deviation vector is first aligned over '
         'as long again', min=1.0, max=1000.0)
+    ftle_max_window: float = param_field(
+        0.005, 's', 'T_max', CHOICE, 'longest finite-time exponent window (bounds the '
+        'CPU time of an estimate for slow chatter)', min=0.0005, max=10.0)
+    ftle_rtol: float = param_field(
+        1e-8, '', 'rtol_ftle', CHOICE, 'relative tolerance of the deviation-vector '
+        'integration (through impacts it needs ~100x tighter than the state)',
+        min=1e-12, max=1e-4)
     chaos_per_cycle: float = param_field(
         0.3, '', 'lambda T', CHOICE, 'finite-time lambda_1 per dominant period above '
         'which the motion counts as chaotic', min=0.0, max=100.0, min_open=True)

@@ -27,7 +27,7 @@ class OnlineMonitor:
         self.config = config
         p = model.params
         self.detector = ChatterDetector(config, p.lift_min, p.lift_max, rate_hz)
-        self.exponents = StreamedExponent(model)
+        self.exponents = StreamedExponent(model, rtol=config.ftle_rtol)
         self.next_exponent_t = -math.inf
         self.exponent_failures: list[str] = []
         self.samples = 0
@@ -54,7 +54,8 @@ class OnlineMonitor:
             return
         self.next_exponent_t = t_now + self.config.ftle_interval
         try:
-            est = self.exponents.estimate(1.0 / f, self.config.ftle_cycles)
+            est = self.exponents.estimate(1.0 / f, self.config.ftle_cycles,
+                                          self.config.ftle_max_window)
         except (ArithmeticError, ValueError, RuntimeError) as exc:
             self.exponent_failures.append(f't = {t_now:.4f} s: {exc}')   # never fatal
             return

@@ -40,7 +40,7 @@ class ExponentEstimate:
 class StreamedExponent:
     """Buffer of streamed telemetry and finite-time exponent estimates along it."""
 
-    def __init__(self, model: ValveModel, *, keep: float = 0.2, rtol: float = 1e-6):
+    def __init__(self, model: ValveModel, *, keep: float = 0.2, rtol: float = 1e-8):
         self.model = model
         self.keep = float(keep)
         self.rtol = float(rtol)
@@ -68,12 +68,13 @@ class StreamedExponent:
         if self._block.size:
             self._block = self._block[self._block[:, 0] >= self._block[-1, 0] - self.keep]
 
-    def estimate(self, period: float, cycles: float) -> ExponentEstimate | None:
-        """Exponent over the last `cycles` periods (after as long an alignment), or None
-        when the buffer does not reach back far enough."""
+    def estimate(self, period: float, cycles: float,
+                 max_window: float = np.inf) -> ExponentEstimate | None:
+        """Exponent over the last `cycles` periods, at most max_window [s] (after as long
+        an alignment), or None when the buffer does not reach back far enough."""
         if not (period > 0 and np.isfinite(period)) or self._block.shape[0] < 4:
             return None
-        window = max(cycles * period, MIN_WINDOW)
+        window = min(max(cycles * period, MIN_WINDOW), max(max_window, MIN_WINDOW))
         t_end = self._block[-1, 0]
         t_start = t_end - 2.0 * window
         first = int(np.searchsorted(self._block[:, 0], t_start))
