@@ -21,6 +21,8 @@ run: $(STAMP)
 	$(BIN)/valve-twin up --duration 10
 	$(BIN)/valve-twin simulate --q 100 --duration 0.05 --set mass=0.0205 \
 	    --out recordings/simulate.parquet --plot recordings/simulate.png
+	$(BIN)/valve-twin indicators --q 10 --set pretension=30 --duration 0.3 \
+	    --plot recordings/indicators
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

@@ -3,6 +3,8 @@
 For every cell of Tab. 1 and Tab. 2 and a few flows between them, a run from rest:
 - offline: `studies.indicators.analyse_run` over a long run (Lyapunov spectrum after a
   transient, the settled / periodic / chaotic class, the dominant frequency);
+  the agreement compares its final motion (a transient_chaos run ends periodic or
+  settled) with the online state;
 - online: the same run streamed in 20 ms blocks (the sim node's chunks) through
   `monitor.online.OnlineMonitor`, the monitor node's core: the alarm state and label at
   the end, the sim time of the first alarm.
@@ -57,12 +59,13 @@ def cell_row(table, overrides, q, paper, duration) -> dict:
     mon = stream(model, spec, duration)
     det = mon.detector
     raised = [e.t for e in det.events if e.active]
-    offline_chatter = rep.cls in ('periodic', 'chaotic')
+    offline_chatter = rep.motion in ('periodic', 'chaotic')
     online_label = det.label if det.active else 'none'
-    offline_label = rep.cls if offline_chatter else 'none'
+    offline_label = rep.motion if offline_chatter else 'none'
     key, value = next(iter(overrides.items()))
     return {'table': table, key: value, 'q_lpm': q, 'paper_class': paper,
-            'offline_class': rep.cls, 'exponents': [float(v) for v in rep.exponents],
+            'offline_class': rep.cls, 'offline_motion': rep.motion,
+            'exponents': [float(v) for v in rep.exponents],
             'lambda_1_per_cycle': rep.lambda_1_per_cycle, 'sali_final': rep.sali_final,
             'dominant_hz_offline': rep.dominant_hz, 'amplitude_of_stroke': rep.amplitude,
             'online_alarm': det.active, 'online_label': online_label,

@@ -1,8 +1,10 @@
 """Benchmark of the ROS graph (`valve-twin up`): real-time lock, telemetry loss, latency, CPU.
 
 Not a test: one run of each scenario on this machine, printed side by side. Scenarios:
-the baseline valve driven by the dyno's 8 Hz sine (0-100 L/min) and the chattering heavy
-poppet (m = 0.0305 kg at a constant 100 L/min), each at RTF 1 and as fast as possible.
+the baseline valve driven by the dyno's 8 Hz sine (0-100 L/min), the chattering heavy
+poppet (m = 0.0305 kg at a constant 100 L/min) and the chaotic pretension chatter
+(F_0 = 30 N at 10 L/min), each at RTF 1 and as fast as possible, with the monitor node
+(CPU over each process's life, start-up included; its alarms and label).
 The bare integrator's RTF on the same scenario is measured in this process for the ratio.
 
     .venv/bin/python bench/graph.py [--duration 60] [--fast-duration 10]
@@ -29,6 +31,10 @@ SCENARIOS = {
     'chatter m=0.0305 @ 100 L/min': dict(sim=['-p', 'mass:=0.0305'],
                                          dyno=['-p', 'profile:=constant', '-p', f'q:={Q100}'],
                                          model={'mass': 0.0305}, flow=constant_flow(Q100)),
+    'chatter F0=30 N @ 10 L/min': dict(sim=['-p', 'pretension:=30.0'],
+                                       dyno=['-p', 'profile:=constant', '-p', f'q:={Q100 / 10}'],
+                                       model={'pretension': 30.0},
+                                       flow=constant_flow(Q100 / 10)),
 }
 
 
@@ -49,7 +55,7 @@ def main() -> None:
         for rtf, duration in ((1.0, args.duration), (0.0, args.fast_duration)):
             summary = launch_graph(GraphOptions(
                 duration=duration, sim_args=sc['sim'] + ['-p', f'real_time_factor:={rtf}'],
-                dyno_args=sc['dyno'], domain_id=77))
+                dyno_args=sc['dyno'], monitor_args=sc['sim'], domain_id=77))
             wall = summary['duration_s']
             row = {'scenario': name, 'rtf_set': rtf, **summary,
                    'samples_per_s': summary['samples_received'] / wall,
@@ -66,7 +72,10 @@ def main() -> None:
                   f'lost {summary["samples_lost"]}, gaps {summary["telemetry_gaps"]}, '
                   f'overruns {summary["overruns"]}, latency p50 {lat["p50"]:.2f} ms '
                   f'p99 {lat["p99"]:.2f} ms, CPU sim {row["cpu_percent"]["sim"]:.0f} % '
-                  f'dyno {row["cpu_percent"]["dyno"]:.0f} %{extra}', flush=True)
+                  f'dyno {row["cpu_percent"]["dyno"]:.0f} % monitor '
+                  f'{row["cpu_percent"]["monitor"]:.0f} %; alarms '
+                  f'{[(a["active"], round(a["sim_time_s"], 3)) for a in summary["alarms"]]} '
+                  f'label {summary["monitor"].get("label")}{extra}', flush=True)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(rows, indent=2, default=str))

@@ -55,7 +55,7 @@ class MonitorConfig:
         0.1, 's', 'T_spec', CHOICE, 'length of the spectrum of x (frequency resolution '
         '~2 / T_spec)', min=0.005, max=10.0)
     ftle_interval: float = param_field(
-        0.25, 's', 'T_ftle', CHOICE, 'time between finite-time exponent estimates while '
+        0.5, 's', 'T_ftle', CHOICE, 'time between finite-time exponent estimates while '
         'the poppet oscillates', min=0.001, max=100.0)
     ftle_cycles: float = param_field(
         8.0, '', 'N_cyc', CHOICE, 'length of a finite-time exponent window, in dominant '

@@ -191,6 +191,13 @@ class ChatterDetector:
         return None
 
     @property
+    def label_pending(self) -> bool:
+        """Whether the type label waits for more exponent estimates (none yet, or a
+        chaotic run of estimates shorter than chaos_windows)."""
+        return np.isnan(self.exponent_per_cycle) or \
+            0 < self._chaos_streak < self.config.chaos_windows
+
+    @property
     def oscillating(self) -> bool:
         """Whether the last window showed oscillation worth an exponent estimate."""
         return self.last is not None and self.last.amplitude >= self.config.amplitude_off

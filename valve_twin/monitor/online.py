@@ -2,8 +2,9 @@
 
 Pure module. `OnlineMonitor.push(block)` takes telemetry rows (t [s], x [m], v [m/s],
 p [Pa], q [m^3/s]) as they stream in, feeds the detector, and while the poppet oscillates
-estimates a finite-time lambda_1 every `ftle_interval` of sim time over `ftle_cycles`
-dominant periods. The monitor node is a thin shell around it; offline validation
+estimates a finite-time lambda_1 over about `ftle_cycles` dominant periods: at every
+window until the periodic/chaotic label is decided, then every `ftle_interval` of sim
+time. The monitor node is a thin shell around it; offline validation
 (bench/chatter_validation.py) runs the very same object over a simulated stream.
 """
 
@@ -52,12 +53,16 @@ class OnlineMonitor:
         f = det.last.dominant_hz
         if not (f > 0 and math.isfinite(f)):
             return
-        self.next_exponent_t = t_now + self.config.ftle_interval
         try:
             est = self.exponents.estimate(1.0 / f, self.config.ftle_cycles,
                                           self.config.ftle_max_window)
         except (ArithmeticError, ValueError, RuntimeError) as exc:
             self.exponent_failures.append(f't = {t_now:.4f} s: {exc}')   # never fatal
+            self.next_exponent_t = t_now + self.config.ftle_interval
             return
         if est is not None:
             det.push_exponent(est.lambda_1, 1.0 / f, est.sali)
+        # until the label is decided, estimate again at the next window; then every
+        # ftle_interval (the estimates cost CPU)
+        pause = self.config.hop if det.label_pending else self.config.ftle_interval
+        self.next_exponent_t = t_now + pause

@@ -2,9 +2,10 @@
 
 The monitor keeps the last samples of the telemetry (t, x, v, p, q). When asked, it
 re-seeds the model at a streamed state and integrates it with deviation vectors over a
-window of whole dominant periods, following the streamed flow rate: first an alignment
-window as long as the measurement (the vector turns into the most unstable direction
-at the rate lambda_1 - lambda_2), then the measurement window itself. The result is the
+whole number of recurrences of the streamed orbit (`recurrence_lag`), following the
+streamed flow rate: first an alignment window as long as the measurement (the vector
+turns into the most unstable direction at the rate lambda_1 - lambda_2), then the
+measurement window itself. The result is the
 finite-time largest exponent lambda_1 [1/s] and SALI over the window.
 """
 
@@ -18,7 +19,7 @@ from valve_twin.chaos.lyapunov import lyapunov_spectrum_of
 from valve_twin.chaos.sali import sali_of
 from valve_twin.core.flow_input import constant_flow, table_flow
 from valve_twin.core.model import ValveModel
-from valve_twin.integrate.valve_tangent import valve_tangent_system
+from valve_twin.integrate.valve_tangent import P_REF, V_REF, valve_tangent_system
 
 RENORM_DT = 2e-5
 """[s] renormalisation interval (below the spread of exponents at a stop, docs/indicators.md)."""
@@ -48,7 +49,7 @@ class StreamedExponent:
 
     def warm_up(self) -> None:
         """Compile (or load from the cache) the tangent integrator on a short window."""
-        t = np.arange(0.0, 4e-3, 5e-5)
+        t = np.arange(0.0, 0.04, 5e-5)
         block = np.column_stack([t, np.full_like(t, 1e-4), np.zeros_like(t),
                                  np.full_like(t, 1e5), np.full_like(t, 1e-4)])
         probe = StreamedExponent(self.model, keep=self.keep, rtol=self.rtol)
@@ -68,33 +69,62 @@ class StreamedExponent:
         if self._block.size:
             self._block = self._block[self._block[:, 0] >= self._block[-1, 0] - self.keep]
 
+    def recurrence_lag(self, period: float, max_cycles: float = 12.0) -> int | None:
+        """Samples after which the streamed state returns closest to itself.
+
+        Over the last period of samples, the mean scaled distance between y(t) and
+        y(t - L) for lags L from 0.6 to max_cycles dominant periods; the smallest lag
+        within 10 % of the best one (a period-k orbit returns after k loops, not one).
+        """
+        dt = float(np.median(np.diff(self._block[-64:, 0]))) if self._block.shape[0] > 8 \
+            else 0.0
+        if not dt > 0:
+            return None
+        per = max(int(round(period / dt)), 1)
+        lags = np.arange(max(int(0.6 * per), 1), int(max_cycles * per) + 1)
+        if lags.size == 0 or self._block.shape[0] < lags[-1] + per + 1:
+            return None
+        scale = np.array([self.model.params.lift_max - self.model.params.lift_min,
+                          V_REF, P_REF])
+        y = self._block[:, 1:4] / scale
+        ref = y[-per:]
+        dist = np.array([np.mean(np.sum((ref - y[-per - lag:y.shape[0] - lag]) ** 2, axis=1))
+                         for lag in lags])
+        best = dist.min()
+        return int(lags[np.flatnonzero(dist <= 1.1 * best + 1e-30)[0]])
+
     def estimate(self, period: float, cycles: float,
                  max_window: float = np.inf) -> ExponentEstimate | None:
-        """Exponent over the last `cycles` periods, at most max_window [s] (after as long
-        an alignment), or None when the buffer does not reach back far enough."""
-        if not (period > 0 and np.isfinite(period)) or self._block.shape[0] < 4:
+        """Exponent over a whole number of recurrences of the streamed state, about
+        `cycles` dominant periods long but at most max_window [s] (at least one
+        recurrence), after an alignment as long; None when the buffer is too short.
+
+        A window that ends where it began in the orbit measures the orbit's exponent; a
+        partial loop of a strongly stretching-and-folding cycle would not.
+        """
+        if not (period > 0 and np.isfinite(period)) or self._block.shape[0] < 16:
             return None
-        window = min(max(cycles * period, MIN_WINDOW), max(max_window, MIN_WINDOW))
-        t_end = self._block[-1, 0]
-        t_start = t_end - 2.0 * window
-        first = int(np.searchsorted(self._block[:, 0], t_start))
-        if self._block[0, 0] > t_start + 1e-12 and first == 0:
+        lag = self.recurrence_lag(period)
+        if lag is None:
             return None
-        rows = self._block[first:]
-        t0 = rows[0, 0]
-        span = t_end - t0
+        dt = float(np.median(np.diff(self._block[-64:, 0])))
+        target = min(max(cycles * period, MIN_WINDOW), max(max_window, MIN_WINDOW))
+        repeats = max(1, int(round(target / (lag * dt))))
+        length = repeats * lag                       # samples in the measurement window
+        if self._block.shape[0] < 2 * length + 1:
+            return None
+        rows = self._block[-(2 * length + 1):]
+        t0, t_mid, t_end = rows[0, 0], rows[length, 0], rows[-1, 0]
         q = rows[:, 4]
         spec = (constant_flow(float(q[0])) if np.ptp(q) == 0.0
                 else table_flow(rows[:, 0], q, hold=True))
         system = valve_tangent_system(self.model, spec, rtol=self.rtol)
-        half = 0.5 * span
-        renorm = min(RENORM_DT, half / 4.0)
-        lyap = lyapunov_spectrum_of(system, rows[0, 1:4], half, t_transient=half,
-                                    renorm_dt=renorm, n_exponents=1, t0=t0, rtol=self.rtol)
-        mid = int(np.searchsorted(rows[:, 0], t0 + half))
-        sal = sali_of(system, rows[min(mid, rows.shape[0] - 1), 1:4],
-                      t_end - rows[min(mid, rows.shape[0] - 1), 0] or half, renorm_dt=renorm,
-                      t0=rows[min(mid, rows.shape[0] - 1), 0], rtol=self.rtol)
+        renorm = min(RENORM_DT, (t_end - t_mid) / 4.0)
+        lyap = lyapunov_spectrum_of(system, rows[0, 1:4], t_end - t_mid,
+                                    t_transient=t_mid - t0, renorm_dt=renorm, n_exponents=1,
+                                    t0=t0, rtol=self.rtol)
+        sal = sali_of(system, rows[length, 1:4], t_end - t_mid, renorm_dt=renorm, t0=t_mid,
+                      rtol=self.rtol)
         lam = lyap.largest
-        return ExponentEstimate(t_start=t0 + half, t_end=t_end, lambda_1=lam,
+        return ExponentEstimate(t_start=t_mid, t_end=t_end, lambda_1=lam,
                                 per_cycle=lam * period, sali=sal.final)

@@ -60,6 +60,7 @@ class IndicatorReport:
     lambda_1_per_cycle: float
     trace_average: float             # [1/s], equals the exponent sum
     cls: str
+    motion: str                      # the final motion: fixed_point, periodic or chaotic
     lyapunov: LyapunovResult         # the tangent run (only while the valve moves if settled)
     sali_times: np.ndarray           # [s] since t_transient
     sali_values: np.ndarray
@@ -76,16 +77,24 @@ class IndicatorReport:
                 'dominant_hz': self.dominant_hz, 'peak_fraction': self.peak_fraction,
                 'amplitude_of_stroke': self.amplitude,
                 'lambda_1_per_cycle': self.lambda_1_per_cycle, 'class': self.cls,
+                'motion': self.motion,
                 't_transient': self.t_transient, 'exponents_method': self.exponents_method,
                 'steps': self.lyapunov.steps}
+
+
+def final_motion(amplitude: float, per_cycle: float) -> str:
+    """fixed_point, periodic or chaotic: the motion at the end of the run."""
+    if amplitude < SETTLED_AMPLITUDE:
+        return 'fixed_point'
+    return 'chaotic' if per_cycle > CHAOS_PER_CYCLE_LONG_RUN else 'periodic'
 
 
 def classify(amplitude: float, per_cycle: float, early_per_cycle: np.ndarray,
              config: MonitorConfig) -> str:
     """The class of a run from its amplitude, lambda_1 per cycle and early windows."""
-    if amplitude >= SETTLED_AMPLITUDE and per_cycle > CHAOS_PER_CYCLE_LONG_RUN:
-        return 'chaotic'
-    final = 'fixed_point' if amplitude < SETTLED_AMPLITUDE else 'periodic'
+    final = final_motion(amplitude, per_cycle)
+    if final == 'chaotic':
+        return final
     hot = early_per_cycle > config.chaos_per_cycle
     streak = best = 0
     for flag in hot:
@@ -173,12 +182,13 @@ def analyse_run(model: ValveModel, flow_spec: np.ndarray, duration: float, *,
               else max(duration / 20, RENORM_DT * 10))
     w_t, w_val = finite_time_exponents(lyap, window)
     early = w_val[w_t <= t_tr, 0] * (early_period if math.isfinite(early_period) else 0.0)
-    cls = classify(amplitude, per_cycle if math.isfinite(per_cycle) else -np.inf, early,
-                   config)
+    lam_t = per_cycle if math.isfinite(per_cycle) else -np.inf
+    cls = classify(amplitude, lam_t, early, config)
     return IndicatorReport(exponents=exponents, sali_final=float(sali_v[-1]),
                            sali_min=float(sali_v.min()), dominant_hz=f_dom,
                            peak_fraction=summary.peak_fraction, amplitude=amplitude,
                            lambda_1_per_cycle=per_cycle, trace_average=trace_avg, cls=cls,
+                           motion=final_motion(amplitude, lam_t),
                            lyapunov=lyap, sali_times=sali_t, sali_values=sali_v,
                            window_t=w_t, window_lambda_1=w_val[:, 0], t_transient=t_tr,
                            exponents_method='eigenvalues' if settled else 'benettin')
