@@ -26,13 +26,15 @@ from valve_twin.chaos import finite_time_exponents, largest_exponent, lyapunov_s
 
 @pytest.fixture(scope='module')
 def lorenz():
-    return lyapunov_spectrum(rs.lorenz28, rs.lorenz28_jac, [1.0, 1.0, 1.0], 300.0,
-                             t_transient=20.0, renorm_dt=0.5, rtol=1e-8)
+    return lyapunov_spectrum(rs.lorenz28, rs.lorenz28_jac, [1.0, 1.0, 1.0], 1000.0,
+                             t_transient=20.0, renorm_dt=0.5, rtol=1e-7)
 
 
 def test_lorenz_spectrum_matches_sprott(lorenz):
-    assert lorenz.exponents == pytest.approx([0.9056, 0.0, -14.5723], abs=0.04)
-    assert abs(lorenz.exponents[1]) < 0.01
+    """The issue's target: the largest exponent within 1 % of the published value."""
+    assert lorenz.exponents[0] == pytest.approx(0.9056, rel=0.01)
+    assert lorenz.exponents[2] == pytest.approx(-14.5723, rel=0.01)
+    assert abs(lorenz.exponents[1]) < 0.005
 
 
 def test_lorenz_sum_equals_jacobian_trace_average(lorenz):
@@ -42,22 +44,22 @@ def test_lorenz_sum_equals_jacobian_trace_average(lorenz):
 
 
 def test_lorenz_history_converges(lorenz):
-    assert lorenz.times[-1] == pytest.approx(300.0, abs=0.5)
+    assert lorenz.times[-1] == pytest.approx(1000.0, abs=0.5)
     early, late = lorenz.history[len(lorenz.times) // 10, 0], lorenz.history[-1, 0]
     assert abs(late - 0.9056) < abs(early - 0.9056) + 0.02
 
 
 def test_finite_time_exponents_average_to_the_exponent(lorenz):
     t_end, fte = finite_time_exponents(lorenz, 20.0)
-    assert len(t_end) == 15
+    assert len(t_end) == 50
     assert fte[:, 0].mean() == pytest.approx(lorenz.exponents[0], abs=0.05)
     assert fte[:, 0].std() > 0.01          # finite-time values fluctuate (Sprott: ~0.1)
 
 
 def test_largest_exponent_alone_agrees(lorenz):
-    lam = largest_exponent(rs.lorenz28, rs.lorenz28_jac, [1.0, 1.0, 1.0], 300.0,
-                           t_transient=20.0, renorm_dt=0.5, rtol=1e-8)
-    assert lam == pytest.approx(0.9056, abs=0.05)
+    lam = largest_exponent(rs.lorenz28, rs.lorenz28_jac, [1.0, 1.0, 1.0], 1000.0,
+                           t_transient=20.0, renorm_dt=0.5, rtol=1e-7)
+    assert lam == pytest.approx(0.9056, rel=0.01)
 
 
 def test_stable_fixed_point_exponents_are_eigenvalue_real_parts():

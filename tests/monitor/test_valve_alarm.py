@@ -65,3 +65,25 @@ def test_alarm_latency_after_a_flow_step():
     latency = raised[0] - t_step
     # at best one window plus the debounce; the oscillation must first build up
     assert cfg.window <= latency + 1e-9 < 0.1
+
+
+def test_gaps_nan_rows_and_a_restart_in_the_stream_do_not_break_the_monitor():
+    """Lost blocks, NaN rows and time running backwards (a replay starting over) are
+    absorbed: no exception, no false alarm on a settled valve, and chatter still found."""
+    model = ValveModel(ValveParams(pretension=30.0))
+    quiet = simulate_rodas(model, constant_flow(lpm_to_si(100.0)), 0.2, rate_hz=20000.0)
+    rows = np.column_stack([quiet.t, quiet.y, quiet.q])
+    rows[1000:1010, 1] = np.nan                      # NaN samples
+    rows = np.delete(rows, np.s_[2000:2800], axis=0)  # a 40 ms gap
+    mon = OnlineMonitor(model, MonitorConfig(), 20000.0)
+    for i in range(0, rows.shape[0], 400):
+        mon.push(rows[i:i + 400])
+    mon.push(rows[:400])                             # time goes backwards: ignored here
+    assert mon.detector.events == [] and not mon.exponent_failures
+    loud = simulate_rodas(model, constant_flow(lpm_to_si(50.0)), 0.3, rate_hz=20000.0)
+    rows = np.column_stack([loud.t, loud.y, loud.q])
+    rows[::97, 2] = np.inf
+    mon = OnlineMonitor(model, MonitorConfig(), 20000.0)
+    for i in range(0, rows.shape[0], 400):
+        mon.push(rows[i:i + 400])
+    assert mon.detector.active and mon.detector.label == 'periodic'

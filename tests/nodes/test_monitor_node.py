@@ -78,6 +78,23 @@ def test_streamed_chatter_raises_the_latched_alarm(context, monitor):
         node.destroy_node()
 
 
+def test_stable_cell_with_nan_samples_and_a_gap_raises_nothing(context, monitor):
+    model = ValveModel(ValveParams(pretension=30.0))
+    traj = simulate_rodas(model, constant_flow(lpm_to_si(100.0)), 0.3, rate_hz=20000.0)
+    y = traj.y.copy()
+    y[500:520, 0] = np.nan                           # NaN lift samples
+    keep = np.ones(traj.t.size, dtype=bool)
+    keep[3000:4000] = False                          # a 50 ms gap in the stream
+    for i in range(0, traj.t.size, 400):
+        sel = slice(i, i + 400)
+        k = keep[sel]
+        if k.any():
+            monitor.on_telemetry(telemetry_block(traj.t[sel][k], y[sel][k], traj.q[sel][k]))
+    assert monitor.alarm_times == []
+    figures = monitor.figures()
+    assert figures['alarm'] == 'false' and figures['samples'] == int(keep.sum())
+
+
 def test_malformed_telemetry_is_ignored(context, monitor):
     bad = Float64MultiArray(data=[1.0, 2.0, 3.0])
     monitor.on_telemetry(bad)
