@@ -58,13 +58,30 @@ def test_up_runs_the_graph_in_real_time_without_losing_telemetry(context):
     assert summary['samples_lost'] == 0 and summary['telemetry_gaps'] == 0
     assert summary['samples_received'] > 20000 * 5
     assert summary['rtf_achieved'] == pytest.approx(1.0, abs=0.05)
-    assert summary['exit_codes'] == {'sim': 0, 'dyno': 0}
+    assert summary['exit_codes'] == {'sim': 0, 'dyno': 0, 'monitor': 0}
+    assert summary['alarms'] == [] and summary['monitor']['alarm'] == 'false'  # stable valve
     data = np.concatenate(blocks)
     assert np.allclose(np.diff(data[:, 0]), 1 / 20000, rtol=1e-6)
     t = data[:, 0]            # (this listener may join a little after the start)
     before, after = data[(t > 2.0) & (t < 2.95)], data[t > 3.5]
     assert before.size and after.size
     assert before[:, 3].max() < 10.0 and after[:, 3].min() > 1e3      # p [Pa] follows Q
+
+
+def test_up_monitor_raises_the_chatter_alarm_of_a_chattering_valve():
+    """F_0 = 30 N at a constant 50 L/min chatters at ~2.15 kHz (periodic)."""
+    proc = subprocess.run(
+        VALVE_TWIN + ['up', '--duration', '4', '--json', '--domain-id', str(_domain(3)),
+                      '--set', 'pretension=30', '--profile', 'constant',
+                      '--dyno-set', 'q=0.000833'],
+        cwd=REPO, capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout)
+    assert [a['active'] for a in summary['alarms']] == [True]
+    figures = summary['monitor']
+    assert figures['alarm'] == 'true' and figures['label'] == 'periodic'
+    assert 2100.0 <= float(figures['dominant_hz']) <= 2200.0
+    assert float(figures['band_pretension']) > 0.9
 
 
 def test_ctrl_c_stops_every_child_cleanly():
@@ -76,7 +93,8 @@ def test_ctrl_c_stops_every_child_cleanly():
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err
     summary = json.loads(out)
-    assert summary['stopped_by'] == 'SIGINT' and summary['exit_codes'] == {'sim': 0, 'dyno': 0}
+    assert summary['stopped_by'] == 'SIGINT'
+    assert summary['exit_codes'] == {'sim': 0, 'dyno': 0, 'monitor': 0}
     assert 'Traceback' not in err
 
 

@@ -54,7 +54,7 @@ def _die_with_parent() -> None:
 
 
 def _child(module: str, ros_args: list[str], env: dict[str, str]) -> subprocess.Popen:
-    cmd = [sys.executable, '-m', module, '--ros-args', *ros_args]
+    cmd = [sys.executable, '-m', 'valve_twin.nodes._child', module, '--ros-args', *ros_args]
     return subprocess.Popen(cmd, env=env, preexec_fn=_die_with_parent)
 
 
@@ -123,9 +123,9 @@ def launch_graph(options: GraphOptions) -> dict:
     observer.create_subscription(Bool, '/valve/chatter', on_alarm, ALARM_QOS)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(observer)
-    procs = {'sim': _child('valve_twin.nodes.sim_node', options.sim_args, env),
-             'dyno': _child('valve_twin.nodes.dyno_node', options.dyno_args, env),
-             'monitor': _child('valve_twin.nodes.monitor_node', options.monitor_args, env)}
+    procs = {'sim': _child('sim_node', options.sim_args, env),
+             'dyno': _child('dyno_node', options.dyno_args, env),
+             'monitor': _child('monitor_node', options.monitor_args, env)}
     started = time.monotonic()
     wall0 = None
     crashed = None

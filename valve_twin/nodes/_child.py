@@ -1,0 +1,30 @@
+"""Entry of a node process started by `valve-twin up`: `python -m valve_twin.nodes._child
+MODULE --ros-args ...`.
+
+A node stopped while it is still importing (numba, rclpy: a few seconds) would print a
+KeyboardInterrupt traceback; until the node's own signal handling takes over, SIGINT and
+SIGTERM end the process quietly with the shell's exit status for the signal (128 + n).
+"""
+
+from __future__ import annotations
+
+import importlib
+import signal
+import sys
+
+
+def _quiet_exit(signum, _frame) -> None:
+    sys.exit(128 + signum)
+
+
+def main() -> int:
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _quiet_exit)
+    module = importlib.import_module(f'valve_twin.nodes.{sys.argv[1]}')
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)     # rclpy.init installs its own
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    return module.main([sys.argv[0], *sys.argv[2:]])
+
+
+if __name__ == '__main__':
+    sys.exit(main())
