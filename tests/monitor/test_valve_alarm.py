@@ -87,3 +87,13 @@ def test_gaps_nan_rows_and_a_restart_in_the_stream_do_not_break_the_monitor():
     for i in range(0, rows.shape[0], 400):
         mon.push(rows[i:i + 400])
     assert mon.detector.active and mon.detector.label == 'periodic'
+
+
+def test_no_alarm_while_the_valve_follows_the_dyno_sine():
+    """The baseline valve under the dyno's 8 Hz sine (0-100 L/min) opens and reseats every
+    cycle: forced motion, not chatter."""
+    from valve_twin.core.profiles import build_profile
+    q100 = lpm_to_si(100.0)
+    spec = build_profile('sine', amplitude=q100 / 2, frequency=8.0, offset=q100 / 2)
+    mon = stream({}, spec, 1.0)
+    assert mon.detector.events == []

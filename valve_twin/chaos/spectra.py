@@ -56,16 +56,21 @@ def dominant_frequency(freqs: np.ndarray, psd: np.ndarray, *, f_min: float = 0.0
 
 def summarize(x, rate_hz: float, *, bands: dict[str, tuple[float, float]] | None = None,
               segment: int = 1024, f_min: float = 0.0) -> SpectrumSummary:
-    """Dominant frequency, peak concentration, band shares and RMS of a signal."""
+    """Dominant frequency, peak concentration, band shares and RMS of a signal.
+
+    With f_min > 0 only the power above f_min counts (the peak is searched there, and the
+    shares are of that power): a slow forced motion does not dilute a fast oscillation.
+    """
     x = np.asarray(x, dtype=np.float64)
     freqs, psd = welch_psd(x, rate_hz, segment=segment)
-    power = psd[1:].sum()
+    first = max(int(np.searchsorted(freqs, max(f_min, 0.0), side='right')), 1)
+    power = psd[first:].sum()
     rms = float(np.std(x))
     if power <= 0.0 or not np.isfinite(power):
         return SpectrumSummary(float('nan'), 0.0, {k: 0.0 for k in bands or {}}, rms)
     f0 = dominant_frequency(freqs, psd, f_min=f_min)
     i = int(np.argmin(np.abs(freqs - f0)))
-    lo, hi = max(i - PEAK_HALF_WIDTH_BINS, 1), i + PEAK_HALF_WIDTH_BINS + 1
+    lo, hi = max(i - PEAK_HALF_WIDTH_BINS, first), i + PEAK_HALF_WIDTH_BINS + 1
     shares = {name: float(psd[(freqs >= a) & (freqs < b)].sum() / power)
               for name, (a, b) in (bands or {}).items()}
     return SpectrumSummary(f0, float(psd[lo:hi].sum() / power), shares, rms)

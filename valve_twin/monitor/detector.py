@@ -3,7 +3,8 @@
 Pure module (numpy; time passed in). Fed with the streamed lift x(t), it evaluates every
 `hop` the last `window` of samples:
 
-- amplitude: peak-to-peak of x over the window, as a fraction of the stroke;
+- amplitude: peak-to-peak of x over the window, high-passed at `highpass_hz` (a valve
+  that follows a slow dyno profile does not chatter), as a fraction of the stroke;
 - sustain: peak-to-peak of the window's second half over its first half (a decaying
   start-up chattering sequence falls below `sustain_ratio`, sustained chatter does not);
 - impacts per second at the stops (`ImpactCounter`, Schmitt trigger);
@@ -22,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from scipy import signal
 
 from valve_twin.chaos.spectra import summarize
 from valve_twin.monitor.config import MonitorConfig
@@ -68,9 +70,15 @@ class ChatterDetector:
         self.stroke = self.x_2 - self.x_1
         self.rate_hz = float(rate_hz)
         self.impacts = ImpactCounter(x_1, x_2, config.contact_band, config.release_band)
+        nyquist = 0.5 * self.rate_hz
+        self._sos = (signal.butter(2, config.highpass_hz / nyquist, btype='highpass',
+                                   output='sos') if config.highpass_hz < 0.9 * nyquist
+                     else None)
         self._keep = max(config.window, config.spectrum_window) + 2.0 * config.hop
         self._t = np.empty(0)
         self._x = np.empty(0)
+        self._xh = np.empty(0)                      # x high-passed (streaming)
+        self._zi = None
         self._impact_times = np.empty(0)
         self._next_eval: float | None = None
         self._streak_on = 0
@@ -103,6 +111,7 @@ class ChatterDetector:
         self._impact_times = np.concatenate([self._impact_times, hits])
         self._t = np.concatenate([self._t, t])
         self._x = np.concatenate([self._x, x])
+        self._xh = np.concatenate([self._xh, self._highpass(x)])
         if self._next_eval is None:
             self._next_eval = self._t[0] + self.config.window
         changes = []
@@ -113,7 +122,7 @@ class ChatterDetector:
             self._next_eval += self.config.hop
         cut = self._t[-1] - self._keep
         keep = self._t >= cut
-        self._t, self._x = self._t[keep], self._x[keep]
+        self._t, self._x, self._xh = self._t[keep], self._x[keep], self._xh[keep]
         self._impact_times = self._impact_times[self._impact_times >= cut]
         self.events.extend(changes)
         return changes
@@ -143,7 +152,7 @@ class ChatterDetector:
         """Features of the window ending at t_end (None without enough samples)."""
         cfg = self.config
         sel = (self._t > t_end - cfg.window) & (self._t <= t_end + 1e-12)
-        x = self._x[sel]
+        x = self._xh[sel]
         if x.size < 8:
             return None
         half = x.size // 2
@@ -154,7 +163,7 @@ class ChatterDetector:
                                  & (self._impact_times <= t_end))
         spec_sel = (self._t > t_end - cfg.spectrum_window) & (self._t <= t_end + 1e-12)
         summary = summarize(self._x[spec_sel], self.rate_hz, bands=BANDS_HZ,
-                            segment=int(min(spec_sel.sum(), 1024)))
+                            segment=int(min(spec_sel.sum(), 1024)), f_min=cfg.highpass_hz)
         amplitude = p2p / self.stroke
         threshold = cfg.amplitude_off if self.active else cfg.amplitude_on
         rate = n_imp / cfg.window
@@ -165,6 +174,16 @@ class ChatterDetector:
                               impacts_per_s=rate, dominant_hz=summary.dominant_hz,
                               peak_fraction=summary.peak_fraction, bands=summary.bands,
                               chattering=chattering)
+
+    def _highpass(self, x: np.ndarray) -> np.ndarray:
+        """The stream without its slow part: a causal Butterworth high-pass (order 2, at
+        highpass_hz) whose state carries over between blocks, so no window has edges."""
+        if self._sos is None:
+            return x.copy()
+        if self._zi is None:                       # start as if x had always been x[0]
+            self._zi = signal.sosfilt_zi(self._sos) * x[0]
+        out, self._zi = signal.sosfilt(self._sos, x, zi=self._zi)
+        return out
 
     def _evaluate(self, t_end: float) -> AlarmEvent | None:
         feats = self.features(t_end)
