@@ -38,16 +38,33 @@ BLOCK = 400                      # samples per streamed block (20 ms at 20 kHz)
 EXTRA = [({'mass': 0.0205}, q) for q in (25.0, 75.0, 200.0)] + \
         [({'pretension': 60.0}, q) for q in (25.0, 75.0, 200.0)]
 STEPS = [({'pretension': 30.0}, 100.0, 50.0), ({'mass': 0.0205}, 10.0, 100.0),
-         ({'pretension': 90.0}, 500.0, 50.0), ({'mass': 0.0305}, 10.0, 500.0)]
+         ({'pretension': 90.0}, 500.0, 50.0), ({'mass': 0.0305}, 10.0, 500.0),
+         ({'pretension': 60.0}, 500.0, 10.0)]
+ONSET_WINDOW = 3e-3      # [s] rolling peak-to-peak window of the onset (> 1 period at 400 Hz)
 
 
-def stream(model: ValveModel, spec, duration: float) -> OnlineMonitor:
+def stream(model: ValveModel, spec, duration: float):
     traj = simulate_rodas(model, spec, duration, rate_hz=20000.0)
     mon = OnlineMonitor(model, MonitorConfig(), 20000.0)
     rows = np.column_stack([traj.t, traj.y, traj.q])
     for i in range(0, rows.shape[0], BLOCK):
         mon.push(rows[i:i + BLOCK])
-    return mon
+    return mon, traj
+
+
+def chatter_onset(t, x, stroke, after, level) -> float | None:
+    """First time after `after` from which the rolling peak-to-peak lift (ONSET_WINDOW)
+    stays >= level * stroke to the end of the run: the physical onset of chatter."""
+    n = max(int(round(ONSET_WINDOW / (t[1] - t[0]))), 2)
+    from numpy.lib.stride_tricks import sliding_window_view
+    win = sliding_window_view(x, n)
+    big = (win.max(axis=1) - win.min(axis=1)) >= level * stroke
+    t_end = t[n - 1:]
+    ok = t_end >= after
+    if not big[ok][-1]:
+        return None
+    quiet = np.flatnonzero(~big & ok)
+    return float(t_end[quiet[-1] + 1]) if quiet.size else float(t_end[ok][0])
 
 
 def cell_row(table, overrides, q, paper, duration) -> dict:
@@ -56,7 +73,7 @@ def cell_row(table, overrides, q, paper, duration) -> dict:
     t0 = time.perf_counter()
     rep = analyse_run(model, spec, duration, t_transient=duration / 2)
     wall_offline = time.perf_counter() - t0
-    mon = stream(model, spec, duration)
+    mon, _ = stream(model, spec, duration)
     det = mon.detector
     raised = [e.t for e in det.events if e.active]
     offline_chatter = rep.motion in ('periodic', 'chaotic')
@@ -79,13 +96,17 @@ def cell_row(table, overrides, q, paper, duration) -> dict:
 def latency_row(overrides, q_from, q_to, t_step=0.15, duration=0.3) -> dict:
     model = ValveModel(ValveParams(**overrides))
     spec = table_flow([0.0, t_step], [lpm_to_si(q_from), lpm_to_si(q_to)], hold=True)
-    mon = stream(model, spec, duration)
+    mon, traj = stream(model, spec, duration)
     raised = [e.t for e in mon.detector.events if e.active]
     before = [t for t in raised if t < t_step]
     after = [t for t in raised if t >= t_step]
+    stroke = model.params.lift_max - model.params.lift_min
+    onset = chatter_onset(traj.t, traj.x, stroke, t_step, MonitorConfig().amplitude_on)
     return {**overrides, 'q_from_lpm': q_from, 'q_to_lpm': q_to, 't_step_s': t_step,
             'false_alarms_before_step': len(before),
-            'latency_s': (after[0] - t_step) if after else None}
+            'from_step_s': (after[0] - t_step) if after else None,
+            'onset_s': onset,
+            'latency_s': (after[0] - onset) if after and onset is not None else None}
 
 
 def markdown(rows: list[dict], steps: list[dict]) -> str:
@@ -106,22 +127,43 @@ def markdown(rows: list[dict], steps: list[dict]) -> str:
             f"{'' if first is None else f'{first * 1e3:.0f}'} | "
             f"{'yes' if r['agree_alarm'] and r['agree_label'] else 'NO'} |"
             .replace('| nan |', '| – |'))
-    lines += ['', '| parameters | step [L/min] | false alarms before | latency [ms] |',
-              '|---|---|---|---|']
+    lines += ['', '| parameters | step [L/min] | false alarms before | alarm after the step '
+              '[ms] | chatter onset after the step [ms] | alarm latency from onset [ms] |',
+              '|---|---|---|---|---|---|']
+
+    def ms(value):
+        return '–' if value is None else f'{value * 1e3:.1f}'
+
     for s in steps:
         params = ', '.join(f'{k} = {v:g}' for k, v in s.items()
                            if k in ('mass', 'pretension'))
-        lat = s['latency_s']
+        onset = None if s['onset_s'] is None else s['onset_s'] - s['t_step_s']
         lines.append(f"| {params} | {s['q_from_lpm']:g} -> {s['q_to_lpm']:g} | "
                      f"{s['false_alarms_before_step']} | "
-                     f"{'no alarm' if lat is None else f'{lat * 1e3:.1f}'} |")
+                     f"{'no alarm' if s['from_step_s'] is None else ms(s['from_step_s'])} | "
+                     f"{ms(onset)} | {ms(s['latency_s'])} |")
     return '\n'.join(lines) + '\n'
+
+
+DOCS = Path(__file__).resolve().parents[1] / 'docs' / 'indicators.md'
+
+
+def update_docs(cells: str, steps: str) -> None:
+    """Replace the tables between the <!-- validation:NAME --> markers of the docs."""
+    text = DOCS.read_text()
+    for name, body in (('cells', cells), ('steps', steps)):
+        start, end = f'<!-- validation:{name} -->\n', f'\n<!-- /validation:{name} -->'
+        i, j = text.index(start) + len(start), text.index(end)
+        text = text[:i] + body.strip() + text[j:]
+    DOCS.write_text(text)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--duration', type=float, default=0.4)
     parser.add_argument('--quick', action='store_true', help='4 cells only')
+    parser.add_argument('--update-docs', action='store_true',
+                        help='write the tables into docs/indicators.md (between its markers)')
     args = parser.parse_args()
     cells = [(c.table, c.overrides, c.q_lpm, c.paper_class) for c in stability_table_cells()]
     cells += [(1 if 'mass' in o else 2, o, q, 'between cells') for o, q in EXTRA]
@@ -135,6 +177,8 @@ def main() -> None:
     table = markdown(rows, steps)
     (RESULTS / 'chatter_validation.md').write_text(table)
     print(table)
+    if args.update_docs:
+        update_docs(*table.split('\n\n'))
     agree = sum(r['agree_alarm'] and r['agree_label'] for r in rows)
     print(f'agreement offline vs online: {agree}/{len(rows)}')
 

@@ -22,11 +22,12 @@ class MonitorConfig:
         0.02, 's', 'T_w', CHOICE, 'analysis window (>= 8 cycles of the slowest band, 400 Hz)',
         min=0.002, max=1.0)
     hop: float = param_field(
-        0.01, 's', 'T_hop', CHOICE, 'time between window evaluations', min=0.001, max=1.0)
+        0.005, 's', 'T_hop', CHOICE, 'time between window evaluations', min=0.001, max=1.0)
     highpass_hz: float = param_field(
-        150.0, 'Hz', 'f_hp', CHOICE, 'the lift is high-passed at this frequency before '
-        'the amplitude and spectrum tests: a valve following a dyno profile (< ~50 Hz) '
-        "is not chattering, and the paper's chatter lies at 400 Hz and above",
+        300.0, 'Hz', 'f_hp', CHOICE, 'the lift is high-passed at this frequency before '
+        'the amplitude and spectrum tests: a valve following a dyno profile (< ~50 Hz), and '
+        'the 150-180 Hz ringing of the baseline valve each time it cracks open, are not '
+        "chatter; the paper's chatter lies at 400 Hz and above",
         min=1.0, max=5000.0)
     amplitude_on: float = param_field(
         0.01, '', 'A_on', CHOICE, 'peak-to-peak lift, fraction of the stroke, that counts '
