@@ -53,11 +53,17 @@ def stream(model: ValveModel, spec, duration: float):
 
 
 def chatter_onset(t, x, stroke, after, level) -> float | None:
-    """First time after `after` from which the rolling peak-to-peak lift (ONSET_WINDOW)
-    stays >= level * stroke to the end of the run: the physical onset of chatter."""
-    n = max(int(round(ONSET_WINDOW / (t[1] - t[0]))), 2)
+    """First time after `after` from which the rolling peak-to-peak (ONSET_WINDOW) of the
+    lift's oscillation stays >= level * stroke to the end of the run: the physical onset
+    of chatter. The oscillation is the lift high-passed as the detector does (zero-phase
+    here, offline), so that a quasi-static change of lift after a flow step does not count."""
     from numpy.lib.stride_tricks import sliding_window_view
-    win = sliding_window_view(x, n)
+    from scipy import signal
+    rate = 1.0 / (t[1] - t[0])
+    sos = signal.butter(2, MonitorConfig().highpass_hz / (0.5 * rate), btype='highpass',
+                        output='sos')
+    n = max(int(round(ONSET_WINDOW * rate)), 2)
+    win = sliding_window_view(signal.sosfiltfilt(sos, x), n)
     big = (win.max(axis=1) - win.min(axis=1)) >= level * stroke
     t_end = t[n - 1:]
     ok = t_end >= after

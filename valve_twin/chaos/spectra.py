@@ -46,10 +46,11 @@ def dominant_frequency(freqs: np.ndarray, psd: np.ndarray, *, f_min: float = 0.0
     if sel.size == 0 or not np.any(psd[sel] > 0):
         return float('nan')
     i = sel[np.argmax(psd[sel])]
-    if 0 < i < freqs.size - 1 and np.all(psd[i - 1:i + 2] > 0):
+    if 0 < i < freqs.size - 1 and np.all(psd[i - 1:i + 2] > 0) \
+            and psd[i] >= psd[i - 1] and psd[i] >= psd[i + 1]:
         a, b, c = np.log(psd[i - 1:i + 2])
         denom = a - 2.0 * b + c
-        shift = 0.5 * (a - c) / denom if denom < 0 else 0.0
+        shift = min(max(0.5 * (a - c) / denom, -0.5), 0.5) if denom < 0 else 0.0
         return float(freqs[i] + shift * (freqs[1] - freqs[0]))
     return float(freqs[i])
 

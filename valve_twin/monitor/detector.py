@@ -8,7 +8,8 @@ Pure module (numpy; time passed in). Fed with the streamed lift x(t), it evaluat
 - sustain: peak-to-peak of the window's second half over its first half (a decaying
   start-up chattering sequence falls below `sustain_ratio`, sustained chatter does not);
 - impacts per second at the stops (`ImpactCounter`, Schmitt trigger);
-- spectral concentration and dominant frequency of x over `spectrum_window`.
+- spectral concentration of the window (the tonal test), and the dominant frequency,
+  concentration and band shares of x over the longer `spectrum_window` (reported).
 
 A window chatters when amplitude >= amplitude_on (amplitude_off once the alarm is up),
 the oscillation is sustained, and there are impacts (impact_rate_on) or a tonal spectrum
@@ -44,8 +45,9 @@ class WindowFeatures:
     amplitude: float          # peak-to-peak / stroke
     sustain: float            # p2p(second half) / p2p(first half)
     impacts_per_s: float
-    dominant_hz: float
-    peak_fraction: float
+    dominant_hz: float        # of the spectrum over spectrum_window
+    peak_fraction: float      # power share of its peak
+    window_peak_fraction: float   # the same over the analysis window (the tonal test)
     bands: dict[str, float]
     chattering: bool
 
@@ -164,15 +166,19 @@ class ChatterDetector:
         spec_sel = (self._t > t_end - cfg.spectrum_window) & (self._t <= t_end + 1e-12)
         summary = summarize(self._x[spec_sel], self.rate_hz, bands=BANDS_HZ,
                             segment=int(min(spec_sel.sum(), 1024)), f_min=cfg.highpass_hz)
+        # the tonal test looks at the analysis window itself: the longer spectrum (for
+        # the reported frequency and bands) would still hold the time before the onset
+        tonal = summarize(x, self.rate_hz, segment=x.size, f_min=cfg.highpass_hz)
         amplitude = p2p / self.stroke
         threshold = cfg.amplitude_off if self.active else cfg.amplitude_on
         rate = n_imp / cfg.window
         chattering = bool(amplitude >= threshold and sustain >= cfg.sustain_ratio
                           and (rate >= cfg.impact_rate_on
-                               or summary.peak_fraction >= cfg.peak_fraction_on))
+                               or tonal.peak_fraction >= cfg.peak_fraction_on))
         return WindowFeatures(t=t_end, amplitude=amplitude, sustain=float(sustain),
                               impacts_per_s=rate, dominant_hz=summary.dominant_hz,
-                              peak_fraction=summary.peak_fraction, bands=summary.bands,
+                              peak_fraction=summary.peak_fraction,
+                              window_peak_fraction=tonal.peak_fraction, bands=summary.bands,
                               chattering=chattering)
 
     def _highpass(self, x: np.ndarray) -> np.ndarray:
