@@ -74,7 +74,8 @@ def main() -> None:
                   f'p99 {lat["p99"]:.2f} ms, CPU sim {row["cpu_percent"]["sim"]:.0f} % '
                   f'dyno {row["cpu_percent"]["dyno"]:.0f} % monitor '
                   f'{row["cpu_percent"]["monitor"]:.0f} %; alarms '
-                  f'{[(a["active"], round(a["sim_time_s"], 3)) for a in summary["alarms"]]} '
+                  f'{[(a["active"], round(a["sim_time_s"] or 0.0, 3)) for a in summary["alarms"]]}'
+                  ' '
                   f'label {summary["monitor"].get("label")}{extra}', flush=True)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -96,3 +96,20 @@ def test_bad_configuration_is_refused():
         MonitorConfig(window=0.01, hop=0.02)
     with pytest.raises(ValueError):
         MonitorConfig(window=-1.0)
+
+
+def test_slow_forced_motion_with_reseating_is_not_chatter():
+    """A valve that follows an 8 Hz flow opens fully and reseats every cycle."""
+    det = ChatterDetector(MonitorConfig(), 0.0, X2, RATE)
+    t = np.arange(int(0.5 * RATE)) / RATE
+    x = np.clip(X2 * (0.6 - 0.9 * np.cos(2 * np.pi * 8.0 * t)), 0.0, X2)
+    assert feed(det, t, x) == []
+
+
+def test_a_gap_in_chatter_does_not_clear_or_spike():
+    cfg = MonitorConfig()
+    det = ChatterDetector(cfg, 0.0, X2, RATE)
+    t, x = signal(0.3)
+    keep = (t < 0.1) | (t > 0.14)                      # 40 ms of blocks lost
+    events = feed(det, t[keep], x[keep])
+    assert [e.active for e in events] == [True]

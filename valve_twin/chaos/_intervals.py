@@ -65,11 +65,13 @@ def run_renormalised(flow: TangentFlow, t0: float, t_transient: float, t_total: 
     sal = np.concatenate([p.sali for p in parts])
     keep = end >= t_start
     first = int(np.argmax(keep)) if keep.any() else end.size
-    if first >= end.size - 1:
+    if first >= end.size - 1 or not (end[first + 1:] > end[first]).any():
         raise ValueError('t_total is shorter than one renormalisation interval')
     t_ref, s_ref = end[first], trace[first]       # accumulation starts here
-    sel = slice(first + 1, None)
-    return IntervalRecord(end=end[sel] - t_ref, duration=np.diff(end)[first:],
+    duration = np.concatenate([[0.0], np.diff(end)])
+    sel = np.arange(end.size) > first
+    sel &= duration > 0.0                  # a target the last step had already passed
+    return IntervalRecord(end=end[sel] - t_ref, duration=duration[sel],
                           logs=logs[sel], trace=trace[sel] - s_ref, sali=sal[sel],
                           samples_t=np.concatenate([p.samples_t for p in parts]),
                           samples_y=np.concatenate([p.samples_y for p in parts]),

@@ -33,6 +33,9 @@ from valve_twin.monitor.impacts import ImpactCounter
 BANDS_HZ = {'heavy_poppet': (400.0, 1200.0), 'pretension': (2100.0, 2900.0)}
 """The paper's chatter bands (Sec. 3C): heavy poppets and pretensioned springs."""
 
+GAP_SAMPLES = 3
+"""A jump of more than this many sample periods is a gap in the stream."""
+
 LABEL_NONE, LABEL_UNKNOWN, LABEL_PERIODIC, LABEL_CHAOTIC = 'none', 'unknown', 'periodic', \
     'chaotic'
 
@@ -113,7 +116,7 @@ class ChatterDetector:
         self._impact_times = np.concatenate([self._impact_times, hits])
         self._t = np.concatenate([self._t, t])
         self._x = np.concatenate([self._x, x])
-        self._xh = np.concatenate([self._xh, self._highpass(x)])
+        self._xh = np.concatenate([self._xh, self._highpass_segments(t, x)])
         if self._next_eval is None:
             self._next_eval = self._t[0] + self.config.window
         changes = []
@@ -180,6 +183,21 @@ class ChatterDetector:
                               peak_fraction=summary.peak_fraction,
                               window_peak_fraction=tonal.peak_fraction, bands=summary.bands,
                               chattering=chattering)
+
+    def _highpass_segments(self, t: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """High-pass each gap-free run of samples; a gap (lost blocks, dropped NaN rows)
+        restarts the filter, so that the jump across it is no spike."""
+        prev = self._t[-1 - t.size] if self._t.size > t.size else None
+        edges = np.diff(t) > GAP_SAMPLES / self.rate_hz
+        if prev is not None and t[0] - prev > GAP_SAMPLES / self.rate_hz:
+            self._zi = None
+        starts = np.concatenate([[0], np.flatnonzero(edges) + 1, [t.size]])
+        parts = []
+        for a, b in zip(starts[:-1], starts[1:], strict=True):
+            if a > 0:
+                self._zi = None
+            parts.append(self._highpass(x[a:b]))
+        return np.concatenate(parts)
 
     def _highpass(self, x: np.ndarray) -> np.ndarray:
         """The stream without its slow part: a causal Butterworth high-pass (order 2, at

@@ -2,9 +2,9 @@
 
 Pure module. `OnlineMonitor.push(block)` takes telemetry rows (t [s], x [m], v [m/s],
 p [Pa], q [m^3/s]) as they stream in, feeds the detector, and while the poppet oscillates
-estimates a finite-time lambda_1 over about `ftle_cycles` dominant periods: at every
-window until the periodic/chaotic label is decided, then every `ftle_interval` of sim
-time. The monitor node is a thin shell around it; offline validation
+while the alarm is up estimates a finite-time lambda_1 over about `ftle_cycles` dominant
+periods: at every window until the periodic/chaotic label is decided, then every
+`ftle_interval` of sim time. The monitor node is a thin shell around it; offline validation
 (bench/chatter_validation.py) runs the very same object over a simulated stream.
 """
 
@@ -48,7 +48,7 @@ class OnlineMonitor:
 
     def _maybe_estimate(self, t_now: float) -> None:
         det = self.detector
-        if not det.oscillating or t_now < self.next_exponent_t:
+        if not det.active or t_now < self.next_exponent_t:      # a label is for chatter
             return
         f = det.last.dominant_hz
         if not (f > 0 and math.isfinite(f)):
@@ -64,5 +64,6 @@ class OnlineMonitor:
             det.push_exponent(est.lambda_1, 1.0 / f, est.sali)
         # until the label is decided, estimate again at the next window; then every
         # ftle_interval (the estimates cost CPU)
-        pause = self.config.hop if det.label_pending else self.config.ftle_interval
+        pause = (self.config.hop if est is not None and det.label_pending
+                 else self.config.ftle_interval)
         self.next_exponent_t = t_now + pause
