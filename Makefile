@@ -33,6 +33,7 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python bench/integrator.py --json bench/results/integrator.json
 	$(BIN)/python bench/graph.py --json bench/results/graph.json
+	$(BIN)/python bench/monitor.py --json bench/results/monitor.json
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache .ruff_cache
