@@ -66,7 +66,8 @@ def tangent_rhs(t, z, args, out):
     fns, p, n, k, y, fy, jm = args[0], args[1], args[2], args[3], args[5], args[6], args[7]
     _unpack(z, n, y)
     fns[0](t, y, p, fy)
-    if fns[3](y, p) == args[13][0]:
+    r_step = args[13][0]
+    if r_step < 0 or fns[3](y, p) == r_step:      # (no step yet: the initial guess)
         fns[1](t, y, p, jm)
     else:
         _jacobian_of_piece(t, y, args, jm)

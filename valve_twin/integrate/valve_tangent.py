@@ -21,6 +21,9 @@ V_REF = 10.0
 """[m/s] velocity scale of the deviation-vector norm (a full stroke at ~1 kHz)."""
 P_REF = 1e6
 """[Pa] pressure scale of the deviation-vector norm (10 bar)."""
+RENORM_DT = 2e-5
+"""[s] renormalisation interval for the valve: in contact the exponents spread by ~1e6 1/s,
+and the vectors must not align to rounding between two renormalisations."""
 
 
 @numba.njit(RHS_SIG, cache=True)
@@ -43,6 +46,11 @@ def _region(y, p):
     return vs.valve_region(y, (p[:kn.N_PACKED], p[kn.N_PACKED:]))
 
 
+def valve_scale(model: ValveModel) -> np.ndarray:
+    """Units of the deviation-vector norm: (stroke [m], V_REF [m/s], P_REF [Pa])."""
+    return np.array([model.params.stroke, V_REF, P_REF])
+
+
 def valve_tangent_system(model: ValveModel, flow_spec: np.ndarray, *,
                          rtol: float = 1e-8) -> TangentSystem:
     """The valve with flow input `flow_spec`, for Lyapunov/SALI integration.
@@ -51,7 +59,6 @@ def valve_tangent_system(model: ValveModel, flow_spec: np.ndarray, *,
     finite-time exponents and SALI do not depend on the units.
     """
     params = np.concatenate([model.pv, np.asarray(flow_spec, dtype=np.float64)])
-    stroke = model.params.lift_max - model.params.lift_min
-    scale = np.array([stroke, V_REF, P_REF])
-    return TangentSystem(_rhs, _jac, _dfdt, _region, params=params, n=3, scale=scale,
+    return TangentSystem(_rhs, _jac, _dfdt, _region, params=params, n=3,
+                         scale=valve_scale(model),
                          atol=default_atol(rtol), n_regions=vs.N_REGIONS, name='valve')

@@ -62,7 +62,7 @@ class MonitorConfig:
         '~2 / T_spec)', min=0.005, max=10.0)
     ftle_interval: float = param_field(
         0.5, 's', 'T_ftle', CHOICE, 'time between finite-time exponent estimates while '
-        'the poppet oscillates', min=0.001, max=100.0)
+        'the alarm is up, once the label is decided', min=0.001, max=100.0)
     ftle_cycles: float = param_field(
         8.0, '', 'N_cyc', CHOICE, 'length of a finite-time exponent window, in dominant '
         'periods (>= 3, docs/indicators.md); the deviation vector is first aligned over '
@@ -89,6 +89,9 @@ class MonitorConfig:
         if self.release_band < self.contact_band:
             raise ValueError(f'release_band = {self.release_band} must be >= '
                              f'contact_band = {self.contact_band}')
+        if self.spectrum_window < self.window:
+            raise ValueError(f'spectrum_window = {self.spectrum_window} s must be >= '
+                             f'window = {self.window} s')
         if self.hop > self.window:
             raise ValueError(f'hop = {self.hop} s must not exceed window = {self.window} s')
 

@@ -26,7 +26,7 @@ import dataclasses
 import numpy as np
 from scipy import signal
 
-from valve_twin.chaos.spectra import summarize
+from valve_twin.chaos.spectra import SpectrumSummary, summarize
 from valve_twin.monitor.config import MonitorConfig
 from valve_twin.monitor.impacts import ImpactCounter
 
@@ -68,8 +68,8 @@ class ChatterDetector:
     """Streaming chatter detector for a valve with stops x_1 < x_2 [m]."""
 
     def __init__(self, config: MonitorConfig, x_1: float, x_2: float, rate_hz: float):
-        if not rate_hz > 0:
-            raise ValueError(f'rate_hz = {rate_hz} must be positive')
+        if not (rate_hz > 0 and np.isfinite(rate_hz)):
+            raise ValueError(f'rate_hz = {rate_hz} must be positive and finite')
         self.config = config
         self.x_1, self.x_2 = float(x_1), float(x_2)
         self.stroke = self.x_2 - self.x_1
@@ -166,15 +166,20 @@ class ChatterDetector:
         sustain = second / first if first > 0 else (1.0 if second == 0 else np.inf)
         n_imp = np.count_nonzero((self._impact_times > t_end - cfg.window)
                                  & (self._impact_times <= t_end))
-        spec_sel = (self._t > t_end - cfg.spectrum_window) & (self._t <= t_end + 1e-12)
-        summary = summarize(self._x[spec_sel], self.rate_hz, bands=BANDS_HZ,
-                            segment=int(min(spec_sel.sum(), 1024)), f_min=cfg.highpass_hz)
-        # the tonal test looks at the analysis window itself: the longer spectrum (for
-        # the reported frequency and bands) would still hold the time before the onset
-        tonal = summarize(x, self.rate_hz, segment=x.size, f_min=cfg.highpass_hz)
         amplitude = p2p / self.stroke
         threshold = cfg.amplitude_off if self.active else cfg.amplitude_on
         rate = n_imp / cfg.window
+        if amplitude >= cfg.amplitude_off:
+            # the tonal test looks at the analysis window itself: the longer spectrum
+            # (reported frequency and bands) would still hold the time before an onset
+            tonal = summarize(x, self.rate_hz, segment=x.size, f_min=cfg.highpass_hz)
+            spec_sel = (self._t > t_end - cfg.spectrum_window) & (self._t <= t_end + 1e-12)
+            summary = summarize(self._x[spec_sel], self.rate_hz, bands=BANDS_HZ,
+                                segment=int(min(spec_sel.sum(), 1024)),
+                                f_min=cfg.highpass_hz)
+        else:                         # no oscillation: no spectrum to look at
+            tonal = summary = SpectrumSummary(float('nan'), 0.0,
+                                              {k: 0.0 for k in BANDS_HZ}, 0.0)
         chattering = bool(amplitude >= threshold and sustain >= cfg.sustain_ratio
                           and (rate >= cfg.impact_rate_on
                                or tonal.peak_fraction >= cfg.peak_fraction_on))
@@ -239,13 +244,3 @@ class ChatterDetector:
         chaotic run of estimates shorter than chaos_windows)."""
         return np.isnan(self.exponent_per_cycle) or \
             0 < self._chaos_streak < self.config.chaos_windows
-
-    @property
-    def oscillating(self) -> bool:
-        """Whether the last window showed oscillation worth an exponent estimate."""
-        return self.last is not None and self.last.amplitude >= self.config.amplitude_off
-
-    def samples_since(self, t_start: float) -> tuple[np.ndarray, np.ndarray]:
-        """The buffered (t, x) samples after t_start (for diagnostics and tests)."""
-        sel = self._t >= t_start
-        return self._t[sel], self._x[sel]

@@ -3,7 +3,7 @@
 Pure module. `OnlineMonitor.push(block)` takes telemetry rows (t [s], x [m], v [m/s],
 p [Pa], q [m^3/s]) as they stream in, feeds the detector, and while the poppet oscillates
 while the alarm is up estimates a finite-time lambda_1 over about `ftle_cycles` dominant
-periods: at every window until the periodic/chaotic label is decided, then every
+periods: at every window (`hop`) until the periodic/chaotic label is decided, then every
 `ftle_interval` of sim time. The monitor node is a thin shell around it; offline validation
 (bench/chatter_validation.py) runs the very same object over a simulated stream.
 """
@@ -37,12 +37,17 @@ class OnlineMonitor:
     def push(self, block: np.ndarray) -> list[AlarmEvent]:
         """Feed telemetry rows; returns the alarm changes they caused."""
         block = np.asarray(block, dtype=np.float64).reshape(-1, 5)
+        block = block[np.isfinite(block[:, 0])]
+        if block.size and np.isfinite(self.t_last):
+            block = block[block[:, 0] > self.t_last]
         if not block.shape[0]:
             return []
         self.samples += block.shape[0]
         self.t_last = max(self.t_last, float(block[-1, 0]))
         self.exponents.push(block)
         events = self.detector.push(block[:, 0], block[:, 1])
+        if any(e.active for e in events):
+            self.next_exponent_t = -math.inf        # a new alarm: label it at once
         self._maybe_estimate(float(block[-1, 0]))
         return events
 
@@ -64,6 +69,5 @@ class OnlineMonitor:
             det.push_exponent(est.lambda_1, 1.0 / f, est.sali)
         # until the label is decided, estimate again at the next window; then every
         # ftle_interval (the estimates cost CPU)
-        pause = (self.config.hop if est is not None and det.label_pending
-                 else self.config.ftle_interval)
+        pause = self.config.hop if det.label_pending else self.config.ftle_interval
         self.next_exponent_t = t_now + pause

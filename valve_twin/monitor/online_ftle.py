@@ -19,10 +19,8 @@ from valve_twin.chaos.lyapunov import lyapunov_spectrum_of
 from valve_twin.chaos.sali import sali_of
 from valve_twin.core.flow_input import constant_flow, table_flow
 from valve_twin.core.model import ValveModel
-from valve_twin.integrate.valve_tangent import P_REF, V_REF, valve_tangent_system
+from valve_twin.integrate.valve_tangent import RENORM_DT, valve_scale, valve_tangent_system
 
-RENORM_DT = 2e-5
-"""[s] renormalisation interval (below the spread of exponents at a stop, docs/indicators.md)."""
 MIN_WINDOW = 1e-3
 """[s] shortest measurement window."""
 
@@ -56,9 +54,6 @@ class StreamedExponent:
         probe.push(block)
         probe.estimate(1e-3, 1.0)
 
-    def set_model(self, model: ValveModel) -> None:
-        self.model = model
-
     def push(self, block: np.ndarray) -> None:
         """Append telemetry rows (t [s], x [m], v [m/s], p [Pa], q [m^3/s])."""
         block = np.asarray(block, dtype=np.float64).reshape(-1, 5)
@@ -70,6 +65,7 @@ class StreamedExponent:
             self._block = self._block[self._block[:, 0] >= self._block[-1, 0] - self.keep]
 
     def recurrence_lag(self, period: float, max_cycles: float = 12.0) -> int | None:
+        # period: the dominant period [s]; returns a lag in samples
         """Samples after which the streamed state returns closest to itself.
 
         Over the last period of samples, the mean scaled distance between y(t) and
@@ -84,9 +80,7 @@ class StreamedExponent:
         lags = np.arange(max(int(0.6 * per), 1), int(max_cycles * per) + 1)
         if lags.size == 0 or self._block.shape[0] < lags[-1] + per + 1:
             return None
-        scale = np.array([self.model.params.lift_max - self.model.params.lift_min,
-                          V_REF, P_REF])
-        y = self._block[:, 1:4] / scale
+        y = self._block[:, 1:4] / valve_scale(self.model)
         ref = y[-per:]
         dist = np.array([np.mean(np.sum((ref - y[-per - lag:y.shape[0] - lag]) ** 2, axis=1))
                          for lag in lags])

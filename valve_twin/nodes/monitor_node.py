@@ -23,15 +23,16 @@ from std_msgs.msg import Bool, Float64, Float64MultiArray
 
 from valve_twin.core.model import ValveModel, si_to_lpm
 from valve_twin.core.params import ValveParams
+from valve_twin.core.run_config import SimConfig
 from valve_twin.monitor.config import MonitorConfig
 from valve_twin.monitor.online import OnlineMonitor
 from valve_twin.monitor.online_ftle import StreamedExponent
 from valve_twin.nodes._convert import telemetry_array
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
+from valve_twin.nodes.dyno_node import COMMAND_QOS
+from valve_twin.nodes.sim_node import TELEMETRY_QOS
 
-TELEMETRY_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
-COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 ALARM_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 DIAGNOSTICS_PERIOD = 0.5     # [s] wall
@@ -59,9 +60,18 @@ class MonitorNode(Node):
 
     def _on_model(self, params: ValveParams) -> None:
         self.model = ValveModel(params)
-        self.monitor = None                       # new model and stops: start over
+        self._drop_monitor()                      # new model and stops: start over
 
     def _on_config(self, _cfg: MonitorConfig) -> None:
+        self._drop_monitor()
+
+    def _drop_monitor(self) -> None:
+        """Forget the detector; a raised alarm is cleared first (the topic is latched)."""
+        if self.monitor is not None and self.monitor.detector.active:
+            t = self.monitor.t_last
+            self.alarm_times.append((t, False, 'none'))
+            self.pub_alarm.publish(Bool(data=False))
+            self.get_logger().info(f'chatter alarm cleared at sim t = {t:.4f} s (restart)')
         self.monitor = None
 
     def on_flow(self, msg: Float64) -> None:
@@ -73,12 +83,22 @@ class MonitorNode(Node):
         except ValueError as exc:
             self.get_logger().warning(f'ignoring a malformed telemetry block: {exc}')
             return
+        block = block[np.isfinite(block[:, 0])]
         if block.shape[0] == 0:
             return
-        if self.monitor is None or block[0, 0] < self.monitor.t_last:
-            self._restart(block)          # first block, new settings, or a replay/reset
+        if self.monitor is not None and block[0, 0] < self.monitor.t_last:
+            self._drop_monitor()          # time went back: a replay or a reset
+        if self.monitor is None:
+            self._restart(block)
         failures = len(self.monitor.exponent_failures)
-        for event in self.monitor.push(block):
+        try:
+            events = self.monitor.push(block)
+        except (ValueError, ArithmeticError, RuntimeError) as exc:   # never stop the node
+            self.get_logger().error(f'monitor failed on a telemetry block, restarting it: '
+                                    f'{exc}')
+            self._drop_monitor()
+            return
+        for event in events:
             self.alarm_times.append((event.t, event.active, event.label))
             self.pub_alarm.publish(Bool(data=event.active))
             verb = 'raised' if event.active else 'cleared'
@@ -88,7 +108,8 @@ class MonitorNode(Node):
 
     def _restart(self, block: np.ndarray) -> None:
         dt = np.diff(block[:, 0])
-        rate_hz = float(1.0 / np.median(dt)) if dt.size else 20000.0
+        dt = dt[dt > 0]
+        rate_hz = float(1.0 / np.median(dt)) if dt.size else SimConfig().output_rate
         self.monitor = OnlineMonitor(self.model, self.config_params.current, rate_hz)
 
     def figures(self) -> dict[str, float | str]:

@@ -29,7 +29,7 @@ from valve_twin.chaos.spectra import summarize
 from valve_twin.core.flow_input import flow_at
 from valve_twin.core.model import ValveModel
 from valve_twin.integrate.session import simulate_rodas
-from valve_twin.integrate.valve_tangent import valve_tangent_system
+from valve_twin.integrate.valve_tangent import RENORM_DT, valve_tangent_system
 from valve_twin.monitor.config import MonitorConfig
 from valve_twin.monitor.detector import BANDS_HZ
 
@@ -41,8 +41,6 @@ use MonitorConfig.chaos_per_cycle (docs/indicators.md)."""
 DEFAULT_RTOL = 1e-9
 SETTLED_AMPLITUDE = 1e-3
 """Peak-to-peak lift, fraction of the stroke, below which the valve counts as settled."""
-RENORM_DT = 2e-5
-"""[s] renormalisation interval (the contact mode spreads the exponents by ~1e6 1/s)."""
 SAMPLE_RATE = 20000.0
 """[Hz] rate of the lift samples for the spectrum."""
 
@@ -140,7 +138,7 @@ def analyse_run(model: ValveModel, flow_spec: np.ndarray, duration: float, *,
     config = config or MonitorConfig()
     traj = simulate_rodas(model, flow_spec, duration, rate_hz=SAMPLE_RATE, rtol=rtol)
     t, x = traj.t, traj.x
-    stroke = model.params.lift_max - model.params.lift_min
+    stroke = model.params.stroke
     tail = x[t >= duration * 0.75]
     amplitude = float(np.ptp(tail) / stroke) if tail.size else 0.0
     settled = amplitude < SETTLED_AMPLITUDE
@@ -178,7 +176,7 @@ def analyse_run(model: ValveModel, flow_spec: np.ndarray, duration: float, *,
     if not math.isfinite(early_period) and t_tr > 0:        # the transient's own period
         f_early = summarize(x[t < min(t_tr, t_moving)], SAMPLE_RATE, segment=4096).dominant_hz
         early_period = 1.0 / f_early if f_early > 0 else float('nan')
-    window = (8.0 * early_period if math.isfinite(early_period)
+    window = (config.ftle_cycles * early_period if math.isfinite(early_period)
               else max(duration / 20, RENORM_DT * 10))
     w_t, w_val = finite_time_exponents(lyap, window)
     early = w_val[w_t <= t_tr, 0] * (early_period if math.isfinite(early_period) else 0.0)
