@@ -115,6 +115,13 @@ def latency_row(overrides, q_from, q_to, t_step=0.15, duration=0.3) -> dict:
             'latency_s': (after[0] - onset) if after and onset is not None else None}
 
 
+def _dash_nan(line: str) -> str:
+    """'| nan |' cells (also adjacent ones) as '| – |'."""
+    while '| nan |' in line:
+        line = line.replace('| nan |', '| – |')
+    return line
+
+
 def markdown(rows: list[dict], steps: list[dict]) -> str:
     head = ('| cell | Q [L/min] | paper | offline class | lambda_1 [1/s] | lambda_1 T | '
             'f offline [Hz] | online alarm | online label | f online [Hz] | first alarm '
@@ -131,8 +138,8 @@ def markdown(rows: list[dict], steps: list[dict]) -> str:
             f"{r['lambda_1_per_cycle']:.3g} | {f_off:.0f} | {r['online_alarm']} | "
             f"{r['online_label']} | {f_on:.0f} | "
             f"{'' if first is None else f'{first * 1e3:.0f}'} | "
-            f"{'yes' if r['agree_alarm'] and r['agree_label'] else 'NO'} |"
-            .replace('| nan |', '| – |'))
+            f"{'yes' if r['agree_alarm'] and r['agree_label'] else 'NO'} |")
+    lines = [_dash_nan(line) for line in lines]
     lines += ['', '| parameters | step [L/min] | false alarms before | alarm after the step '
               '[ms] | chatter onset after the step [ms] | alarm latency from onset [ms] |',
               '|---|---|---|---|---|---|']
