@@ -65,11 +65,15 @@ def run_renormalised(flow: TangentFlow, t0: float, t_transient: float, t_total: 
     sal = np.concatenate([p.sali for p in parts])
     keep = end >= t_start
     first = int(np.argmax(keep)) if keep.any() else end.size
-    if first >= end.size - 1 or not (end[first + 1:] > end[first]).any():
+    if end.size == 0 or (t_transient > 0.0 and (first >= end.size - 1
+                                                 or not (end[first + 1:] > end[first]).any())):
         raise ValueError('t_total is shorter than one renormalisation interval')
-    t_ref, s_ref = end[first], trace[first]       # accumulation starts here
-    duration = np.concatenate([[0.0], np.diff(end)])
-    sel = np.arange(end.size) > first
+    duration = np.diff(np.concatenate([[t0], end]))
+    index = np.arange(end.size)
+    if first == 0 and t_transient == 0.0:           # no transient: count from t0
+        t_ref, s_ref, sel = t0, 0.0, index >= 0
+    else:                                           # from the first renormalisation after it
+        t_ref, s_ref, sel = end[first], trace[first], index > first
     sel &= duration > 0.0                  # a target the last step had already passed
     return IntervalRecord(end=end[sel] - t_ref, duration=duration[sel],
                           logs=logs[sel], trace=trace[sel] - s_ref, sali=sal[sel],
