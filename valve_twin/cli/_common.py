@@ -38,6 +38,14 @@ def load_params(args: argparse.Namespace) -> ValveParams:
     return with_overrides(ValveParams(), overrides)
 
 
+def check_flow_and_duration(args: argparse.Namespace) -> None:
+    """--q [L/min] finite and --duration [s] positive, or a ParameterError naming them."""
+    if not math.isfinite(args.q):
+        raise ParameterError(f'--q = {args.q} L/min must be finite')
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        raise ParameterError(f'--duration = {args.duration} s must be positive')
+
+
 def parse_flow_list(text: str) -> list[float]:
     """'2,4,8' -> [2.0, 4.0, 8.0] (L/min); each must be finite."""
     try:

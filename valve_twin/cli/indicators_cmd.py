@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import math
 
-from valve_twin.cli._common import add_json_option, add_param_options, emit_json, load_params
+from valve_twin.cli._common import (add_json_option, add_param_options,
+                                   check_flow_and_duration, emit_json, load_params)
 from valve_twin.errors import ParameterError
 
 HELP = 'Lyapunov spectrum, SALI, dominant frequency and class of a run from rest'
@@ -28,10 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if not math.isfinite(args.q):
-        raise ParameterError(f'--q = {args.q} L/min must be finite')
-    if not (math.isfinite(args.duration) and args.duration > 0):
-        raise ParameterError(f'--duration = {args.duration} s must be positive')
+    check_flow_and_duration(args)
     if args.transient is not None and not 0 <= args.transient < args.duration:
         raise ParameterError(f'--transient = {args.transient} s must lie in [0, duration)')
     if not (1e-12 <= args.rtol <= 1e-3):

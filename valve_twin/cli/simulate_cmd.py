@@ -7,7 +7,8 @@ import math
 
 import numpy as np
 
-from valve_twin.cli._common import add_json_option, add_param_options, emit_json, load_params
+from valve_twin.cli._common import (add_json_option, add_param_options,
+                                   check_flow_and_duration, emit_json, load_params)
 from valve_twin.core.model import ValveModel, lpm_to_si
 from valve_twin.core.params import describe
 from valve_twin.errors import ParameterError
@@ -36,10 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _check(args: argparse.Namespace) -> None:
-    if not math.isfinite(args.q):
-        raise ParameterError(f'--q = {args.q} L/min must be finite')
-    if not (math.isfinite(args.duration) and args.duration > 0):
-        raise ParameterError(f'--duration = {args.duration} s must be positive')
+    check_flow_and_duration(args)
     if not (math.isfinite(args.rate) and args.rate > 0):
         raise ParameterError(f'--rate = {args.rate} Hz must be positive')
     if not (1e-13 <= args.rtol <= 1e-2):
