@@ -140,3 +140,19 @@ def _parent_was(pid: str, launcher_pid: int) -> bool:
             return b'ROS_DOMAIN_ID=' + str(_domain(3)).encode() in f.read()
     except OSError:
         return False
+
+
+@pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGINT])
+def test_a_node_still_compiling_stops_at_once_on_a_signal(tmp_path, signum):
+    """A cold numba cache keeps the sim node in its constructor for half a minute; SIGTERM
+    (what `up` and PR_SET_PDEATHSIG send) must stop it there as Ctrl-C does."""
+    env = {**os.environ, 'XDG_CACHE_HOME': str(tmp_path), 'ROS_DOMAIN_ID': str(_domain(4))}
+    env.pop('NUMBA_CACHE_DIR', None)
+    proc = subprocess.Popen(VALVE_TWIN + ['sim'], cwd=REPO, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(6)                           # imported; compiling the integrator
+    assert proc.poll() is None
+    proc.send_signal(signum)
+    _, err = proc.communicate(timeout=10)
+    assert proc.returncode == 0, err
+    assert 'Traceback' not in err

@@ -3,25 +3,30 @@ MODULE --ros-args ...`.
 
 A node stopped while it is still importing (numba, rclpy: a few seconds) would print a
 KeyboardInterrupt traceback; until the node's own signal handling takes over, SIGINT and
-SIGTERM end the process quietly with the shell's exit status for the signal (128 + n).
+SIGTERM end the process at once, quietly, with the shell's exit status for the signal
+(128 + n). `os._exit`, not `sys.exit`: a SystemExit raised inside an extension module's
+initialisation turns into an ImportError, which a library's `try: import ... except
+ImportError` fallback can swallow, leaving a node running whose launcher is gone (seen on
+CI). Nothing needs cleaning up before the node has started.
 """
 
 from __future__ import annotations
 
 import importlib
+import os
 import signal
 import sys
 
 
 def _quiet_exit(signum, _frame) -> None:
-    sys.exit(128 + signum)
+    os._exit(128 + signum)
 
 
 def main() -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _quiet_exit)
     module = importlib.import_module(f'valve_twin.nodes.{sys.argv[1]}')
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)     # rclpy.init installs its own
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)     # run_node installs its own
     signal.signal(signal.SIGINT, signal.default_int_handler)
     return module.main([sys.argv[0], *sys.argv[2:]])
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import sys
 from typing import Callable
 
@@ -12,6 +13,13 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from valve_twin.errors import ParameterError
+
+
+def _stop_like_ctrl_c(_signum, _frame) -> None:
+    """SIGTERM as SIGINT: rclpy alone only shuts the context down, which a node still being
+    built (numba loading or compiling its kernels: seconds, half a minute on a cold cache)
+    notices only once it spins."""
+    raise KeyboardInterrupt
 
 
 def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: str) -> int:
@@ -26,6 +34,7 @@ def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: st
         print(f'usage: ros2 run valve_twin {name} [--ros-args -p name:=value '
               '--params-file FILE]')
         return 0
+    signal.signal(signal.SIGTERM, _stop_like_ctrl_c)  # rclpy.init chains to it
     rclpy.init(args=argv)
     node = None
     try:
