@@ -5,8 +5,9 @@ from glob import glob
 from setuptools import find_packages, setup
 
 PACKAGE = 'valve_twin'
-IMPLEMENTED = {'sim': 'sim_node', 'dyno': 'dyno_node', 'monitor': 'monitor_node'}
-PLANNED = ('record', 'replay', 'viz')
+IMPLEMENTED = {'sim': 'sim_node', 'dyno': 'dyno_node', 'monitor': 'monitor_node',
+               'record': 'record_node', 'replay': 'replay_node'}
+PLANNED = ('viz',)
 
 setup(
     name=PACKAGE,

@@ -11,3 +11,7 @@ class ParameterError(ValveTwinError, ValueError):
 
 class IntegrationError(ValveTwinError, RuntimeError):
     """An integration failed (step-size underflow, non-finite state, too many steps)."""
+
+
+class RecordingError(ValveTwinError, OSError):
+    """A recording cannot be written or read (unwritable path, disk full, not an MCAP file)."""

@@ -15,12 +15,14 @@ VERBS = {
     'simulate': 'valve_twin.cli.simulate_cmd',
     'up': 'valve_twin.cli.up_cmd',
     'indicators': 'valve_twin.cli.indicators_cmd',
+    'record': 'valve_twin.cli.record_cmd',
+    'replay': 'valve_twin.cli.replay_cmd',
+    'info': 'valve_twin.cli.info_cmd',
 }
 PLANNED = {
     'viz': 'run the Rerun viewer node',
-    'record': 'record the graph to MCAP', 'replay': 'play an MCAP recording back',
     'study': 'reproduce a figure or table of the paper', 'sweep': 'parameter sweep (dask)',
-    'info': 'summarise an MCAP recording', 'view': 'open a recording in Rerun',
+    'view': 'open a recording in Rerun',
 }
 
 
@@ -54,6 +56,8 @@ def main(argv: list[str] | None = None) -> int:
     if argv and argv[0] in NODE_VERBS:
         module = importlib.import_module(NODE_VERBS[argv[0]])
         return module.main([f'valve-twin {argv[0]}', *argv[1:]])
+    ros_tail = argv[argv.index('--ros-args'):] if '--ros-args' in argv else []
+    argv = argv[:len(argv) - len(ros_tail)]
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
     if args.run is None:
@@ -61,6 +65,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if extra:
         parser.error(f'unrecognized arguments: {" ".join(extra)}')
+    if ros_tail and not getattr(importlib.import_module(VERBS[args.verb]), 'NODE', False):
+        parser.error(f'{args.verb} runs no node: --ros-args is not accepted')
+    args.ros_args = ros_tail
     try:
         return args.run(args)
     except ValveTwinError as exc:

@@ -10,9 +10,18 @@ from typing import Callable
 import rclpy
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
 from valve_twin.errors import ParameterError
+
+
+class NodeStopRequest(Exception):  # noqa: N818 (a request, not an error)
+    """Raised by a node's callback to end the process with a message and an exit status."""
+
+    def __init__(self, message: str, exit_code: int = 1) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
 
 
 def _stop_like_ctrl_c(_signum, _frame) -> None:
@@ -22,8 +31,23 @@ def _stop_like_ctrl_c(_signum, _frame) -> None:
     raise KeyboardInterrupt
 
 
-def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: str) -> int:
+def _spin(node: Node, events: bool) -> None:
+    if not events:
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+        return
+    executor = EventsExecutor()     # 4-8x less overhead per callback; its spin() is broken
+    executor.add_node(node)         # in these wheels (runs nothing, ignores signals): poll
+    while rclpy.ok():
+        executor.spin_once(timeout_sec=0.1)
+
+
+def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: str,
+             events: bool = False) -> int:
     """Spin factory() until Ctrl-C/SIGTERM; 0 on a clean stop, 2 on an invalid parameter.
+
+    events=True spins rclpy's EventsExecutor (for nodes that take thousands of messages/s).
 
     `--help` (without --ros-args) prints doc. DDS discovery stays on localhost unless
     ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise.
@@ -39,14 +63,15 @@ def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: st
     node = None
     try:
         node = factory()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
+        _spin(node, events)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParameterError, InvalidParameterValueException) as exc:
         print(f'valve_twin {name}: invalid parameter: {exc}', file=sys.stderr)
         return 2
+    except NodeStopRequest as exc:
+        print(f'valve_twin {name}: {exc}', file=sys.stderr)
+        return exc.exit_code
     finally:
         if node is not None:
             node.destroy_node()

@@ -11,7 +11,6 @@ from __future__ import annotations
 import sys
 
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from std_msgs.msg import Float64
 
@@ -20,8 +19,8 @@ from valve_twin.core.run_config import DynoConfig
 from valve_twin.io.profile_files import profile_from_config
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
+from valve_twin.nodes.graph_topics import COMMAND_QOS
 
-COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class DynoNode(Node):

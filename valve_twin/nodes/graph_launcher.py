@@ -25,8 +25,7 @@ from std_msgs.msg import Bool, Float64MultiArray
 
 from valve_twin.io.telemetry import latencies, TelemetryCounter
 from valve_twin.nodes._convert import telemetry_array
-from valve_twin.nodes.monitor_node import ALARM_QOS
-from valve_twin.nodes.sim_node import TELEMETRY_QOS
+from valve_twin.nodes.graph_topics import ALARM_QOS, TELEMETRY_QOS
 
 STOP_GRACE_S = 10.0
 STARTUP_TIMEOUT_S = 120.0     # first telemetry must arrive by then (a cold numba cache: ~40 s)

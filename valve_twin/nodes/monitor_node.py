@@ -16,7 +16,6 @@ import sys
 
 import numpy as np
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Bool, Float64, Float64MultiArray
@@ -30,11 +29,8 @@ from valve_twin.monitor.online_ftle import StreamedExponent
 from valve_twin.nodes._convert import telemetry_array
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
-from valve_twin.nodes.dyno_node import COMMAND_QOS
-from valve_twin.nodes.sim_node import TELEMETRY_QOS
+from valve_twin.nodes.graph_topics import ALARM_QOS, COMMAND_QOS, TELEMETRY_QOS
 
-ALARM_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 DIAGNOSTICS_PERIOD = 0.5     # [s] wall
 
 

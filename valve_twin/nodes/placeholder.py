@@ -9,8 +9,6 @@ from __future__ import annotations
 import sys
 
 NODES = {
-    'record': "record node: writes the graph's topics to MCAP (rosbag2 layout)",
-    'replay': 'replay node: plays an MCAP recording back into the graph',
     'viz': 'viz node: streams telemetry into a Rerun viewer',
 }
 
@@ -22,14 +20,6 @@ def _run(name: str, argv: list[str]) -> int:
         return 0
     print(f'valve_twin {name}: not implemented yet ({NODES[name]})', file=sys.stderr)
     return 2
-
-
-def record() -> int:
-    return _run('record', sys.argv[1:])
-
-
-def replay() -> int:
-    return _run('replay', sys.argv[1:])
 
 
 def viz() -> int:

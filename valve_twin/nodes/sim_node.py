@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from rclpy.qos import qos_profile_sensor_data
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rosgraph_msgs.msg import Clock
@@ -35,9 +35,8 @@ from valve_twin.integrate.status import Status
 from valve_twin.nodes._convert import stamp, telemetry_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
+from valve_twin.nodes.graph_topics import COMMAND_QOS, TELEMETRY_QOS
 
-TELEMETRY_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
-COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 FAST_SPAN_CHUNKS = 5.0      # as fast as possible: sim time per chunk = 5 chunk periods
                             # (fewer, larger telemetry blocks for the subscribers)
 FAST_BUDGET = 0.8           # ... and chunks back to back for 80 % of each timer period

@@ -1,0 +1,33 @@
+"""`valve-twin record PATH.mcap`: run the record node until Ctrl-C/SIGTERM."""
+
+from __future__ import annotations
+
+import argparse
+
+from valve_twin.cli._node_args import node_argv
+from valve_twin.io.log_config import RecordConfig
+
+HELP = "record the graph's topics to MCAP (rosbag2 layout) until Ctrl-C"
+NODE = True           # accepts a trailing --ros-args ... for the node
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('path', help='output .mcap (never overwritten)')
+    parser.add_argument('--topics', help='comma-separated topics (default: the whole graph)')
+    parser.add_argument('--split-size', type=float, metavar='BYTES',
+                        help='new file <stem>_<n>.mcap after this many bytes')
+    parser.add_argument('--split-duration', type=float, metavar='S',
+                        help='new file after this much recorded time')
+    parser.add_argument('--chunk-size', type=float, metavar='BYTES',
+                        help=f'chunk size (default {RecordConfig().chunk_size:.0f})')
+    parser.add_argument('--compression', choices=('zstd', 'lz4', 'none'))
+
+
+def run(args: argparse.Namespace) -> int:
+    items = {'path': args.path, 'topics': args.topics, 'split_size': args.split_size,
+             'split_duration': args.split_duration, 'chunk_size': args.chunk_size,
+             'compression': args.compression}
+    items = {k: v for k, v in items.items() if v is not None}
+    RecordConfig().replace(**items)                       # refuse bad values here
+    from valve_twin.nodes.record_node import main
+    return main(node_argv('valve-twin record', items, args.ros_args))

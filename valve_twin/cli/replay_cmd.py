@@ -1,0 +1,34 @@
+"""`valve-twin replay PATH.mcap`: play a recording back into the graph."""
+
+from __future__ import annotations
+
+import argparse
+
+from valve_twin.cli._node_args import node_argv
+from valve_twin.io.log_config import ReplayConfig
+
+HELP = 'play an MCAP recording back into the graph with its original timing'
+NODE = True
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('path', help='the recording (.mcap, or the base name of a split one)')
+    parser.add_argument('--rate', type=float, help='playback speed (default 1)')
+    parser.add_argument('--start', type=float, metavar='S',
+                        help='skip the first S seconds of the recording')
+    parser.add_argument('--loop', action='store_true', help='play again and again')
+    parser.add_argument('--topics', help='comma-separated topics to play (default: all)')
+    parser.add_argument('--exclude', help='comma-separated topics not to play')
+    parser.add_argument('--no-clock', action='store_true', help='do not publish /clock')
+    parser.add_argument('--delay', type=float, metavar='S',
+                        help='wait before the first message (default 1 s)')
+
+
+def run(args: argparse.Namespace) -> int:
+    items = {'path': args.path, 'rate': args.rate, 'start': args.start,
+             'topics': args.topics, 'exclude': args.exclude, 'delay': args.delay,
+             'loop': 'true' if args.loop else None, 'clock': 'false' if args.no_clock else None}
+    items = {k: v for k, v in items.items() if v is not None}
+    ReplayConfig().replace(**items)
+    from valve_twin.nodes.replay_node import main
+    return main(node_argv('valve-twin replay', items, args.ros_args))

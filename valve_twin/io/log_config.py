@@ -1,0 +1,89 @@
+"""Settings of the recorder and the replay node (their ROS parameters), SI units.
+
+Pure module: declared once here, with units, bounds and meaning; the record and replay
+nodes declare them as ROS parameters from these dataclasses, the CLI maps its flags onto
+them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from valve_twin.core.params import param_field, replace_checked, validate_fields
+
+LOGS = 'choice: docs/recording.md'
+KIB = 1024
+
+
+@dataclasses.dataclass(frozen=True)
+class RecordConfig:
+    """How the recorder writes MCAP (rosbag2 layout: profile ros2, ros2msg schemas, CDR)."""
+
+    path: str = param_field('', '', '', LOGS, "output file; '' = valve_twin_<date>-<time>.mcap "
+                            'in the working directory; never overwritten', text=True)
+    topics: str = param_field('', '', '', LOGS, "comma-separated topics; '' = every topic of "
+                              'the graph', text=True)
+    compression: str = param_field('zstd', '', '', LOGS, 'chunk compression',
+                                   choices=('zstd', 'lz4', 'none'))
+    chunk_size: float = param_field(
+        128 * KIB, 'B', '', LOGS, 'uncompressed chunk size: what a crash can lose at most',
+        min=4 * KIB, max=16 * KIB * KIB)
+    chunk_interval: float = param_field(
+        1.0, 's', '', LOGS, 'a chunk is closed at least this often (wall time): a crash loses '
+        'at most this much of a slow stream', min=0.01, max=3600.0)
+    fsync_interval: float = param_field(
+        1.0, 's', '', LOGS, 'closed chunks are forced to disk at least this often (power '
+        'loss); 0 = leave it to the OS', min=0.0, max=3600.0)
+    split_size: float = param_field(
+        0.0, 'B', '', LOGS, 'start a new file <stem>_<n>.mcap after this many bytes; 0 = off',
+        min=0.0, max=1e15)
+    split_duration: float = param_field(
+        0.0, 's', '', LOGS, 'start a new file after this much recorded (log) time; 0 = off',
+        min=0.0, max=1e9)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+    def replace(self, **changes) -> RecordConfig:
+        """Validated copy with some fields changed."""
+        return replace_checked(self, changes)
+
+    def topic_list(self) -> list[str]:
+        """The topics asked for ([] = all of the graph's)."""
+        return [t.strip() for t in self.topics.split(',') if t.strip()]
+
+
+@dataclasses.dataclass(frozen=True)
+class ReplayConfig:
+    """How the replay node plays a recording back."""
+
+    path: str = param_field('', '', '', LOGS, 'the recording (.mcap; the first of a split '
+                            'series names the series)', text=True)
+    rate: float = param_field(1.0, '', '', LOGS, 'playback speed: recorded seconds per wall '
+                              'second', min=0.0, max=1000.0, min_open=True)
+    start: float = param_field(0.0, 's', '', LOGS, 'skip this much of the recording (log time '
+                               'from its first message)', min=0.0, max=1e9)
+    loop: str = param_field('false', '', '', LOGS, 'play again from the start when done',
+                            choices=('true', 'false'))
+    topics: str = param_field('', '', '', LOGS, "comma-separated topics to play; '' = all",
+                              text=True)
+    exclude: str = param_field('', '', '', LOGS, 'comma-separated topics not to play',
+                               text=True)
+    delay: float = param_field(1.0, 's', '', LOGS, 'wait this long (wall) after creating the '
+                               'publishers, so subscribers match before the first message',
+                               min=0.0, max=3600.0)
+    clock: str = param_field('true', '', '', LOGS, 'publish /clock (the recorded sim time) so '
+                             'use_sim_time nodes follow the replay', choices=('true', 'false'))
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+    def replace(self, **changes) -> ReplayConfig:
+        """Validated copy with some fields changed."""
+        return replace_checked(self, changes)
+
+    def selects(self, topic: str) -> bool:
+        """Whether topic is played (include list, then exclude list)."""
+        include = [t.strip() for t in self.topics.split(',') if t.strip()]
+        exclude = [t.strip() for t in self.exclude.split(',') if t.strip()]
+        return (not include or topic in include) and topic not in exclude

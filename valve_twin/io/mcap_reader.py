@@ -1,0 +1,193 @@
+"""Read MCAP recordings record by record, recovering what a crash or a bad disk left (pure).
+
+The reader walks the file's records in order instead of trusting its summary, so a file
+without a footer (a killed recorder, a full disk) yields every message of its complete
+chunks, and a chunk that fails its CRC or does not decompress (a flipped bit) is skipped
+and reported while the chunks after it are still read. `ScanReport.integrity` says which:
+`complete` (footer reached, every record sound), `truncated` (the file ends early), or
+`corrupt` (records were skipped, or the file could not be followed past a damaged record
+header).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import re
+from pathlib import Path
+from typing import Iterable, Iterator
+
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.records import Channel, Chunk, Footer, Header, Message, Schema
+from mcap.stream_reader import breakup_chunk
+
+from valve_twin.errors import RecordingError
+
+MAGIC = b'\x89MCAP0\r\n'
+_KNOWN = {int(op) for op in Opcode}
+
+
+@dataclasses.dataclass(frozen=True)
+class RecordedMessage:
+    """One message as recorded: times in ns since the epoch, data serialized (CDR)."""
+
+    topic: str
+    type_name: str
+    log_time_ns: int
+    publish_time_ns: int
+    sequence: int
+    data: bytes
+
+
+@dataclasses.dataclass
+class ScanReport:
+    """What reading one file found."""
+
+    path: Path
+    size: int = 0
+    profile: str = ''
+    integrity: str = 'complete'         #: complete | truncated | corrupt
+    problems: list[str] = dataclasses.field(default_factory=list)
+    messages: int = 0                   #: messages read (recovered, when not complete)
+    chunks: int = 0
+    bad_records: int = 0
+    readable_bytes: int = 0             #: end of the last sound record
+
+
+def recording_files(path: str | Path) -> list[Path]:
+    """The file, or for the base name of a split recording (PATH.mcap not existing),
+    PATH_0.mcap, PATH_1.mcap, ... in order."""
+    path = Path(path)
+    if path.exists():
+        return [path]
+    pattern = re.compile(re.escape(path.stem) + r'_(\d+)' + re.escape(path.suffix or '.mcap'))
+    parts = sorted(((int(m.group(1)), p) for p in path.parent.glob(f'{path.stem}_*')
+                    if (m := pattern.fullmatch(p.name))), key=lambda item: item[0])
+    if not parts:
+        raise RecordingError(f'no recording at {path}')
+    return [p for _, p in parts]
+
+
+class RecordingReader:
+    """Iterate the messages of a recording (one file or a split series), in file order.
+
+    After (or during) iteration, `reports` holds one ScanReport per file read, `schemas`
+    the schema records by type name and `channels` the channel records by topic.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.files = recording_files(path)
+        self.reports: list[ScanReport] = []
+        self.schemas: dict[str, Schema] = {}
+        self.channels: dict[str, Channel] = {}
+
+    def messages(self, topics: Iterable[str] | None = None) -> Iterator[RecordedMessage]:
+        """Every readable message (of topics, if given); problems go to the reports."""
+        wanted = set(topics) if topics is not None else None
+        self.reports = []
+        for path in self.files:
+            report = ScanReport(path)
+            self.reports.append(report)
+            yield from _FileScan(path, report, self, wanted).messages()
+
+    @property
+    def integrity(self) -> str:
+        """The worst of the files' (complete < truncated < corrupt)."""
+        order = ['complete', 'truncated', 'corrupt']
+        return max((r.integrity for r in self.reports), key=order.index, default='complete')
+
+
+class _FileScan:
+    def __init__(self, path: Path, report: ScanReport, owner: RecordingReader,
+                 wanted: set[str] | None) -> None:
+        self.path, self.report, self.owner, self.wanted = path, report, owner, wanted
+        self.schemas: dict[int, Schema] = {}
+        self.channels: dict[int, Channel] = {}
+
+    def messages(self) -> Iterator[RecordedMessage]:
+        report = self.report
+        try:
+            f = open(self.path, 'rb')
+        except OSError as exc:
+            raise RecordingError(f'cannot read {self.path}: {exc.strerror or exc}') from exc
+        with f:
+            report.size = self.path.stat().st_size
+            if f.read(len(MAGIC)) != MAGIC:
+                raise RecordingError(f'{self.path} is not an MCAP file (bad magic bytes)')
+            offset = report.readable_bytes = len(MAGIC)
+            while True:
+                head = f.read(9)
+                if not head:
+                    self._problem('truncated', f'ends at byte {offset} without a footer (the '
+                                  'recorder did not finish: killed, or the disk filled up)')
+                    return
+                opcode, length = head[0], int.from_bytes(head[1:9], 'little')
+                if len(head) < 9 or length > report.size - offset - 9:
+                    self._problem('truncated', f'ends inside a record at byte {offset} of '
+                                  f'{report.size}: the data after byte {offset} is lost')
+                    return
+                if opcode not in _KNOWN:
+                    self._problem('corrupt', f'unreadable record header at byte {offset} '
+                                  f'(opcode 0x{opcode:02x}); the rest of the file is skipped')
+                    return
+                body = f.read(length)
+                try:
+                    yield from self._record(opcode, body)
+                except Exception as exc:       # a damaged record: skip it, keep reading
+                    report.bad_records += 1
+                    self._problem('corrupt', f'{Opcode(opcode).name.lower()} record at byte '
+                                  f'{offset} skipped: {type(exc).__name__}: {exc}')
+                else:
+                    report.readable_bytes = offset + 9 + length
+                offset += 9 + length
+                if opcode == Opcode.FOOTER:
+                    if f.read(len(MAGIC)) != MAGIC:
+                        self._problem('truncated', 'the closing magic bytes are missing')
+                    return
+
+    def _problem(self, kind: str, text: str) -> None:
+        if self.report.integrity != 'corrupt':
+            self.report.integrity = kind
+        self.report.problems.append(text)
+
+    def _record(self, opcode: int, body: bytes) -> Iterator[RecordedMessage]:
+        stream = ReadDataStream(io.BytesIO(body))
+        if opcode == Opcode.CHUNK:
+            records = breakup_chunk(Chunk.read(stream), validate_crc=True)
+            self.report.chunks += 1
+        elif opcode == Opcode.MESSAGE:
+            records = [Message.read(stream, len(body))]
+        elif opcode == Opcode.SCHEMA:
+            records = [Schema.read(stream)]
+        elif opcode == Opcode.CHANNEL:
+            records = [Channel.read(stream)]
+        elif opcode == Opcode.HEADER:
+            self.report.profile = Header.read(stream).profile
+            return
+        elif opcode == Opcode.FOOTER:
+            Footer.read(stream)
+            return
+        else:
+            return
+        for record in records:
+            yield from self._inner(record)
+
+    def _inner(self, record) -> Iterator[RecordedMessage]:
+        if isinstance(record, Schema):
+            self.schemas[record.id] = record
+            self.owner.schemas[record.name] = record
+        elif isinstance(record, Channel):
+            self.channels[record.id] = record
+            self.owner.channels[record.topic] = record
+        elif isinstance(record, Message):
+            channel = self.channels.get(record.channel_id)
+            if channel is None:
+                raise ValueError(f'message on unknown channel {record.channel_id}')
+            if self.wanted is not None and channel.topic not in self.wanted:
+                return
+            schema = self.schemas.get(channel.schema_id)
+            self.report.messages += 1
+            yield RecordedMessage(channel.topic, schema.name if schema else '',
+                                  record.log_time, record.publish_time, record.sequence,
+                                  record.data)

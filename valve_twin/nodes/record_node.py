@@ -1,0 +1,186 @@
+"""Record node: the graph's topics, as published (serialized CDR), into MCAP (rosbag2 layout).
+
+Subscribes raw (no deserialisation) to `topics` (default: every topic of the graph, with
+the QoS its publisher offers: telemetry reliable keep-last 200, the alarm transient-local,
+...); a topic outside the graph is picked up when it appears, with its publishers' QoS.
+Writes `log_time` = receive time and `publish_time` = send time [ns]. On SIGINT/SIGTERM
+the file is finished (summary, footer); after SIGKILL or power loss it is readable up to
+the last complete chunk (`valve-twin info` recovers it). A write error (disk full, file
+size limit) stops the node with status 1 and a message; what was written stays readable.
+Parameters: every field of RecordConfig (read at start).
+"""
+
+from __future__ import annotations
+
+import copy
+import datetime
+import signal
+import sys
+import time
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+from valve_twin.errors import RecordingError
+from valve_twin.io.log_config import RecordConfig
+from valve_twin.io.mcap_writer import ChannelSpec, McapRecorder
+from valve_twin.io.msg_definitions import schema_text, SchemaError
+from valve_twin.nodes._qos_yaml import qos_to_yaml
+from valve_twin.nodes._ros_params import DataclassParameters
+from valve_twin.nodes._spin import run_node, NodeStopRequest
+from valve_twin.nodes.graph_topics import GRAPH_TOPICS, message_class
+
+DISCOVERY_PERIOD = 1.0       # [s] wall: look for requested topics not yet subscribed
+READER_DEPTH = 1000          # messages queued per topic before the recorder takes them
+STATUS_PERIOD = 1.0          # [s] wall: chunk/fsync timer and /diagnostics status
+
+
+def default_path(now: datetime.datetime | None = None) -> str:
+    """valve_twin_<date>-<time>.mcap (local time), as rosbag2 names its bags."""
+    return (now or datetime.datetime.now()).strftime('valve_twin_%Y_%m_%d-%H_%M_%S.mcap')
+
+
+class RecordNode(Node):
+    """Records topics to one MCAP file (or a split series); see the module docstring."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('valve_record', **kwargs)
+        self.config_params = DataclassParameters(self, RecordConfig())
+        cfg = self.config_params.current
+        self.wanted = cfg.topic_list() or list(GRAPH_TOPICS)
+        try:
+            self.recorder = McapRecorder(cfg.path or default_path(), cfg)
+        except RecordingError as exc:
+            raise NodeStopRequest(str(exc)) from exc
+        self.counts: dict[str, int] = {}
+        self._subscribed: dict[str, object] = {}
+        self._pending_channels: dict[str, tuple[str, QoSProfile]] = {}
+        self._warned: set[str] = set()
+        self._started = time.monotonic()
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._subscribe_known()
+        self.create_timer(DISCOVERY_PERIOD, self._discover)
+        self.create_timer(STATUS_PERIOD, self._tick)
+        self.get_logger().info(f'recording {len(self.wanted)} topic(s) to '
+                               f'{self.recorder.files[-1]}')
+
+    # -- subscriptions -------------------------------------------------------------------
+    def _subscribe_known(self) -> None:
+        for topic in self.wanted:
+            spec = GRAPH_TOPICS.get(topic)
+            if spec is not None:
+                self._subscribe(topic, spec.type_name, spec.qos)
+
+    def _discover(self) -> None:
+        missing = [t for t in self.wanted if t not in self._subscribed]
+        if not missing:
+            return
+        types = dict(self.get_topic_names_and_types())
+        for topic in missing:
+            if topic in types and types[topic]:
+                self._subscribe(topic, types[topic][0], self._offered_qos(topic))
+
+    def _offered_qos(self, topic: str) -> QoSProfile:
+        """What every publisher of topic can serve: best effort if any offers only that,
+        transient-local if all keep history for late joiners."""
+        infos = self.get_publishers_info_by_topic(topic)
+        qos = QoSProfile(depth=100)
+        if any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos):
+            qos.reliability = ReliabilityPolicy.BEST_EFFORT
+        if infos and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                         for i in infos):
+            qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
+        return qos
+
+    def _subscribe(self, topic: str, type_name: str, qos: QoSProfile) -> None:
+        try:
+            msg_type = message_class(type_name)
+        except (ImportError, AttributeError, ValueError):
+            self._warn_once(topic, f'not recording {topic}: its type {type_name} is not '
+                            'installed')
+            return
+        self._pending_channels[topic] = (type_name, qos)
+        self.counts[topic] = 0
+        deep = copy.copy(qos)         # the reader's queue, not the offer: a chunk's burst of
+        deep.depth = max(qos.depth, READER_DEPTH)  # best-effort scalars must all fit
+        self._subscribed[topic] = self.create_subscription(
+            msg_type, topic, lambda data, t=topic: self._on_message(t, data), deep, raw=True)
+
+    def _warn_once(self, key: str, text: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            self.get_logger().warning(text)
+
+    def _register(self, topic: str) -> None:
+        """The channel goes into the file with its first message (publishers known by then:
+        the type hash for the metadata)."""
+        type_name, qos = self._pending_channels.pop(topic)
+        metadata = {'offered_qos_profiles': qos_to_yaml(qos)}
+        infos = self.get_publishers_info_by_topic(topic)
+        if infos:
+            metadata['topic_type_hash'] = str(infos[0].topic_type_hash)
+        try:
+            schema = schema_text(type_name)
+        except SchemaError as exc:
+            self._warn_once(topic, f'{topic}: {exc}; its schema record is left empty')
+            schema = ''
+        self.recorder.add_channel(ChannelSpec(topic, type_name, schema, metadata))
+
+    # -- writing -------------------------------------------------------------------------
+    def _on_message(self, topic: str, data: bytes) -> None:
+        now = time.time_ns()
+        try:
+            if topic in self._pending_channels:
+                self._register(topic)
+            self.recorder.write(topic, data, now, now)
+        except RecordingError as exc:
+            raise NodeStopRequest(f'recording stopped: {exc}') from exc
+        self.counts[topic] += 1
+
+    def _tick(self) -> None:
+        try:
+            self.recorder.tick()
+        except RecordingError as exc:
+            raise NodeStopRequest(f'recording stopped: {exc}') from exc
+        self._publish_status()
+
+    def _publish_status(self) -> None:
+        wall = time.monotonic() - self._started
+        rec = self.recorder
+        values = {'file': str(rec.files[-1]), 'messages': str(rec.messages),
+                  'bytes': str(rec.bytes_written),
+                  'messages_per_s': f'{rec.messages / wall:.1f}' if wall > 0 else '0',
+                  **{f'count {t}': str(n) for t, n in self.counts.items()}}
+        missing = [t for t in self.wanted if t not in self._subscribed]
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if missing else DiagnosticStatus.OK,
+            name='valve_record: status', hardware_id='valve_twin',
+            message=f'waiting for {", ".join(missing)}' if missing else 'recording')
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(msg)
+
+    def destroy_node(self) -> None:
+        """Finish the file (summary and footer), then leave the graph."""
+        rec = self.recorder        # (print: after Ctrl-C the context, and /rosout, is gone)
+        try:
+            files = rec.close()
+            print(f'valve_twin record: {rec.messages} messages, {rec.bytes_written} bytes in '
+                  f'{", ".join(map(str, files))}', file=sys.stderr)
+        except RecordingError as exc:
+            print(f'valve_twin record: could not finish the recording: {exc}', file=sys.stderr)
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of `ros2 run valve_twin record` and `valve-twin record`."""
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)   # a file size limit: an error, not death
+    return run_node(RecordNode, list(sys.argv if args is None else args), doc=__doc__,
+                    name='record', events=True)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,145 @@
+"""Replay node: plays an MCAP recording back into the graph with its original timing.
+
+Reads the recording once to check it (a truncated or damaged file is played as far as it
+can be recovered, with a warning), creates one publisher per played topic with the QoS
+recorded in the file (the graph's own profile for the graph's topics), waits `delay` s for
+subscribers to match, then publishes every message (serialized, as recorded) when its
+receive time comes, scaled by `rate`. The recorded /clock is played too, so use_sim_time
+nodes follow the recording's sim time. Exits with status 0 at the end (unless `loop`).
+Parameters: every field of ReplayConfig (read at start).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Iterator
+
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+from valve_twin.errors import RecordingError
+from valve_twin.io.log_config import ReplayConfig
+from valve_twin.io.mcap_reader import RecordedMessage, RecordingReader
+from valve_twin.nodes._qos_yaml import qos_from_yaml
+from valve_twin.nodes._ros_params import DataclassParameters
+from valve_twin.nodes._spin import run_node, NodeStopRequest
+from valve_twin.nodes.graph_topics import GRAPH_TOPICS, message_class
+
+TICK = 0.001                 # [s] wall: publishing timer
+DEFAULT_QOS = QoSProfile(depth=100)
+
+
+class ReplayFinished(NodeStopRequest):
+    """The recording has been played to its end."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(message, exit_code=0)
+
+
+class ReplayNode(Node):
+    """Publishes a recording's messages on their recorded schedule."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('valve_replay', **kwargs)
+        self.config_params = DataclassParameters(self, ReplayConfig())
+        cfg = self.config_params.current
+        if not cfg.path:
+            raise NodeStopRequest('no recording given (parameter path)', exit_code=2)
+        try:
+            self.reader = RecordingReader(cfg.path)
+            self.plan = self._check()
+        except RecordingError as exc:
+            raise NodeStopRequest(str(exc), exit_code=2) from exc
+        self.publishers_by_topic = {topic: self._publisher(topic) for topic in self.plan}
+        self.published = 0
+        self.plays = 0
+        self._stream: Iterator[RecordedMessage] | None = None
+        self._next: RecordedMessage | None = None
+        self._start_at = time.monotonic() + cfg.delay
+        self.create_timer(TICK, self._tick)
+
+    def _check(self) -> dict[str, str]:
+        """One pass over the file: the played topics and their types; warn if damaged."""
+        cfg = self.config_params.current
+        counts: dict[str, int] = {}
+        first = None
+        for msg in self.reader.messages():
+            first = msg.log_time_ns if first is None else min(first, msg.log_time_ns)
+            if self._selected(msg.topic):
+                counts[msg.topic] = counts.get(msg.topic, 0) + 1
+        for report in self.reader.reports:
+            for problem in report.problems:
+                self.get_logger().warning(f'{report.path}: {report.integrity}: {problem}; '
+                                          f'playing the {report.messages} messages recovered')
+        if not counts:
+            raise RecordingError(f'{cfg.path}: no messages to play')
+        self.first_ns = first
+        self.get_logger().info(f'playing {sum(counts.values())} messages on {len(counts)} '
+                               f'topics from {cfg.path} at rate {cfg.rate:g}')
+        return {topic: self._type_of(topic) for topic in counts}
+
+    def _type_of(self, topic: str) -> str:
+        schema_id = self.reader.channels[topic].schema_id
+        for schema in self.reader.schemas.values():
+            if schema.id == schema_id:
+                return schema.name
+        return GRAPH_TOPICS[topic].type_name if topic in GRAPH_TOPICS else ''
+
+    def _selected(self, topic: str) -> bool:
+        cfg = self.config_params.current
+        return cfg.selects(topic) and (cfg.clock == 'true' or topic != '/clock')
+
+    def _publisher(self, topic: str):
+        type_name = self.plan[topic]
+        try:
+            msg_type = message_class(type_name)
+        except (ImportError, AttributeError, ValueError):
+            self.get_logger().warning(f'not playing {topic}: type {type_name!r} not installed')
+            return None
+        if topic in GRAPH_TOPICS:
+            qos = GRAPH_TOPICS[topic].qos
+        else:
+            qos = qos_from_yaml(self.reader.channels[topic].metadata.get(
+                'offered_qos_profiles', ''), DEFAULT_QOS)
+        return self.create_publisher(msg_type, topic, qos)
+
+    # -- playing -------------------------------------------------------------------------
+    def _restart(self) -> None:
+        cfg = self.config_params.current
+        self.plays += 1
+        self._stream = (m for m in self.reader.messages(self.plan)
+                        if m.log_time_ns >= self.first_ns + cfg.start * 1e9)
+        self._next = next(self._stream, None)
+        self._wall0 = time.monotonic()
+        self._rec0 = self.first_ns + int(cfg.start * 1e9)
+
+    def _tick(self) -> None:
+        now = time.monotonic()
+        if now < self._start_at:
+            return
+        if self._stream is None:
+            self._restart()
+        cfg = self.config_params.current
+        due_ns = self._rec0 + (now - self._wall0) * cfg.rate * 1e9
+        while self._next is not None and self._next.log_time_ns <= due_ns:
+            pub = self.publishers_by_topic.get(self._next.topic)
+            if pub is not None:
+                pub.publish(self._next.data)
+                self.published += 1
+            self._next = next(self._stream, None)
+        if self._next is None:
+            if cfg.loop == 'true':
+                self._restart()
+                return
+            raise ReplayFinished(f'replay finished: {self.published} messages published')
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of `ros2 run valve_twin replay` and `valve-twin replay`."""
+    return run_node(ReplayNode, list(sys.argv if args is None else args), doc=__doc__,
+                    name='replay')
+
+
+if __name__ == '__main__':
+    sys.exit(main())
