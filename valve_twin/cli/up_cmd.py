@@ -6,11 +6,15 @@ import argparse
 import math
 
 from valve_twin.cli._common import add_json_option, emit_json
+from valve_twin.cli._node_args import ros_params
 from valve_twin.core.params import field_names, parse_assignments, parse_value
 from valve_twin.core.run_config import DynoConfig, SimConfig
-from valve_twin.errors import ParameterError
+from valve_twin.errors import ParameterError, ValveTwinError
+from valve_twin.io.log_config import RecordConfig, ReplayConfig
+from valve_twin.io.mcap_reader import recording_files
 from valve_twin.monitor.config import MonitorConfig
 
+REPLAY_EXCLUDES = '/valve/chatter,/diagnostics,/rosout'   # what the live monitor recomputes
 HELP = 'start the graph (sim, dyno, monitor) as separate processes; Ctrl-C stops it cleanly'
 
 
@@ -29,24 +33,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='a model or sim parameter (SI units), repeatable')
     parser.add_argument('--params', metavar='FILE',
                         help='ROS params file passed to every node (--params-file)')
-    parser.add_argument('--record', metavar='PATH', help='record to MCAP (issue 6)')
+    parser.add_argument('--record', metavar='PATH',
+                        help='record every topic to this MCAP file (rosbag2 layout)')
+    parser.add_argument('--replay', metavar='PATH',
+                        help='play this recording instead of running sim and dyno (the '
+                        'monitor recomputes /valve/chatter and /diagnostics)')
+    parser.add_argument('--replay-rate', type=float, metavar='X', help='playback speed')
     parser.add_argument('--rerun', default='none', help='Rerun sink (issue 7); only "none" yet')
     parser.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID of the graph')
     add_json_option(parser)
 
 
-def _ros_params(items: dict) -> list[str]:
-    out = []
-    for name, value in items.items():
-        out += ['-p', f'{name}:={value}']
-    return out
-
-
 def run(args: argparse.Namespace) -> int:
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise ParameterError(f'--duration = {args.duration} s must be positive')
+    record_args = replay_args = None
     if args.record:
-        raise ParameterError('--record is not implemented yet (MCAP recording, issue 6)')
+        RecordConfig().replace(path=args.record)
+        record_args = ros_params({'path': args.record})
+    if args.replay:
+        items = {'path': args.replay, 'exclude': REPLAY_EXCLUDES}
+        if args.replay_rate is not None:
+            items['rate'] = args.replay_rate
+        ReplayConfig().replace(**items)
+        recording_files(args.replay)                 # refuse a missing file here
+        replay_args = ros_params(items)
     if args.rerun != 'none':
         raise ParameterError('--rerun is not implemented yet (Rerun views, issue 7)')
     sim_items = _split(args.set, SimConfig)
@@ -65,10 +76,12 @@ def run(args: argparse.Namespace) -> int:
     from valve_twin.nodes.graph_launcher import GraphOptions, launch_graph
     output_rate = float(sim_items.get('output_rate', SimConfig().output_rate))
     summary = launch_graph(GraphOptions(
-        duration=args.duration, sim_args=common + _ros_params(sim_items),
-        dyno_args=common + _ros_params(dyno_items), output_rate=output_rate,
-        monitor_args=common + _ros_params({**model_items, **monitor_items}),
-        domain_id=args.domain_id))
+        duration=args.duration, sim_args=common + ros_params(sim_items),
+        dyno_args=common + ros_params(dyno_items), output_rate=output_rate,
+        monitor_args=common + ros_params({**model_items, **monitor_items}),
+        domain_id=args.domain_id, record_args=record_args, replay_args=replay_args))
+    if args.record:
+        summary['files'] = [str(p) for p in _recorded(args.record)]
     failed = bool(summary['crashed']) or any(rc != 0 for rc in summary['exit_codes'].values())
     if args.json:
         emit_json(summary)
@@ -80,6 +93,13 @@ def run(args: argparse.Namespace) -> int:
               f'{summary["rejected_commands"]}; chatter alarms {len(summary["alarms"])}; '
               f'exit codes {summary["exit_codes"]}')
     return 1 if failed else 0
+
+
+def _recorded(path: str) -> list:
+    try:
+        return recording_files(path)
+    except ValveTwinError:
+        return []
 
 
 def _validate(sim_items: dict) -> None:

@@ -49,6 +49,13 @@ class SimConfig:
     rtol: float = param_field(
         1e-6, '', 'rtol', CHOICE, 'relative tolerance of the integrator',
         min=1e-13, max=1e-2)
+    wait_subscribers: float = param_field(
+        0.0, '', '', CHOICE, 'hold sim time at its start until this many subscribers of '
+        '/valve/telemetry are matched (so a monitor or recorder sees the run from t = 0)',
+        min=0.0, max=1000.0)
+    wait_timeout: float = param_field(
+        30.0, 's', '', CHOICE, 'start anyway after this long (wall) waiting for subscribers',
+        min=0.0, max=3600.0)
 
     def __post_init__(self) -> None:
         validate_fields(self)

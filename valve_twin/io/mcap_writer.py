@@ -170,6 +170,10 @@ class McapRecorder:
         self.messages += 1
         self.tick()
 
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """A metadata record (key-value strings) in the current file."""
+        self._guard('write to', lambda: self._writer.add_metadata(name, dict(data)))
+
     def tick(self) -> None:
         """Close a chunk that is chunk_interval old, fsync when due (call it now and then)."""
         if self._writer is None:

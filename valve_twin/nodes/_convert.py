@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from builtin_interfaces.msg import Time
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from sensor_msgs.msg import FluidPressure, JointState
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 TELEMETRY_COLUMNS = 't,x,v,p,q'
 
@@ -31,3 +32,16 @@ def telemetry_array(msg: Float64MultiArray) -> np.ndarray:
     """Inverse of telemetry_block: an (n, 5) array."""
     return np.frombuffer(msg.data, dtype=np.float64).reshape(-1, 5) if len(msg.data) else \
         np.zeros((0, 5))
+
+
+def scalar_messages(t: float, x: float, v: float, p: float, force: float
+                    ) -> tuple[Float64, Float64, FluidPressure, JointState]:
+    """One decimated sample as the scalar topics carry it: /valve/displacement [m],
+    /valve/velocity [m/s], /valve/pressure [Pa] and /valve/joint_states (joint 'poppet':
+    position x, velocity v, effort = net force [N]), stamped with sim time t [s]."""
+    msg_p = FluidPressure(fluid_pressure=float(p), variance=0.0)
+    msg_p.header.stamp, msg_p.header.frame_id = stamp(t), 'valve'
+    joint = JointState(name=['poppet'], position=[float(x)], velocity=[float(v)],
+                       effort=[float(force)])
+    joint.header.stamp = stamp(t)
+    return Float64(data=float(x)), Float64(data=float(v)), msg_p, joint

@@ -1,7 +1,8 @@
 """`valve-twin up`: the graph as separate OS processes, like a launch file, plus an observer.
 
-Starts the sim, dyno and monitor nodes as child processes (localhost discovery, one
-domain id), watches /valve/telemetry, /valve/chatter and /diagnostics from this process,
+Starts the sim, dyno and monitor nodes (and the recorder; or a replay instead of sim and
+dyno) as child processes (localhost discovery, one domain id), watches /valve/telemetry,
+/valve/chatter and /diagnostics from this process,
 forwards Ctrl-C/SIGTERM, stops every child cleanly (SIGINT, then SIGTERM, then SIGKILL),
 and returns a run summary.
 """
@@ -27,6 +28,7 @@ from valve_twin.io.telemetry import latencies, TelemetryCounter
 from valve_twin.nodes._convert import telemetry_array
 from valve_twin.nodes.graph_topics import ALARM_QOS, TELEMETRY_QOS
 
+MONITOR_STATUS = 'valve_monitor: chatter'
 STOP_GRACE_S = 10.0
 STARTUP_TIMEOUT_S = 120.0     # first telemetry must arrive by then (a cold numba cache: ~40 s)
 
@@ -41,6 +43,8 @@ class GraphOptions:
     monitor_args: list[str] = dataclasses.field(default_factory=list)
     output_rate: float = 20000.0
     domain_id: int | None = None
+    record_args: list[str] | None = None    #: start the recorder with these --ros-args
+    replay_args: list[str] | None = None    #: replay instead of sim + dyno, these args
 
 
 def _die_with_parent() -> None:
@@ -107,14 +111,24 @@ def launch_graph(options: GraphOptions) -> dict:
         Float64MultiArray, '/valve/telemetry',
         lambda m: counter.add(telemetry_array(m), time.monotonic()), TELEMETRY_QOS)
 
+    alarm_times: list[float] = []               # exact sim times, from the monitor
+
     def on_diag(msg: DiagnosticArray) -> None:
         for status in msg.status:
-            last_diag[status.name] = {kv.key: kv.value for kv in status.values}
+            values = {kv.key: kv.value for kv in status.values}
+            last_diag[status.name] = values
+            t = values.get('last_alarm_change_sim_time')
+            if status.name == MONITOR_STATUS and t is not None and \
+                    (not alarm_times or float(t) != alarm_times[-1]):
+                alarm_times.append(float(t))
 
     observer.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
     alarms: list[dict] = []
 
+    alarm_ready = {'seen': False}               # the monitor is up (its latched state)
+
     def on_alarm(msg: Bool) -> None:
+        alarm_ready['seen'] = True
         if alarms or msg.data:                    # the latched initial False is no event
             alarms.append({'active': bool(msg.data), 'sim_time_s': counter.t_last,
                            'wall_s': time.monotonic() - started})
@@ -122,15 +136,25 @@ def launch_graph(options: GraphOptions) -> dict:
     observer.create_subscription(Bool, '/valve/chatter', on_alarm, ALARM_QOS)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(observer)
-    procs = {'sim': _child('sim_node', options.sim_args, env),
-             'dyno': _child('dyno_node', options.dyno_args, env),
-             'monitor': _child('monitor_node', options.monitor_args, env)}
+    procs = {'monitor': _child('monitor_node', options.monitor_args, env)}
+    if options.record_args is not None:
+        procs['record'] = _child('record_node', options.record_args, env)
+    if options.replay_args is None:              # the sim holds t = 0 until the monitor, the
+        listeners = 2 + (options.record_args is not None)   # observer (and recorder) listen
+        procs['sim'] = _child('sim_node', options.sim_args +
+                              ['-p', f'wait_subscribers:={float(listeners)}'], env)
+        procs['dyno'] = _child('dyno_node', options.dyno_args, env)
     started = time.monotonic()
+    replay_pending = options.replay_args is not None
+    finished_replay = False
     wall0 = None
     crashed = None
     try:
         while stop['signal'] is None:
             now = time.monotonic()
+            if replay_pending and (alarm_ready['seen'] or now - started > STARTUP_TIMEOUT_S):
+                procs['replay'] = _child('replay_node', options.replay_args, env)
+                replay_pending = False
             if wall0 is None and counter.received:
                 wall0 = now                       # the graph runs: the duration starts
             if wall0 is None and now - started > STARTUP_TIMEOUT_S:
@@ -140,13 +164,18 @@ def launch_graph(options: GraphOptions) -> dict:
                     now - wall0 >= options.duration:
                 break
             finished = {n: p.poll() for n, p in procs.items() if p.poll() is not None}
+            if finished == {'replay': 0}:
+                finished_replay = True
+                break
             if finished:
                 crashed = finished
                 break
             executor.spin_once(timeout_sec=0.05)
         wall = time.monotonic() - (wall0 if wall0 is not None else started)
         cpu = _cpu_seconds(procs)
-        codes = _stop(procs)
+        producers = {n: p for n, p in procs.items() if n != 'record'}
+        codes = _stop(producers)                  # then the recorder, which has all by now
+        codes.update(_stop({n: p for n, p in procs.items() if n == 'record'}))
         for _ in range(10):                       # drain what is still in flight
             executor.spin_once(timeout_sec=0.02)
     finally:
@@ -157,6 +186,9 @@ def launch_graph(options: GraphOptions) -> dict:
             signal.signal(s, handler)
     timing = last_diag.get('valve_sim: timing', {})
     chatter = last_diag.get('valve_monitor: chatter', {})
+    if len(alarm_times) == len(alarms):
+        for alarm, t in zip(alarms, alarm_times, strict=True):
+            alarm['sim_time_s'] = t
     lock = [float(timing.get(k, 'nan')) for k in ('lock_wall0', 'lock_sim0', 'real_time_factor')]
     lat = latencies(counter.arrivals, *lock) if all(np.isfinite(lock)) else np.zeros(0)
     sim_span = (counter.t_last - counter.t_first) if counter.t_first is not None else 0.0
@@ -181,5 +213,6 @@ def launch_graph(options: GraphOptions) -> dict:
         'files': [],
         'exit_codes': codes,
         'crashed': crashed,
-        'stopped_by': signal.Signals(stop['signal']).name if stop['signal'] else 'duration',
+        'stopped_by': (signal.Signals(stop['signal']).name if stop['signal'] else
+                       'end of replay' if finished_replay else 'duration'),
     }

@@ -99,6 +99,8 @@ class MonitorNode(Node):
             self.pub_alarm.publish(Bool(data=event.active))
             verb = 'raised' if event.active else 'cleared'
             self.get_logger().info(f'chatter alarm {verb} at sim t = {event.t:.4f} s')
+        if events:
+            self.publish_diagnostics()            # the exact sim time of the change, now
         for text in self.monitor.exponent_failures[failures:]:
             self.get_logger().warning(f'finite-time exponent failed at {text}')
 

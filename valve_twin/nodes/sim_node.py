@@ -32,7 +32,7 @@ from valve_twin.core.run_config import SimConfig
 from valve_twin.integrate.pacing import Pacer
 from valve_twin.integrate.session import advance, ValveSession, warm_up
 from valve_twin.integrate.status import Status
-from valve_twin.nodes._convert import stamp, telemetry_block
+from valve_twin.nodes._convert import scalar_messages, stamp, telemetry_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
 from valve_twin.nodes.graph_topics import COMMAND_QOS, TELEMETRY_QOS
@@ -74,6 +74,7 @@ class SimNode(Node):
         self.pub_clock = self.create_publisher(Clock, '/clock', 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(Float64, '/dyno/flow_rate', self._on_flow, COMMAND_QOS)
+        self._waiting_since = now if cfg.wait_subscribers > 0 else None
         self._timer = self.create_timer(cfg.chunk_period, self.step_chunk)
         self._diag_timer = self.create_timer(1.0 / cfg.diagnostics_rate, self.publish_diagnostics)
 
@@ -136,13 +137,31 @@ class SimNode(Node):
     def step_chunk(self) -> None:
         """Timer callback: one chunk when clock-locked; chunks back to back for 80 % of the
         timer period when as fast as possible."""
-        if self.holding:
+        if self.holding or self._still_waiting():
             return
         cfg = self.config_params.current
         start = time.perf_counter()
         while self.run_chunk() and cfg.real_time_factor == 0 and \
                 time.perf_counter() - start < FAST_BUDGET * cfg.chunk_period:
             pass
+
+    def _still_waiting(self) -> bool:
+        """Hold t = 0 until wait_subscribers telemetry subscribers match (or the timeout);
+        the clock lock starts when the wait ends."""
+        if self._waiting_since is None:
+            return False
+        cfg = self.config_params.current
+        now = time.monotonic()
+        matched = self.pub_telemetry.get_subscription_count()
+        if matched < cfg.wait_subscribers and now - self._waiting_since < cfg.wait_timeout:
+            return True
+        if matched < cfg.wait_subscribers:
+            self.get_logger().warning(f'starting with {matched} of {cfg.wait_subscribers:g} '
+                                      f'telemetry subscribers after {cfg.wait_timeout:g} s')
+        self._waiting_since = None
+        self.pacer.rebase(self.session.t_emitted, now)
+        self._wall0, self._sim0 = now, self.session.t_emitted
+        return False
 
     def run_chunk(self) -> bool:
         """Advance to the pacer's target and publish the samples; False after a failure."""
@@ -188,15 +207,11 @@ class SimNode(Node):
             step = self._decimation * max(1, int(round(rtf)))
             picks = range((-self._sample_index) % step, chunk.t.size, step)
         for i in picks:
-            t, (x, v, p) = chunk.t[i], chunk.y[i]
-            self.pub_x.publish(Float64(data=float(x)))
-            self.pub_v.publish(Float64(data=float(v)))
-            msg_p = FluidPressure(fluid_pressure=float(p), variance=0.0)
-            msg_p.header.stamp, msg_p.header.frame_id = stamp(t), 'valve'
+            msg_x, msg_v, msg_p, joint = scalar_messages(
+                chunk.t[i], *chunk.y[i], model.net_force(chunk.y[i]))
+            self.pub_x.publish(msg_x)
+            self.pub_v.publish(msg_v)
             self.pub_p.publish(msg_p)
-            joint = JointState(name=['poppet'], position=[float(x)], velocity=[float(v)],
-                               effort=[float(model.net_force(chunk.y[i]))])
-            joint.header.stamp = stamp(t)
             self.pub_joint.publish(joint)
         self._sample_index += chunk.t.size
         self.pub_clock.publish(Clock(clock=stamp(chunk.t[-1])))
