@@ -102,7 +102,7 @@ def test_up_refuses_bad_options_before_starting_anything():
     for args, fragment in [(['--duration', '-1'], '--duration'),
                            (['--set', 'mass=-1'], 'mass'),
                            (['--dyno-set', 'frequency=abc'], 'frequency'),
-                           (['--record', 'x.mcap'], 'not implemented yet')]:
+                           (['--replay', 'missing.mcap'], 'no recording')]:
         proc = subprocess.run(VALVE_TWIN + ['up', *args], cwd=REPO, capture_output=True,
                               text=True, timeout=60)
         assert proc.returncode == 2 and fragment in proc.stderr, (args, proc.stderr)

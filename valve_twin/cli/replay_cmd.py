@@ -22,11 +22,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--no-clock', action='store_true', help='do not publish /clock')
     parser.add_argument('--delay', type=float, metavar='S',
                         help='wait before the first message (default 1 s)')
+    parser.add_argument('--wait-subscribers', type=int, metavar='N',
+                        help='then wait until N subscribers match on /valve/telemetry')
 
 
 def run(args: argparse.Namespace) -> int:
     items = {'path': args.path, 'rate': args.rate, 'start': args.start,
              'topics': args.topics, 'exclude': args.exclude, 'delay': args.delay,
+             'wait_subscribers': (float(args.wait_subscribers)
+                                  if args.wait_subscribers is not None else None),
              'loop': 'true' if args.loop else None, 'clock': 'false' if args.no_clock else None}
     items = {k: v for k, v in items.items() if v is not None}
     ReplayConfig().replace(**items)

@@ -52,7 +52,8 @@ def run(args: argparse.Namespace) -> int:
         RecordConfig().replace(path=args.record)
         record_args = ros_params({'path': args.record})
     if args.replay:
-        items = {'path': args.replay, 'exclude': REPLAY_EXCLUDES}
+        items = {'path': args.replay, 'exclude': REPLAY_EXCLUDES,
+                 'wait_subscribers': 2.0 + bool(args.record)}   # observer, monitor, recorder
         if args.replay_rate is not None:
             items['rate'] = args.replay_rate
         ReplayConfig().replace(**items)

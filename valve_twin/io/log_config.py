@@ -72,6 +72,12 @@ class ReplayConfig:
     delay: float = param_field(1.0, 's', '', LOGS, 'wait this long (wall) after creating the '
                                'publishers, so subscribers match before the first message',
                                min=0.0, max=3600.0)
+    wait_subscribers: float = param_field(
+        0.0, '', '', LOGS, 'after the delay, hold the start until this many subscribers match '
+        'on /valve/telemetry (else the busiest played topic; DDS discovery between '
+        'processes that start together can take seconds)', min=0.0, max=1000.0)
+    wait_timeout: float = param_field(30.0, 's', '', LOGS, 'start anyway after this long',
+                                      min=0.0, max=3600.0)
     clock: str = param_field('true', '', '', LOGS, 'publish /clock (the recorded sim time) so '
                              'use_sim_time nodes follow the replay', choices=('true', 'false'))
 

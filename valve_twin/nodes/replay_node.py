@@ -26,6 +26,7 @@ from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node, NodeStopRequest
 from valve_twin.nodes.graph_topics import GRAPH_TOPICS, message_class
 
+TELEMETRY = '/valve/telemetry'
 TICK = 0.001                 # [s] wall: publishing timer
 DEFAULT_QOS = QoSProfile(depth=100)
 
@@ -57,6 +58,8 @@ class ReplayNode(Node):
         self._stream: Iterator[RecordedMessage] | None = None
         self._next: RecordedMessage | None = None
         self._start_at = time.monotonic() + cfg.delay
+        self._busiest = TELEMETRY if TELEMETRY in self.counts else \
+            max(self.counts, key=self.counts.get)      # the topic wait_subscribers watches
         self.create_timer(TICK, self._tick)
 
     def _check(self) -> dict[str, str]:
@@ -75,6 +78,7 @@ class ReplayNode(Node):
         if not counts:
             raise RecordingError(f'{cfg.path}: no messages to play')
         self.first_ns = first
+        self.counts = counts
         self.get_logger().info(f'playing {sum(counts.values())} messages on {len(counts)} '
                                f'topics from {cfg.path} at rate {cfg.rate:g}')
         return {topic: self._type_of(topic) for topic in counts}
@@ -114,13 +118,26 @@ class ReplayNode(Node):
         self._wall0 = time.monotonic()
         self._rec0 = self.first_ns + int(cfg.start * 1e9)
 
+    def _waiting(self, now: float, cfg: ReplayConfig) -> bool:
+        pub = self.publishers_by_topic.get(self._busiest)
+        matched = pub.get_subscription_count() if pub is not None else 0
+        if matched >= cfg.wait_subscribers:
+            return False
+        if now - self._start_at < cfg.wait_timeout:
+            return True
+        self.get_logger().warning(f'starting with {matched} of {cfg.wait_subscribers:g} '
+                                  f'subscribers on {self._busiest}')
+        return False
+
     def _tick(self) -> None:
         now = time.monotonic()
         if now < self._start_at:
             return
-        if self._stream is None:
-            self._restart()
         cfg = self.config_params.current
+        if self._stream is None:
+            if self._waiting(now, cfg):
+                return
+            self._restart()
         due_ns = self._rec0 + (now - self._wall0) * cfg.rate * 1e9
         while self._next is not None and self._next.log_time_ns <= due_ns:
             pub = self.publishers_by_topic.get(self._next.topic)

@@ -1,0 +1,266 @@
+"""MCAP files in the rosbag2 layout: round trip, other tools, damaged files, full disks."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.serialization import serialize_message
+
+from conftest import REPO, run_cli, VENV_BIN
+from valve_twin.errors import RecordingError
+from valve_twin.io.log_config import RecordConfig
+from valve_twin.io.mcap_reader import RecordingReader, recording_files
+from valve_twin.io.mcap_writer import ChannelSpec, McapRecorder
+from valve_twin.io.msg_definitions import schema_text
+from valve_twin.nodes._convert import scalar_messages, stamp, telemetry_block
+from valve_twin.nodes._qos_yaml import qos_from_yaml, qos_to_yaml
+from valve_twin.nodes.graph_topics import GRAPH_TOPICS
+
+SAMPLE = REPO / 'recordings' / 'sample_chatter.mcap'
+T0_NS = 1_800_000_000 * 10**9
+
+
+def _graph_messages(n_blocks: int = 40):
+    """(topic, message, log_ns, publish_ns) of every graph topic, as the nodes build them."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rcl_interfaces.msg import Log
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Bool, Float64
+    rng = np.random.default_rng(1)
+    out = []
+    for k in range(n_blocks):
+        t = k * 0.02 + np.arange(400) / 20000.0
+        y = rng.normal(size=(400, 3))
+        ns = T0_NS + k * 20_000_000
+        out.append(('/valve/telemetry', telemetry_block(t, y, rng.normal(size=400)), ns + 7,
+                    ns))
+        for i, topic in enumerate(['/valve/displacement', '/valve/velocity', '/valve/pressure',
+                                   '/valve/joint_states']):
+            out.append((topic, scalar_messages(t[0], *y[0], 1.5)[i], ns + 11 + i, ns + 3))
+        out.append(('/dyno/flow_rate', Float64(data=float(k)), ns + 20, ns + 19))
+        out.append(('/clock', Clock(clock=stamp(t[-1])), ns + 21, ns + 21))
+    status = DiagnosticStatus(level=DiagnosticStatus.WARN, name='valve_sim: timing',
+                              message='overruns', hardware_id='valve_twin',
+                              values=[KeyValue(key='achieved_rtf', value='0.99')])
+    out.append(('/diagnostics', DiagnosticArray(status=[status]), T0_NS + 5, T0_NS + 4))
+    out.append(('/valve/chatter', Bool(data=True), T0_NS + 6, T0_NS + 6))
+    out.append(('/rosout', Log(level=Log.WARN, name='valve_sim', msg='hello', file='f.py',
+                               function='g', line=7), T0_NS + 8, T0_NS + 8))
+    return out
+
+
+def _write(path: Path, messages, config: RecordConfig | None = None,
+           clock=None) -> McapRecorder:
+    rec = McapRecorder(path, config or RecordConfig(), **({'clock': clock} if clock else {}))
+    for topic, spec in GRAPH_TOPICS.items():
+        rec.add_channel(ChannelSpec(topic, spec.type_name, schema_text(spec.type_name),
+                                    {'offered_qos_profiles': qos_to_yaml(spec.qos)}))
+    for topic, msg, log_ns, pub_ns in messages:
+        rec.write(topic, serialize_message(msg), log_ns, pub_ns)
+    return rec
+
+
+def _fields(obj) -> object:
+    """A decoded message (rclpy class or mcap_ros2 dynamic class) as plain data."""
+    if hasattr(obj, 'get_fields_and_field_types'):
+        names = list(obj.get_fields_and_field_types())
+    elif hasattr(obj, '__slots__'):
+        names = list(obj.__slots__)
+    else:
+        if isinstance(obj, bytes) and len(obj) == 1:    # a `byte` field: rclpy b'\x01',
+            return obj[0]                                # mcap_ros2 1
+        if isinstance(obj, (list, tuple, np.ndarray)) or type(obj).__name__ == 'array':
+            return [_fields(v) for v in obj]
+        return obj
+    return {n: _fields(getattr(obj, n)) for n in names}
+
+
+def test_every_field_and_timestamp_survives_the_round_trip(tmp_path):
+    messages = _graph_messages()
+    path = tmp_path / 'rt.mcap'
+    _write(path, messages).close()
+    with open(path, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        header = reader.get_header()
+        summary = reader.get_summary()
+        decoded = list(reader.iter_decoded_messages(log_time_order=False))
+    assert header.profile == 'ros2'
+    assert {s.encoding for s in summary.schemas.values()} == {'ros2msg'}
+    assert {c.message_encoding for c in summary.channels.values()} == {'cdr'}
+    assert {s.name for s in summary.schemas.values()} == \
+        {t.type_name for t in GRAPH_TOPICS.values()}
+    assert len(decoded) == len(messages)
+    for (topic, msg, log_ns, pub_ns), (schema, channel, record, value) in \
+            zip(messages, decoded, strict=True):
+        assert channel.topic == topic and schema.name == GRAPH_TOPICS[topic].type_name
+        assert (record.log_time, record.publish_time) == (log_ns, pub_ns)
+        assert _fields(value) == _fields(msg), topic
+    qos = qos_from_yaml(summary.channels[1].metadata['offered_qos_profiles'], None)
+    assert qos.depth == GRAPH_TOPICS[summary.channels[1].topic].qos.depth
+
+
+def test_rerun_accepts_the_sample_and_a_written_recording(tmp_path):
+    path = tmp_path / 'rt.mcap'
+    _write(path, _graph_messages(10)).close()
+    for target in (SAMPLE, path):
+        proc = subprocess.run([str(VENV_BIN / 'rerun'), 'mcap', 'check', str(target)],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def _chunk_ends(path: Path) -> list[tuple[int, int]]:
+    """(end offset, messages so far) after each chunk of a complete file."""
+    with open(path, 'rb') as f:
+        summary = make_reader(f).get_summary()
+    out, count = [], 0
+    for index in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+        with open(path, 'rb') as f:
+            f.seek(index.chunk_start_offset)
+            data = f.read(index.chunk_length)
+        from mcap.data_stream import ReadDataStream
+        from mcap.records import Chunk
+        from mcap.stream_reader import breakup_chunk
+        import io
+        chunk = Chunk.read(ReadDataStream(io.BytesIO(data[9:])))
+        count += sum(1 for r in breakup_chunk(chunk) if type(r).__name__ == 'Message')
+        out.append((index.chunk_start_offset + index.chunk_length, count))
+    return out
+
+
+def test_a_truncated_file_gives_every_message_of_its_complete_chunks(tmp_path):
+    path = tmp_path / 'full.mcap'
+    _write(path, _graph_messages(60), RecordConfig(chunk_size=64 * 1024)).close()
+    ends = _chunk_ends(path)
+    assert len(ends) >= 4
+    cut = int(path.stat().st_size * 0.6)
+    damaged = tmp_path / 'cut.mcap'
+    damaged.write_bytes(path.read_bytes()[:cut])
+    expected = max(n for end, n in ends if end <= cut)
+    reader = RecordingReader(damaged)
+    assert sum(1 for _ in reader.messages()) == expected
+    assert reader.integrity == 'truncated'
+    proc = run_cli('info', str(damaged), '--json')
+    info = json.loads(proc.stdout)
+    assert info['integrity'] == 'truncated' and info['messages'] == expected
+    assert 'Traceback' not in proc.stderr and info['problems']
+
+
+def test_a_flipped_bit_costs_one_chunk_and_is_reported(tmp_path):
+    path = tmp_path / 'full.mcap'
+    _write(path, _graph_messages(60), RecordConfig(chunk_size=64 * 1024)).close()
+    ends = _chunk_ends(path)
+    data = bytearray(path.read_bytes())
+    end, n_before = ends[0]
+    second_end, n_two = ends[1]
+    data[(end + second_end) // 2] ^= 0x10               # inside the second chunk's data
+    damaged = tmp_path / 'flip.mcap'
+    damaged.write_bytes(bytes(data))
+    total = ends[-1][1]
+    proc = run_cli('info', str(damaged), '--json')
+    info = json.loads(proc.stdout)
+    assert info['integrity'] == 'corrupt'
+    assert info['messages'] == total - (n_two - n_before)
+    assert any('skipped' in p for p in info['problems'])
+    text = run_cli('info', str(damaged)).stdout
+    assert 'corrupt' in text and 'problem' in text
+
+
+def test_not_an_mcap_file_is_a_clear_error(tmp_path):
+    junk = tmp_path / 'junk.mcap'
+    junk.write_bytes(b'hello world' * 10)
+    proc = run_cli('info', str(junk), check=False)
+    assert proc.returncode == 2 and 'not an MCAP file' in proc.stderr
+    assert 'Traceback' not in proc.stderr
+    proc = run_cli('info', str(tmp_path / 'missing.mcap'), check=False)
+    assert proc.returncode == 2 and 'no recording at' in proc.stderr
+
+
+def test_split_by_size_writes_a_series_that_reads_as_one(tmp_path):
+    messages = _graph_messages(60)
+    rec = _write(tmp_path / 'run.mcap', messages,
+                 RecordConfig(split_size=200_000, chunk_size=32 * 1024))
+    files = rec.close()
+    assert len(files) >= 3 and files[0].name == 'run_0.mcap'
+    assert recording_files(tmp_path / 'run.mcap') == files
+    reader = RecordingReader(tmp_path / 'run.mcap')
+    assert sum(1 for _ in reader.messages()) == len(messages)
+    assert reader.integrity == 'complete'
+    assert all(path.stat().st_size < 200_000 + 64 * 1024 for path in files[:-1])
+
+
+def test_a_recording_is_never_overwritten(tmp_path):
+    path = tmp_path / 'keep.mcap'
+    path.write_bytes(b'precious')
+    with pytest.raises(RecordingError, match='cannot create'):
+        McapRecorder(path)
+    assert path.read_bytes() == b'precious'
+
+
+def test_a_slow_stream_is_on_disk_within_the_chunk_interval(tmp_path):
+    """What a SIGKILL would leave: read the file while the recorder is still open."""
+    now = [0.0]
+    rec = _write(tmp_path / 'slow.mcap', _graph_messages(2),
+                 RecordConfig(chunk_interval=0.5), clock=lambda: now[0])
+    assert sum(1 for _ in RecordingReader(tmp_path / 'slow.mcap').messages()) == 0
+    now[0] = 0.6
+    rec.tick()
+    reader = RecordingReader(tmp_path / 'slow.mcap')
+    assert sum(1 for _ in reader.messages()) == len(_graph_messages(2))
+    assert reader.integrity == 'truncated'
+    rec.close()
+
+
+def test_a_full_disk_stops_with_a_clear_error_and_keeps_what_was_written(tmp_path):
+    script = tmp_path / 'fill.py'
+    script.write_text(
+        'import resource, signal, sys\n'
+        f'sys.path[:0] = [{str(REPO / "tests")!r}, {str(REPO / "tests" / "io")!r}]\n'
+        'signal.signal(signal.SIGXFSZ, signal.SIG_IGN)\n'
+        'resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, 300_000))\n'
+        'from test_mcap_files import _write\n'
+        'from valve_twin.errors import RecordingError\n'
+        'try:\n'
+        f'    _write(__import__("pathlib").Path({str(tmp_path / "full.mcap")!r}),\n'
+        '           _write.__globals__["_graph_messages"](200))\n'
+        'except RecordingError as exc:\n'
+        '    print(exc)\n'
+        '    sys.exit(3)\n')
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=120, env={**os.environ, 'PYTHONPATH': str(REPO)})
+    assert proc.returncode == 3, proc.stdout + proc.stderr
+    assert 'File too large' in proc.stdout and 'stay readable' in proc.stdout
+    reader = RecordingReader(tmp_path / 'full.mcap')
+    recovered = sum(1 for _ in reader.messages())
+    assert recovered > 0 and reader.integrity == 'truncated'
+
+
+def test_the_sample_recording_is_what_its_script_makes(tmp_path):
+    sys.path.insert(0, str(REPO / 'recordings'))
+    try:
+        import make_sample
+    finally:
+        sys.path.pop(0)
+    fresh = make_sample.main(tmp_path / 'sample.mcap')
+    assert SAMPLE.stat().st_size < 2_000_000
+    shipped = list(RecordingReader(SAMPLE).messages())
+    made = list(RecordingReader(fresh).messages())
+    assert [(m.topic, m.log_time_ns) for m in shipped] == [(m.topic, m.log_time_ns) for m in made]
+    decode = DecoderFactory().decoder_for
+    reader = RecordingReader(SAMPLE)
+    list(reader.messages(['/valve/telemetry']))
+    telemetry = decode('cdr', reader.schemas['std_msgs/msg/Float64MultiArray'])
+    for a, b in zip(shipped, made, strict=True):
+        if a.topic == '/valve/telemetry':      # the integrator's last bits may differ by CPU
+            np.testing.assert_allclose(telemetry(a.data).data, telemetry(b.data).data,
+                                       rtol=1e-9, atol=1e-12)
+        elif a.topic not in ('/valve/displacement', '/valve/velocity', '/valve/pressure',
+                             '/valve/joint_states'):
+            assert a.data == b.data, a.topic

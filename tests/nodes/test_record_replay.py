@@ -1,0 +1,210 @@
+"""The record and replay nodes as processes: DDS round trip, SIGKILL, full disk, timing,
+and the monitor's alarms from a replay against the live run."""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from mcap_ros2.decoder import DecoderFactory
+
+from conftest import REPO, run_cli
+from valve_twin.io.mcap_reader import RecordingReader
+
+VALVE_TWIN = [sys.executable, '-m', 'valve_twin.cli']
+SAMPLE = REPO / 'recordings' / 'sample_chatter.mcap'
+
+
+def _env(domain: int) -> dict[str, str]:
+    return {**os.environ, 'ROS_DOMAIN_ID': str(domain)}
+
+
+def _domain(offset: int) -> int:
+    return 10 + (os.getpid() + 40 + offset) % 100
+
+
+def _start(args: list[str], domain: int, **kwargs) -> subprocess.Popen:
+    return subprocess.Popen(VALVE_TWIN + args, cwd=REPO, env=_env(domain),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs)
+
+
+def _telemetry(path) -> np.ndarray:
+    reader = RecordingReader(path)
+    msgs = list(reader.messages(['/valve/telemetry']))
+    decode = DecoderFactory().decoder_for('cdr', reader.schemas['std_msgs/msg/Float64MultiArray'])
+    return np.concatenate([np.asarray(decode(m.data).data).reshape(-1, 5) for m in msgs])
+
+
+def _wait_for_file(path, timeout: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not path.exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+
+
+def test_replayed_sample_recorded_again_is_the_same_data(tmp_path):
+    """sample -> replay node -> DDS -> record node -> file: every telemetry sample back."""
+    domain = _domain(1)
+    out = tmp_path / 'again.mcap'
+    recorder = _start(['record', str(out)], domain)
+    _wait_for_file(out)
+    replay = _start(['replay', str(SAMPLE), '--wait-subscribers', '1'], domain)
+    _, err = replay.communicate(timeout=60)
+    assert replay.returncode == 0, err
+    time.sleep(0.5)
+    recorder.send_signal(signal.SIGINT)
+    _, err = recorder.communicate(timeout=30)
+    assert recorder.returncode == 0, err
+    assert 'Traceback' not in err
+    np.testing.assert_array_equal(_telemetry(out), _telemetry(SAMPLE))
+    info = json.loads(run_cli('info', str(out), '--json').stdout)
+    assert info['integrity'] == 'complete'
+    original = json.loads(run_cli('info', str(SAMPLE), '--json').stdout)
+    for topic in ('/valve/telemetry', '/dyno/flow_rate', '/clock', '/valve/chatter'):
+        assert info['topics'][topic]['count'] == original['topics'][topic]['count'], topic
+    rate = info['topics']['/valve/telemetry']['rate_hz']     # the replay kept the timing
+    assert abs(rate - original['topics']['/valve/telemetry']['rate_hz']) < 0.05 * rate
+
+
+def test_a_killed_recorder_loses_at_most_its_open_chunk(tmp_path):
+    domain = _domain(2)
+    out = tmp_path / 'killed.mcap'
+    recorder = _start(['record', str(out), '--chunk-size', '65536', '--ros-args', '-p',
+                       'chunk_interval:=0.5'], domain)
+    _wait_for_file(out)
+    replay = _start(['replay', str(SAMPLE), '--loop', '--wait-subscribers', '1'], domain)
+    time.sleep(6)
+    killed_at = time.time_ns()
+    recorder.kill()
+    recorder.wait()
+    replay.send_signal(signal.SIGINT)
+    replay.communicate(timeout=30)
+    reader = RecordingReader(out)
+    msgs = list(reader.messages())
+    assert reader.integrity == 'truncated' and len(msgs) > 1000
+    # the open chunk is at most chunk_interval (0.5 s) old: everything before is on disk
+    assert killed_at - msgs[-1].log_time_ns < 1.0e9
+    proc = run_cli('info', str(out))
+    assert 'truncated' in proc.stdout and 'Traceback' not in proc.stderr
+    played = subprocess.run(VALVE_TWIN + ['replay', str(out), '--delay', '0', '--rate', '5'],
+                            cwd=REPO, env=_env(domain), capture_output=True, text=True,
+                            timeout=60)
+    assert played.returncode == 0, played.stderr
+    assert 'truncated' in played.stderr and f'{len(msgs)} messages published' in played.stderr
+
+
+def _limit_file_size():
+    resource.setrlimit(resource.RLIMIT_FSIZE, (150_000, 150_000))
+
+
+def test_a_full_disk_stops_the_recorder_with_a_message_and_a_readable_file(tmp_path):
+    domain = _domain(3)
+    out = tmp_path / 'full.mcap'
+    recorder = _start(['record', str(out), '--chunk-size', '16384'], domain,
+                      preexec_fn=_limit_file_size)
+    _wait_for_file(out)
+    replay = _start(['replay', str(SAMPLE), '--loop', '--wait-subscribers', '1'], domain)
+    _, err = recorder.communicate(timeout=60)
+    replay.send_signal(signal.SIGINT)
+    replay.communicate(timeout=30)
+    assert recorder.returncode == 1, err
+    assert 'recording stopped' in err and 'File too large' in err and 'Traceback' not in err
+    reader = RecordingReader(out)
+    assert sum(1 for _ in reader.messages()) > 100 and reader.integrity == 'truncated'
+
+
+def test_bad_paths_and_options_are_refused_clearly(tmp_path):
+    proc = run_cli('record', '/proc/no/such/dir/x.mcap', check=False, timeout=60)
+    assert proc.returncode == 1 and 'cannot create' in proc.stderr
+    proc = run_cli('record', str(tmp_path / 'x.mcap'), '--compression', 'rar', check=False)
+    assert proc.returncode == 2
+    proc = run_cli('replay', str(tmp_path / 'missing.mcap'), check=False, timeout=60)
+    assert proc.returncode == 2 and 'no recording at' in proc.stderr
+    assert 'Traceback' not in proc.stderr
+    proc = run_cli('replay', str(SAMPLE), '--rate', '0', check=False)
+    assert proc.returncode == 2 and 'rate' in proc.stderr
+
+
+def test_replay_keeps_the_recorded_timing_within_one_percent(tmp_path, context):
+    """10 s of 100 Hz flow commands, played back; arrival times against log times."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64
+    from valve_twin.io.mcap_writer import ChannelSpec, McapRecorder
+    from valve_twin.io.msg_definitions import schema_text
+    from valve_twin.nodes.graph_topics import COMMAND_QOS
+    path = tmp_path / 'ten.mcap'
+    rec = McapRecorder(path)
+    rec.add_channel(ChannelSpec('/dyno/flow_rate', 'std_msgs/msg/Float64',
+                                schema_text('std_msgs/msg/Float64')))
+    for i in range(1001):
+        rec.write('/dyno/flow_rate', serialize_message(Float64(data=float(i))),
+                  10**18 + i * 10_000_000, 10**18)
+    rec.close()
+    node = rclpy.create_node('timing_listener', context=context)
+    arrivals = []
+    node.create_subscription(Float64, '/dyno/flow_rate',
+                             lambda m: arrivals.append((m.data, time.monotonic())), COMMAND_QOS)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    proc = subprocess.Popen(VALVE_TWIN + ['replay', str(path), '--wait-subscribers', '1'],
+                            cwd=REPO,
+                            env=_env(context.get_domain_id()), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while proc.poll() is None and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.01)
+    for _ in range(20):
+        executor.spin_once(timeout_sec=0.01)
+    node.destroy_node()
+    assert proc.returncode == 0, proc.stderr.read()
+    index, wall = np.array(arrivals).T
+    assert index.size == 1001
+    span = wall[-1] - wall[0]
+    assert abs(span - 10.0) < 0.1, span                 # 1 % of 10 s
+    offsets = (wall - wall[0]) - (index - index[0]) * 0.01
+    assert np.max(np.abs(offsets)) < 0.05
+
+
+def test_the_monitor_raises_the_same_alarms_on_a_replay_as_live(tmp_path):
+    heavy = ['--set', 'mass=0.0205']
+    live = tmp_path / 'live.mcap'
+    proc = subprocess.run(VALVE_TWIN + ['up', '--duration', '3', '--json', *heavy, '--profile',
+                                        'step', '--dyno-set', 'q1=0.0016667', '--dyno-set',
+                                        't_step=0.5', '--record', str(live), '--domain-id',
+                                        str(_domain(5))],
+                          cwd=REPO, capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout)
+    assert summary['files'] == [str(live)] and summary['exit_codes']['record'] == 0
+    assert summary['alarms'] and summary['alarms'][0]['active']
+    proc = subprocess.run(VALVE_TWIN + ['up', '--json', *heavy, '--replay', str(live),
+                                        '--domain-id', str(_domain(6))],
+                          cwd=REPO, capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 0, proc.stderr
+    replayed = json.loads(proc.stdout)
+    assert replayed['stopped_by'] == 'end of replay' and replayed['samples_lost'] == 0
+    assert [(a['active'], a['sim_time_s']) for a in replayed['alarms']] == \
+        [(a['active'], a['sim_time_s']) for a in summary['alarms']]
+
+
+def test_the_sample_replayed_raises_its_recorded_alarm():
+    from mcap.reader import make_reader
+    with open(SAMPLE, 'rb') as f:
+        meta = next(m for m in make_reader(f).iter_metadata() if m.name == 'valve_twin')
+    expected = json.loads(meta.metadata['alarms'])
+    proc = subprocess.run(VALVE_TWIN + ['up', '--json', '--set', 'mass=0.0205', '--replay',
+                                        str(SAMPLE), '--domain-id', str(_domain(7))],
+                          cwd=REPO, capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 0, proc.stderr
+    alarms = json.loads(proc.stdout)['alarms']
+    assert [a['active'] for a in alarms] == [active for _, active in expected]
+    assert [a['sim_time_s'] for a in alarms] == pytest.approx([t for t, _ in expected],
+                                                              abs=1e-9)
