@@ -14,11 +14,11 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
 	touch $(STAMP)
 
 # Main job (no ROS install, viewer or server needed; the ROS 2 wheels come from PyPI):
-# the twin's graph (sim + dyno, 8 Hz dyno sine, 0-100 L/min) in real time for 10 s with
-# a run summary, then an offline run of a heavy poppet chattering after a 100 L/min
+# the twin's graph (sim + dyno + monitor, 8 Hz dyno sine, 0-100 L/min) in real time for
+# 10 s, recorded to MCAP, with a run summary, then an offline run of a heavy poppet chattering after a 100 L/min
 # step, written as data and a figure into recordings/.
 run: $(STAMP)
-	$(BIN)/valve-twin up --duration 10
+	$(BIN)/valve-twin up --duration 10 --record recordings/up_$$(date +%Y%m%d-%H%M%S).mcap
 	$(BIN)/valve-twin simulate --q 100 --duration 0.05 --set mass=0.0205 \
 	    --out recordings/simulate.parquet --plot recordings/simulate.png
 	$(BIN)/valve-twin indicators --q 10 --set pretension=30 --duration 0.3 \
@@ -34,6 +34,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/integrator.py --json bench/results/integrator.json
 	$(BIN)/python bench/graph.py --json bench/results/graph.json
 	$(BIN)/python bench/monitor.py --json bench/results/monitor.json
+	$(BIN)/python bench/recorder.py --json bench/results/recorder.json
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache .ruff_cache

@@ -17,6 +17,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
@@ -24,7 +25,9 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- pyarrow has no rosdep key everywhere: installed with pip from requirements.txt -->
+  <exec_depend>python3-zstandard</exec_depend>
+  <!-- pyarrow, mcap, mcap-ros2-support, rerun-sdk have no rosdep key everywhere: installed
+       with pip from requirements.txt -->
 
   <test_depend>python3-pytest</test_depend>
 

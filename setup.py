@@ -1,6 +1,8 @@
 """ament_python build of valve_twin (colcon build) and pip install (make test / make run)."""
 
+from collections import defaultdict
 from glob import glob
+import os
 
 from setuptools import find_packages, setup
 
@@ -8,6 +10,9 @@ PACKAGE = 'valve_twin'
 IMPLEMENTED = {'sim': 'sim_node', 'dyno': 'dyno_node', 'monitor': 'monitor_node',
                'record': 'record_node', 'replay': 'replay_node'}
 PLANNED = ('viz',)
+SCHEMAS = defaultdict(list)         # msg_schemas/<pkg>/msg/<Type>.msg, by directory
+for path in sorted(glob('msg_schemas/*/msg/*.msg')):
+    SCHEMAS[os.path.dirname(path)].append(path)
 
 setup(
     name=PACKAGE,
@@ -17,8 +22,7 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', sorted(glob('config/*.yaml'))),
-        (f'share/{PACKAGE}/msg_schemas', sorted(glob('msg_schemas/*.msg'))),
-    ],
+    ] + [(f'share/{PACKAGE}/{directory}', files) for directory, files in SCHEMAS.items()],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='valve_twin developers',

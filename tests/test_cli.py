@@ -96,7 +96,7 @@ def test_simulate_dyno_sine_with_rebound(tmp_path):
 
 
 def test_planned_verbs_say_not_implemented():
-    proc = run_cli('record', check=False)
+    proc = run_cli('study', check=False)
     assert proc.returncode == 2 and 'not implemented yet' in proc.stderr
 
 

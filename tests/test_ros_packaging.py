@@ -69,6 +69,18 @@ def test_install_tree_has_the_ament_layout(workspace):
         assert os.access(prefix / 'lib' / 'valve_twin' / name, os.X_OK), name
 
 
+def test_the_installed_recorder_finds_the_shipped_schemas(workspace):
+    cmd = ('source install/setup.bash && python -c "from valve_twin.io.msg_definitions '
+           'import shipped_schema as s; print(s(\'std_msgs/msg/Float64MultiArray\'))"')
+    env = dict(os.environ, PATH=f'{VENV_BIN}{os.pathsep}{os.environ["PATH"]}')
+    proc = subprocess.run(['bash', '-c', cmd], cwd=workspace, capture_output=True, text=True,
+                          env={k: v for k, v in env.items() if not k.startswith('AMENT')},
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == str(workspace / 'install/valve_twin/share/valve_twin/'
+                                      'msg_schemas/std_msgs/msg/Float64MultiArray.msg')
+
+
 def test_ros2_run_resolves_sim_through_the_ament_index(workspace):
     proc = ros2_run(workspace, 'sim', '--help')
     assert proc.returncode == 0, proc.stdout + proc.stderr

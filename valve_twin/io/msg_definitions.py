@@ -142,14 +142,21 @@ def _schema_dirs() -> list[Path]:
     return [_REPO_SCHEMAS] + [p / 'share' / 'valve_twin' / 'msg_schemas' for p in _prefixes()]
 
 
-def schema_text(type_name: str) -> str:
-    """The schema the recorder writes: the shipped msg_schemas/ copy, or for a type not
-    shipped there, the text built from the installed .msg files."""
+def shipped_schema(type_name: str) -> Path | None:
+    """The msg_schemas/ file of a type: the repository's, else the installed package's
+    (share/valve_twin/msg_schemas under AMENT_PREFIX_PATH or this Python's prefix)."""
     for directory in _schema_dirs():
         path = schema_path(type_name, directory)
         if path.is_file():
-            return path.read_text()
-    return definition_text(type_name)
+            return path
+    return None
+
+
+def schema_text(type_name: str) -> str:
+    """The schema the recorder writes: the shipped msg_schemas/ copy, or for a type not
+    shipped there, the text built from the installed .msg files."""
+    path = shipped_schema(type_name)
+    return path.read_text() if path is not None else definition_text(type_name)
 
 
 def shipped_types(directory: Path | None = None) -> list[str]:

@@ -210,6 +210,7 @@ def launch_graph(options: GraphOptions) -> dict:
         'cpu_s': cpu,
         'alarms': alarms,
         'monitor': chatter,
+        'recorder': last_diag.get('valve_record: status', {}),
         'files': [],
         'exit_codes': codes,
         'crashed': crashed,

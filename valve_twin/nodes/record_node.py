@@ -59,6 +59,7 @@ class RecordNode(Node):
         self._pending_channels: dict[str, tuple[str, QoSProfile]] = {}
         self._warned: set[str] = set()
         self._started = time.monotonic()
+        self._cpu_mark: tuple[float, float] | None = None    # (wall, CPU) at the 1st message
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._subscribe_known()
         self.create_timer(DISCOVERY_PERIOD, self._discover)
@@ -131,6 +132,8 @@ class RecordNode(Node):
     # -- writing -------------------------------------------------------------------------
     def _on_message(self, topic: str, data: bytes) -> None:
         now = time.time_ns()
+        if self._cpu_mark is None:
+            self._cpu_mark = (time.monotonic(), time.process_time())
         try:
             if topic in self._pending_channels:
                 self._register(topic)
@@ -149,7 +152,11 @@ class RecordNode(Node):
     def _publish_status(self) -> None:
         wall = time.monotonic() - self._started
         rec = self.recorder
+        now, cpu = time.monotonic(), time.process_time()
+        mark = self._cpu_mark or (now, cpu)
+        cpu_percent = 100.0 * (cpu - mark[1]) / max(now - mark[0], 1e-9)
         values = {'file': str(rec.files[-1]), 'messages': str(rec.messages),
+                  'cpu_percent': f'{cpu_percent:.1f}',    # of one core, since the 1st message
                   'bytes': str(rec.bytes_written),
                   'messages_per_s': f'{rec.messages / wall:.1f}' if wall > 0 else '0',
                   **{f'count {t}': str(n) for t, n in self.counts.items()}}
