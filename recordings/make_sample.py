@@ -74,9 +74,15 @@ def main(out: Path = OUT) -> Path:
                                          {'offered_qos_profiles': qos_to_yaml(t.qos)}))
         encoders[topic] = serialize_dynamic(t.type_name, schema_text(t.type_name))[t.type_name]
 
+    pending: list[tuple[int, int, str, object]] = []
+
     def write(topic: str, msg, t: float) -> None:
-        ns = EPOCH_NS + int(round(t * 1e9))
-        recorder.write(topic, encoders[topic](msg), ns, ns)
+        pending.append((EPOCH_NS + int(round(t * 1e9)), len(pending), topic, msg))
+
+    def flush() -> None:                  # each chunk's messages in log-time order
+        for ns, _, topic, msg in sorted(pending):
+            recorder.write(topic, encoders[topic](msg), ns, ns)
+        pending.clear()
 
     write('/valve/chatter', Bool(data=False), 0.0)
     alarms = []
@@ -96,6 +102,7 @@ def main(out: Path = OUT) -> Path:
         for event in monitor.push(block):
             write('/valve/chatter', Bool(data=event.active), max(event.t, t_end))
             alarms.append([float(event.t), bool(event.active)])
+        flush()
     recorder.add_metadata('valve_twin', {
         'description': __doc__.split('\n\n')[1].replace('\n', ' '),
         'params': json.dumps({'mass': MASS}), 'flow_step_lpm': '100', 't_step_s': str(T_STEP),

@@ -264,3 +264,64 @@ def test_the_sample_recording_is_what_its_script_makes(tmp_path):
         elif a.topic not in ('/valve/displacement', '/valve/velocity', '/valve/pressure',
                              '/valve/joint_states'):
             assert a.data == b.data, a.topic
+
+
+def test_a_flipped_bit_in_the_first_chunk_keeps_the_channels_of_the_summary(tmp_path):
+    """The writer defines the channels inside the first chunk; the summary repeats them."""
+    path = tmp_path / 'full.mcap'
+    _write(path, _graph_messages(60), RecordConfig(chunk_size=64 * 1024)).close()
+    ends = _chunk_ends(path)
+    data = bytearray(path.read_bytes())
+    data[ends[0][0] // 2] ^= 0x01
+    damaged = tmp_path / 'first.mcap'
+    damaged.write_bytes(bytes(data))
+    reader = RecordingReader(damaged)
+    assert sum(1 for _ in reader.messages()) == ends[-1][1] - ends[0][1]
+    assert reader.integrity == 'corrupt'
+
+
+def test_a_chunk_hidden_by_a_damaged_opcode_is_not_called_complete(tmp_path):
+    path = tmp_path / 'full.mcap'
+    _write(path, _graph_messages(60), RecordConfig(chunk_size=64 * 1024)).close()
+    ends = _chunk_ends(path)
+    data = bytearray(path.read_bytes())
+    with open(path, 'rb') as f:
+        second = sorted(make_reader(f).get_summary().chunk_indexes,
+                        key=lambda c: c.chunk_start_offset)[1].chunk_start_offset
+    assert data[second] == 0x06
+    data[second] = 0x07                       # the chunk now reads as a message index
+    damaged = tmp_path / 'opcode.mcap'
+    damaged.write_bytes(bytes(data))
+    proc = run_cli('info', str(damaged), '--json')
+    info = json.loads(proc.stdout)
+    assert info['integrity'] == 'corrupt'
+    assert info['messages'] == ends[-1][1] - (ends[1][1] - ends[0][1])
+    assert any('summary counts' in p for p in info['problems'])
+
+
+def test_split_by_duration_and_never_over_an_old_series(tmp_path):
+    messages = sorted(_graph_messages(60), key=lambda m: m[2])   # 1.2 s of log time
+    rec = _write(tmp_path / 'run.mcap', messages, RecordConfig(split_duration=0.5))
+    files = rec.close()
+    assert [p.name for p in files] == ['run_0.mcap', 'run_1.mcap', 'run_2.mcap']
+    for path in files:
+        times = [m.log_time_ns for m in RecordingReader(path).messages()]
+        assert (max(times) - min(times)) * 1e-9 < 0.5
+    assert sum(1 for _ in RecordingReader(tmp_path / 'run.mcap').messages()) == len(messages)
+    with pytest.raises(RecordingError, match='run_0.mcap exists'):
+        McapRecorder(tmp_path / 'run.mcap', RecordConfig(split_size=1e6))
+
+
+def test_replay_order_is_log_time_within_the_window():
+    from valve_twin.io.mcap_reader import RecordedMessage
+    from valve_twin.nodes.replay_node import in_log_time_order
+    rng = np.random.default_rng(3)
+    times = np.arange(2000) * 1_000_000 + rng.integers(0, 50_000_000, 2000)  # 50 ms jitter
+    msgs = [RecordedMessage('/a', 't', int(t), 0, i, b'') for i, t in enumerate(times)]
+    out = [m.log_time_ns for m in in_log_time_order(msgs)]
+    assert out == sorted(times.tolist())
+
+
+def test_the_sample_is_in_log_time_order():
+    times = [m.log_time_ns for m in RecordingReader(SAMPLE).messages()]
+    assert times == sorted(times)

@@ -75,8 +75,8 @@ def test_replayed_sample_recorded_again_is_the_same_data(tmp_path):
 def test_a_killed_recorder_loses_at_most_its_open_chunk(tmp_path):
     domain = _domain(2)
     out = tmp_path / 'killed.mcap'
-    recorder = _start(['record', str(out), '--chunk-size', '65536', '--ros-args', '-p',
-                       'chunk_interval:=0.5'], domain)
+    recorder = _start(['record', str(out), '--chunk-size', str(16 * 1024 * 1024),
+                       '--ros-args', '-p', 'chunk_interval:=0.5'], domain)   # time bounds it
     _wait_for_file(out)
     replay = _start(['replay', str(SAMPLE), '--loop', '--wait-subscribers', '1'], domain)
     time.sleep(6)
@@ -208,3 +208,23 @@ def test_the_sample_replayed_raises_its_recorded_alarm():
     assert [a['active'] for a in alarms] == [active for _, active in expected]
     assert [a['sim_time_s'] for a in alarms] == pytest.approx([t for t, _ in expected],
                                                               abs=1e-9)
+
+
+def test_replay_start_offset_and_loop():
+    msgs = list(RecordingReader(SAMPLE).messages())
+    first = min(m.log_time_ns for m in msgs)
+    after = sum(1 for m in msgs if m.log_time_ns >= first + 0.3e9)
+    proc = subprocess.run(VALVE_TWIN + ['replay', str(SAMPLE), '--start', '0.3', '--delay', '0'],
+                          cwd=REPO, env=_env(_domain(8)), capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 0 and f'{after} messages published' in proc.stderr, proc.stderr
+    proc = run_cli('replay', str(SAMPLE), '--start', '5', check=False, timeout=60)
+    assert proc.returncode == 2 and 'past the end' in proc.stderr
+    looping = _start(['replay', str(SAMPLE), '--loop', '--rate', '4', '--delay', '0'],
+                     _domain(8))
+    time.sleep(5)                                 # imports + 3 plays of 0.15 s each at least
+    looping.send_signal(signal.SIGINT)
+    _, err = looping.communicate(timeout=30)
+    assert looping.returncode == 0, err
+    plays = int(err.split(' play(s)')[0].rsplit(' in ', 1)[1])
+    assert plays >= 3, err

@@ -19,6 +19,7 @@ from typing import Iterable, Iterator
 
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
+from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Footer, Header, Message, Schema
 from mcap.stream_reader import breakup_chunk
 
@@ -26,6 +27,7 @@ from valve_twin.errors import RecordingError
 
 MAGIC = b'\x89MCAP0\r\n'
 _KNOWN = {int(op) for op in Opcode}
+_PRIVATE = 0x80           # opcodes from here on are application records: skipped (spec)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,6 +106,7 @@ class _FileScan:
         self.path, self.report, self.owner, self.wanted = path, report, owner, wanted
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
+        self.seen = 0                       #: messages read, of every topic
 
     def messages(self) -> Iterator[RecordedMessage]:
         report = self.report
@@ -115,6 +118,8 @@ class _FileScan:
             report.size = self.path.stat().st_size
             if f.read(len(MAGIC)) != MAGIC:
                 raise RecordingError(f'{self.path} is not an MCAP file (bad magic bytes)')
+            expected = self._summary(f)
+            f.seek(len(MAGIC))
             offset = report.readable_bytes = len(MAGIC)
             while True:
                 head = f.read(9)
@@ -127,7 +132,7 @@ class _FileScan:
                     self._problem('truncated', f'ends inside a record at byte {offset} of '
                                   f'{report.size}: the data after byte {offset} is lost')
                     return
-                if opcode not in _KNOWN:
+                if opcode not in _KNOWN and opcode < _PRIVATE:
                     self._problem('corrupt', f'unreadable record header at byte {offset} '
                                   f'(opcode 0x{opcode:02x}); the rest of the file is skipped')
                     return
@@ -144,7 +149,30 @@ class _FileScan:
                 if opcode == Opcode.FOOTER:
                     if f.read(len(MAGIC)) != MAGIC:
                         self._problem('truncated', 'the closing magic bytes are missing')
+                    if expected is not None and expected != self.seen:
+                        self._problem('corrupt', f'{expected - self.seen} of the {expected} '
+                                      'messages the summary counts were not found')
                     return
+
+    def _summary(self, f) -> int | None:
+        """If the file has an intact summary: learn its schemas and channels first (the
+        writer puts them inside the chunk current at registration; that chunk may be the
+        damaged one) and return the message count it states."""
+        try:
+            f.seek(0)
+            summary = make_reader(f).get_summary()
+        except Exception:                  # no footer or a damaged summary: walk only
+            return None
+        if summary is None:
+            return None
+        for schema in summary.schemas.values():
+            self.schemas[schema.id] = schema
+            self.owner.schemas[schema.name] = schema
+        for channel in summary.channels.values():
+            self.channels[channel.id] = channel
+            self.owner.channels[channel.topic] = channel
+        stats = summary.statistics
+        return stats.message_count if stats is not None else None
 
     def _problem(self, kind: str, text: str) -> None:
         if self.report.integrity != 'corrupt':
@@ -184,6 +212,7 @@ class _FileScan:
             channel = self.channels.get(record.channel_id)
             if channel is None:
                 raise ValueError(f'message on unknown channel {record.channel_id}')
+            self.seen += 1
             if self.wanted is not None and channel.topic not in self.wanted:
                 return
             schema = self.schemas.get(channel.schema_id)

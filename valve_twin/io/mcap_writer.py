@@ -1,7 +1,8 @@
 """Write serialized ROS 2 messages to MCAP in the rosbag2 layout, crash-safe (pure: no rclpy).
 
-Profile `ros2`, schema encoding `ros2msg`, message encoding `cdr`, `log_time` = receive
-time and `publish_time` = send time [ns since the epoch]. Channel metadata: the offered
+Profile `ros2`, schema encoding `ros2msg`, message encoding `cdr`, `log_time` and
+`publish_time` as the caller gives them [ns since the epoch] (the record node: both the
+receive time, see docs/recording.md). Channel metadata: the offered
 QoS as rosbag2's version-8 YAML (integer enums; no `rosbag2` metadata record, so rosbag2
 reads it as version 8) and the type hash when known.
 
@@ -96,6 +97,11 @@ class McapRecorder:
         self.error: RecordingError | None = None
         self._writer: Writer | None = None
         self._stream: _UnbufferedFile | None = None
+        if self._split:
+            taken = sorted(self.base.parent.glob(f'{self.base.stem}_*{self.base.suffix}'))
+            if self.base.exists() or taken:
+                raise RecordingError(f'cannot create the split recording {self.base}: '
+                                     f'{(taken or [self.base])[0]} exists (never overwritten)')
         self._open_next()
 
     # -- files ---------------------------------------------------------------------------
@@ -158,6 +164,8 @@ class McapRecorder:
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
         """One serialized (CDR) message of a registered topic."""
+        if self.error is not None:
+            raise self.error
         if self._split and self._file_first_log_ns is not None and self._due_for_split(
                 log_time_ns):
             self._rotate()

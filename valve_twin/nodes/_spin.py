@@ -31,6 +31,12 @@ def _stop_like_ctrl_c(_signum, _frame) -> None:
     raise KeyboardInterrupt
 
 
+def _shut_down(_signum, _frame) -> None:
+    """SIGINT/SIGTERM once the node spins: stop the loop, no exception mid-callback (the
+    recorder must never be interrupted half-way through writing a chunk)."""
+    rclpy.try_shutdown()
+
+
 def _spin(node: Node, events: bool) -> None:
     if not events:
         executor = SingleThreadedExecutor()
@@ -39,6 +45,8 @@ def _spin(node: Node, events: bool) -> None:
         return
     executor = EventsExecutor()     # 4-8x less overhead per callback; its spin() is broken
     executor.add_node(node)         # in these wheels (runs nothing, ignores signals): poll
+    for sig in (signal.SIGINT, signal.SIGTERM):   # from now on a signal ends the loop
+        signal.signal(sig, _shut_down)            # between callbacks, never inside one
     while rclpy.ok():
         executor.spin_once(timeout_sec=0.1)
 
@@ -47,7 +55,8 @@ def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: st
              events: bool = False) -> int:
     """Spin factory() until Ctrl-C/SIGTERM; 0 on a clean stop, 2 on an invalid parameter.
 
-    events=True spins rclpy's EventsExecutor (for nodes that take thousands of messages/s).
+    events=True spins rclpy's EventsExecutor (for nodes that take thousands of messages/s);
+    once it spins, a signal ends the loop between callbacks rather than raising in one.
 
     `--help` (without --ros-args) prints doc. DDS discovery stays on localhost unless
     ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise.

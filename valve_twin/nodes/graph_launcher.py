@@ -19,6 +19,7 @@ import time
 import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -111,7 +112,7 @@ def launch_graph(options: GraphOptions) -> dict:
         Float64MultiArray, '/valve/telemetry',
         lambda m: counter.add(telemetry_array(m), time.monotonic()), TELEMETRY_QOS)
 
-    alarm_times: list[float] = []               # exact sim times, from the monitor
+    exact: list[dict] = []                      # alarm changes at the monitor's sim times
 
     def on_diag(msg: DiagnosticArray) -> None:
         for status in msg.status:
@@ -119,8 +120,9 @@ def launch_graph(options: GraphOptions) -> dict:
             last_diag[status.name] = values
             t = values.get('last_alarm_change_sim_time')
             if status.name == MONITOR_STATUS and t is not None and \
-                    (not alarm_times or float(t) != alarm_times[-1]):
-                alarm_times.append(float(t))
+                    (not exact or float(t) != exact[-1]['sim_time_s']):
+                exact.append({'active': values.get('alarm') == 'true', 'sim_time_s': float(t),
+                              'wall_s': time.monotonic() - started})
 
     observer.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
     alarms: list[dict] = []
@@ -133,7 +135,9 @@ def launch_graph(options: GraphOptions) -> dict:
             alarms.append({'active': bool(msg.data), 'sim_time_s': counter.t_last,
                            'wall_s': time.monotonic() - started})
 
-    observer.create_subscription(Bool, '/valve/chatter', on_alarm, ALARM_QOS)
+    observer.create_subscription(Bool, '/valve/chatter', on_alarm,
+                                 QoSProfile(depth=100, durability=ALARM_QOS.durability,
+                                            reliability=ALARM_QOS.reliability))
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(observer)
     procs = {'monitor': _child('monitor_node', options.monitor_args, env)}
@@ -186,9 +190,8 @@ def launch_graph(options: GraphOptions) -> dict:
             signal.signal(s, handler)
     timing = last_diag.get('valve_sim: timing', {})
     chatter = last_diag.get('valve_monitor: chatter', {})
-    if len(alarm_times) == len(alarms):
-        for alarm, t in zip(alarms, alarm_times, strict=True):
-            alarm['sim_time_s'] = t
+    if exact:                 # the monitor publishes its figures at once on every change
+        alarms = exact        # (the Bool topic only has the observer's sim time)
     lock = [float(timing.get(k, 'nan')) for k in ('lock_wall0', 'lock_sim0', 'real_time_factor')]
     lat = latencies(counter.arrivals, *lock) if all(np.isfinite(lock)) else np.zeros(0)
     sim_span = (counter.t_last - counter.t_first) if counter.t_first is not None else 0.0

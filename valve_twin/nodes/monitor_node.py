@@ -68,6 +68,8 @@ class MonitorNode(Node):
             self.alarm_times.append((t, False, 'none'))
             self.pub_alarm.publish(Bool(data=False))
             self.get_logger().info(f'chatter alarm cleared at sim t = {t:.4f} s (restart)')
+            self.monitor = None
+            self.publish_diagnostics()
         self.monitor = None
 
     def on_flow(self, msg: Float64) -> None:
@@ -113,6 +115,9 @@ class MonitorNode(Node):
     def figures(self) -> dict[str, float | str]:
         """The monitor's figures as they go to /diagnostics."""
         out: dict[str, float | str] = {'commanded_flow_lpm': si_to_lpm(self.commanded_flow)}
+        if self.alarm_times:
+            out['last_alarm_change_sim_time'] = self.alarm_times[-1][0]
+            out['alarm'] = str(self.alarm_times[-1][1]).lower()
         if self.monitor is None:
             return out
         det = self.monitor.detector
@@ -121,8 +126,6 @@ class MonitorNode(Node):
                    alarms_raised=sum(1 for _, on, _ in self.alarm_times if on),
                    finite_time_lambda_1=det.exponent, lambda_1_per_cycle=det.exponent_per_cycle,
                    sali=det.sali, impacts_total=det.impacts.total)
-        if self.alarm_times:
-            out['last_alarm_change_sim_time'] = self.alarm_times[-1][0]
         if det.last is not None:
             f = det.last
             out.update(dominant_hz=f.dominant_hz, peak_fraction=f.peak_fraction,

@@ -2,8 +2,9 @@
 
 Subscribes raw (no deserialisation) to `topics` (default: every topic of the graph, with
 the QoS its publisher offers: telemetry reliable keep-last 200, the alarm transient-local,
-...); a topic outside the graph is picked up when it appears, with its publishers' QoS.
-Writes `log_time` = receive time and `publish_time` = send time [ns]. On SIGINT/SIGTERM
+...); a topic outside the graph is picked up when a publisher appears, with its QoS.
+Writes `log_time` = `publish_time` = receive time [ns] (the events executor it spins for
+speed does not hand over the DDS source timestamp). On SIGINT/SIGTERM
 the file is finished (summary, footer); after SIGKILL or power loss it is readable up to
 the last complete chunk (`valve-twin info` recovers it). A write error (disk full, file
 size limit) stops the node with status 1 and a message; what was written stays readable.
@@ -54,6 +55,14 @@ class RecordNode(Node):
             self.recorder = McapRecorder(cfg.path or default_path(), cfg)
         except RecordingError as exc:
             raise NodeStopRequest(str(exc)) from exc
+        try:
+            self._start(cfg)
+        except BaseException:              # e.g. Ctrl-C while starting: finish the file
+            self.recorder.close()
+            raise
+
+    def _start(self, cfg: RecordConfig) -> None:
+        """Subscriptions, timers, status publisher."""
         self.counts: dict[str, int] = {}
         self._subscribed: dict[str, object] = {}
         self._pending_channels: dict[str, tuple[str, QoSProfile]] = {}
@@ -79,8 +88,8 @@ class RecordNode(Node):
         if not missing:
             return
         types = dict(self.get_topic_names_and_types())
-        for topic in missing:
-            if topic in types and types[topic]:
+        for topic in missing:            # (a subscriber alone does not tell the QoS to use)
+            if topic in types and types[topic] and self.get_publishers_info_by_topic(topic):
                 self._subscribe(topic, types[topic][0], self._offered_qos(topic))
 
     def _offered_qos(self, topic: str) -> QoSProfile:

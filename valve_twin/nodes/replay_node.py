@@ -11,9 +11,10 @@ Parameters: every field of ReplayConfig (read at start).
 
 from __future__ import annotations
 
+import heapq
 import sys
 import time
-from typing import Iterator
+from typing import Iterable, Iterator
 
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -27,8 +28,22 @@ from valve_twin.nodes._spin import run_node, NodeStopRequest
 from valve_twin.nodes.graph_topics import GRAPH_TOPICS, message_class
 
 TELEMETRY = '/valve/telemetry'
+REORDER_WINDOW_NS = 1_000_000_000
 TICK = 0.001                 # [s] wall: publishing timer
 DEFAULT_QOS = QoSProfile(depth=100)
+
+
+def in_log_time_order(messages: Iterable[RecordedMessage],
+                      window_ns: int = REORDER_WINDOW_NS) -> Iterator[RecordedMessage]:
+    """Messages in log-time order, given that the file is in that order up to window_ns
+    (a recorder writes in arrival order; several callbacks' worth may interleave)."""
+    heap: list[tuple[int, int, RecordedMessage]] = []
+    for index, msg in enumerate(messages):
+        heapq.heappush(heap, (msg.log_time_ns, index, msg))
+        while heap[0][0] < msg.log_time_ns - window_ns:
+            yield heapq.heappop(heap)[2]
+    while heap:
+        yield heapq.heappop(heap)[2]
 
 
 class ReplayFinished(NodeStopRequest):
@@ -66,29 +81,30 @@ class ReplayNode(Node):
         """One pass over the file: the played topics and their types; warn if damaged."""
         cfg = self.config_params.current
         counts: dict[str, int] = {}
-        first = None
+        self.types: dict[str, str] = {}
+        first = last = None
         for msg in self.reader.messages():
             first = msg.log_time_ns if first is None else min(first, msg.log_time_ns)
+            last = msg.log_time_ns if last is None else max(last, msg.log_time_ns)
             if self._selected(msg.topic):
                 counts[msg.topic] = counts.get(msg.topic, 0) + 1
+                self.types[msg.topic] = msg.type_name
         for report in self.reader.reports:
             for problem in report.problems:
                 self.get_logger().warning(f'{report.path}: {report.integrity}: {problem}; '
                                           f'playing the {report.messages} messages recovered')
         if not counts:
             raise RecordingError(f'{cfg.path}: no messages to play')
+        if first + cfg.start * 1e9 > last:
+            raise RecordingError(f'{cfg.path}: start = {cfg.start:g} s is past the end of the '
+                                 f'recording ({(last - first) * 1e-9:.3f} s)')
         self.first_ns = first
         self.counts = counts
         self.get_logger().info(f'playing {sum(counts.values())} messages on {len(counts)} '
                                f'topics from {cfg.path} at rate {cfg.rate:g}')
-        return {topic: self._type_of(topic) for topic in counts}
-
-    def _type_of(self, topic: str) -> str:
-        schema_id = self.reader.channels[topic].schema_id
-        for schema in self.reader.schemas.values():
-            if schema.id == schema_id:
-                return schema.name
-        return GRAPH_TOPICS[topic].type_name if topic in GRAPH_TOPICS else ''
+        return {topic: self.types[topic] or (GRAPH_TOPICS[topic].type_name
+                                             if topic in GRAPH_TOPICS else '')
+                for topic in counts}
 
     def _selected(self, topic: str) -> bool:
         cfg = self.config_params.current
@@ -112,8 +128,9 @@ class ReplayNode(Node):
     def _restart(self) -> None:
         cfg = self.config_params.current
         self.plays += 1
-        self._stream = (m for m in self.reader.messages(self.plan)
-                        if m.log_time_ns >= self.first_ns + cfg.start * 1e9)
+        self._stream = in_log_time_order(
+            m for m in self.reader.messages(self.plan)
+            if m.log_time_ns >= self.first_ns + cfg.start * 1e9)
         self._next = next(self._stream, None)
         self._wall0 = time.monotonic()
         self._rec0 = self.first_ns + int(cfg.start * 1e9)
@@ -150,6 +167,13 @@ class ReplayNode(Node):
                 self._restart()
                 return
             raise ReplayFinished(f'replay finished: {self.published} messages published')
+
+    def destroy_node(self) -> None:
+        """Say how far the replay got (after Ctrl-C too)."""
+        if getattr(self, '_next', None) is not None:     # (also for a half-built node)
+            print(f'valve_twin replay: stopped after {self.published} messages published in '
+                  f'{self.plays} play(s)', file=sys.stderr)
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:
