@@ -127,10 +127,23 @@ def test_children_stop_when_the_launcher_is_killed():
     time.sleep(4)
     proc.kill()
     proc.wait()
-    time.sleep(3)
-    left = subprocess.run(['pgrep', '-f', 'valve_twin.nodes'], capture_output=True, text=True)
-    own = [pid for pid in left.stdout.split() if _parent_was(pid, proc.pid)]
-    assert not own, f'children of the killed launcher still run: {own}'
+    deadline = time.monotonic() + 12      # SIGTERM now; a hung DDS clean-up ends after 5 s
+    while True:
+        time.sleep(0.5)
+        left = subprocess.run(['pgrep', '-f', 'valve_twin.nodes'], capture_output=True,
+                              text=True)
+        own = [pid for pid in left.stdout.split() if _parent_was(pid, proc.pid)]
+        if not own or time.monotonic() > deadline:
+            break
+    assert not own, f'children of the killed launcher still run: {[_cmdline(p) for p in own]}'
+
+
+def _cmdline(pid: str) -> str:
+    try:
+        with open(f'/proc/{pid}/cmdline', 'rb') as f:
+            return f'{pid}: ' + f.read().replace(b'\0', b' ').decode()
+    except OSError:
+        return f'{pid}: gone'
 
 
 def _parent_was(pid: str, launcher_pid: int) -> bool:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
 import sys
@@ -14,6 +15,9 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
 from valve_twin.errors import ParameterError
+
+
+CLEANUP_TIMEOUT_S = 5.0
 
 
 class NodeStopRequest(Exception):  # noqa: N818 (a request, not an error)
@@ -82,7 +86,14 @@ def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: st
         print(f'valve_twin {name}: {exc}', file=sys.stderr)
         return exc.exit_code
     finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        # Fast DDS can spin forever in destroy_participant (DomainParticipant::set_listener)
+        # when a peer vanished a moment before (a SIGKILLed launcher): a C-level watchdog,
+        # which needs no GIL, ends the process if the clean-up hangs.
+        faulthandler.dump_traceback_later(CLEANUP_TIMEOUT_S, exit=True)
+        try:
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+        finally:
+            faulthandler.cancel_dump_traceback_later()
     return 0

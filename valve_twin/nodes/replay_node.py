@@ -16,6 +16,7 @@ import sys
 import time
 from typing import Iterable, Iterator
 
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
@@ -28,6 +29,7 @@ from valve_twin.nodes._spin import run_node, NodeStopRequest
 from valve_twin.nodes.graph_topics import GRAPH_TOPICS, message_class
 
 TELEMETRY = '/valve/telemetry'
+ACK_TIMEOUT_S = 2.0
 REORDER_WINDOW_NS = 1_000_000_000
 TICK = 0.001                 # [s] wall: publishing timer
 DEFAULT_QOS = QoSProfile(depth=100)
@@ -166,6 +168,9 @@ class ReplayNode(Node):
             if cfg.loop == 'true':
                 self._restart()
                 return
+            for pub in self.publishers_by_topic.values():    # a reliable subscriber gets
+                if pub is not None:                          # the last messages before we go
+                    pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
             raise ReplayFinished(f'replay finished: {self.published} messages published')
 
     def destroy_node(self) -> None:
