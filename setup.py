@@ -8,8 +8,7 @@ from setuptools import find_packages, setup
 
 PACKAGE = 'valve_twin'
 IMPLEMENTED = {'sim': 'sim_node', 'dyno': 'dyno_node', 'monitor': 'monitor_node',
-               'record': 'record_node', 'replay': 'replay_node'}
-PLANNED = ('viz',)
+               'record': 'record_node', 'replay': 'replay_node', 'viz': 'viz_node'}
 SCHEMAS = defaultdict(list)         # msg_schemas/<pkg>/msg/<Type>.msg, by directory
 for path in sorted(glob('msg_schemas/*/msg/*.msg')):
     SCHEMAS[os.path.dirname(path)].append(path)
@@ -33,6 +32,6 @@ setup(
     entry_points={
         'console_scripts': [f'{PACKAGE.replace("_", "-")} = {PACKAGE}.cli:main'] + [
             f'{node} = {PACKAGE}.nodes.{module}:main' for node, module in IMPLEMENTED.items()
-        ] + [f'{node} = {PACKAGE}.nodes.placeholder:{node}' for node in PLANNED],
+        ],
     },
 )

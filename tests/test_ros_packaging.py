@@ -119,7 +119,8 @@ def test_installed_sim_runs_with_a_params_file_and_stops_cleanly_on_sigint(works
     assert 'Traceback' not in err
 
 
-def test_unimplemented_nodes_exit_nonzero_with_a_clear_message(workspace):
-    proc = ros2_run(workspace, 'viz')
-    assert proc.returncode == 2
-    assert 'not implemented yet' in proc.stderr
+def test_every_installed_node_answers_help(workspace):
+    for name in EXECUTABLES:
+        proc = ros2_run(workspace, name, '--help')
+        assert proc.returncode == 0, (name, proc.stderr)
+        assert f'ros2 run valve_twin {name}' in proc.stdout, name

@@ -68,12 +68,14 @@ def test_up_runs_the_graph_in_real_time_without_losing_telemetry(context):
     assert before[:, 3].max() < 10.0 and after[:, 3].min() > 1e3      # p [Pa] follows Q
 
 
-def test_up_monitor_raises_the_chatter_alarm_of_a_chattering_valve():
-    """F_0 = 30 N at a constant 50 L/min chatters at ~2.15 kHz (periodic)."""
+def test_up_monitor_raises_the_chatter_alarm_of_a_chattering_valve(tmp_path):
+    """F_0 = 30 N at a constant 50 L/min chatters at ~2.15 kHz (periodic); the viz node
+    saves the run, alarm included, to a Rerun recording."""
+    rrd = tmp_path / 'up.rrd'
     proc = subprocess.run(
         VALVE_TWIN + ['up', '--duration', '4', '--json', '--domain-id', str(_domain(3)),
                       '--set', 'pretension=30', '--profile', 'constant',
-                      '--dyno-set', 'q=0.000833'],
+                      '--dyno-set', 'q=0.000833', '--rerun', f'save:{rrd}'],
         cwd=REPO, capture_output=True, text=True, timeout=180)
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout)
@@ -82,6 +84,17 @@ def test_up_monitor_raises_the_chatter_alarm_of_a_chattering_valve():
     assert figures['alarm'] == 'true' and figures['label'] == 'periodic'
     assert 2100.0 <= float(figures['dominant_hz']) <= 2200.0
     assert float(figures['band_pretension']) > 0.9
+    assert summary['exit_codes']['viz'] == 0 and str(rrd) in summary['files']
+    sys.path.insert(0, str(REPO / 'tests' / 'io'))
+    try:
+        from test_rerun_views import read_rrd
+    finally:
+        sys.path.pop(0)
+    series, _, rows, blueprints = read_rrd(rrd)
+    t, _ = series['/signals/x']
+    assert blueprints == 1 and rows['/alarms'] == 1 and rows['/chaos/lambda_1'] >= 1
+    assert t[0] == 0.0 and np.allclose(np.diff(t), 1 / 20000, rtol=1e-6)   # every sample
+    assert t.size >= summary['samples_received']
 
 
 def test_ctrl_c_stops_every_child_cleanly():

@@ -20,7 +20,6 @@ VERBS = {
     'info': 'valve_twin.cli.info_cmd',
 }
 PLANNED = {
-    'viz': 'run the Rerun viewer node',
     'study': 'reproduce a figure or table of the paper', 'sweep': 'parameter sweep (dask)',
     'view': 'open a recording in Rerun',
 }
@@ -46,7 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 NODE_VERBS = {'sim': 'valve_twin.nodes.sim_node', 'dyno': 'valve_twin.nodes.dyno_node',
-              'monitor': 'valve_twin.nodes.monitor_node'}
+              'monitor': 'valve_twin.nodes.monitor_node', 'viz': 'valve_twin.nodes.viz_node'}
 """Verbs that run one ROS node; everything after the verb goes to the node (--ros-args)."""
 
 

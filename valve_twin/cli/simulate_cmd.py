@@ -32,6 +32,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='integrator: rodas4 (default, compiled) or scipy-radau (reference)')
     parser.add_argument('--out', metavar='PATH', help='write the trajectory (.parquet or .csv)')
     parser.add_argument('--plot', metavar='PATH', help='write a figure (.png)')
+    parser.add_argument('--rerun', metavar='SINK', default='none',
+                        help='also log the run to Rerun with the dashboard: save:PATH.rrd, '
+                        'spawn, connect[:URL], serve[:PORT] (127.0.0.1) or none')
     add_param_options(parser)
     add_json_option(parser)
 
@@ -44,6 +47,11 @@ def _check(args: argparse.Namespace) -> None:
         raise ParameterError(f'--rtol = {args.rtol} must lie in [1e-13, 1e-2]')
     if args.out and not args.out.endswith(('.parquet', '.csv')):
         raise ParameterError(f'--out {args.out}: use a .parquet or .csv file')
+    from valve_twin.io.rerun_views import parse_sink, SinkError
+    try:
+        parse_sink(args.rerun)
+    except SinkError as exc:
+        raise ParameterError(f'--rerun: {exc}') from None
 
 
 def _flow_spec(args: argparse.Namespace) -> np.ndarray:
@@ -87,6 +95,13 @@ def run(args: argparse.Namespace) -> int:
         title = f'{flow}, m = {params.mass:g} kg, F0 = {params.pretension:g} N'
         files.append(str(plot_trajectory(traj, args.plot, title=title,
                                          lift_max=params.lift_max)))
+    if args.rerun != 'none':
+        from valve_twin.io.rerun_views import DashboardLogger, open_stream
+        logger = DashboardLogger(open_stream(args.rerun, lift_max=params.lift_max))
+        logger.trajectory(traj.t, traj.y, traj.q)
+        logger.close()
+        if args.rerun.startswith('save:'):
+            files.append(args.rerun[len('save:'):])
     final = traj.y[-1]
     summary = {
         'final': {'x': final[0], 'v': final[1], 'p': final[2]},

@@ -39,7 +39,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='play this recording instead of running sim and dyno (the '
                         'monitor recomputes /valve/chatter and /diagnostics)')
     parser.add_argument('--replay-rate', type=float, metavar='X', help='playback speed')
-    parser.add_argument('--rerun', default='none', help='Rerun sink (issue 7); only "none" yet')
+    parser.add_argument('--rerun', default='none', metavar='SINK',
+                        help='start the viz node: save:PATH.rrd, spawn, connect[:URL], '
+                        'serve[:PORT] (127.0.0.1) or none (default)')
     parser.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID of the graph')
     add_json_option(parser)
 
@@ -53,14 +55,17 @@ def run(args: argparse.Namespace) -> int:
         record_args = ros_params({'path': args.record})
     if args.replay:
         items = {'path': args.replay, 'exclude': REPLAY_EXCLUDES,
-                 'wait_subscribers': 2.0 + bool(args.record)}   # observer, monitor, recorder
+                 'wait_subscribers': 2.0 + bool(args.record) + (args.rerun != 'none')}
         if args.replay_rate is not None:
             items['rate'] = args.replay_rate
         ReplayConfig().replace(**items)
         recording_files(args.replay)                 # refuse a missing file here
         replay_args = ros_params(items)
+    viz_args = None
     if args.rerun != 'none':
-        raise ParameterError('--rerun is not implemented yet (Rerun views, issue 7)')
+        from valve_twin.io.log_config import VizConfig
+        VizConfig().replace(sink=args.rerun)          # refuse a bad sink here
+        viz_args = ros_params({'sink': args.rerun})
     sim_items = _split(args.set, SimConfig)
     _validate(sim_items)
     if args.rtf is not None:
@@ -80,9 +85,12 @@ def run(args: argparse.Namespace) -> int:
         duration=args.duration, sim_args=common + ros_params(sim_items),
         dyno_args=common + ros_params(dyno_items), output_rate=output_rate,
         monitor_args=common + ros_params({**model_items, **monitor_items}),
-        domain_id=args.domain_id, record_args=record_args, replay_args=replay_args))
+        domain_id=args.domain_id, record_args=record_args, replay_args=replay_args,
+        viz_args=viz_args))
     if args.record:
         summary['files'] = [str(p) for p in _recorded(args.record)]
+    if args.rerun.startswith('save:'):
+        summary['files'].append(args.rerun[len('save:'):])
     failed = bool(summary['crashed']) or any(rc != 0 for rc in summary['exit_codes'].values())
     if args.json:
         emit_json(summary)

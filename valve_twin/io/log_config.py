@@ -1,7 +1,7 @@
-"""Settings of the recorder and the replay node (their ROS parameters), SI units.
+"""Settings of the recorder, the replay node and the viz node (their ROS parameters), SI units.
 
-Pure module: declared once here, with units, bounds and meaning; the record and replay
-nodes declare them as ROS parameters from these dataclasses, the CLI maps its flags onto
+Pure module: declared once here, with units, bounds and meaning; the record, replay and
+viz nodes declare them as ROS parameters from these dataclasses, the CLI maps its flags onto
 them.
 """
 
@@ -10,8 +10,10 @@ from __future__ import annotations
 import dataclasses
 
 from valve_twin.core.params import param_field, replace_checked, validate_fields
+from valve_twin.errors import ParameterError
 
 LOGS = 'choice: docs/recording.md'
+VIEWS = 'choice: docs/views.md'
 KIB = 1024
 
 
@@ -93,3 +95,34 @@ class ReplayConfig:
         include = [t.strip() for t in self.topics.split(',') if t.strip()]
         exclude = [t.strip() for t in self.exclude.split(',') if t.strip()]
         return (not include or topic in include) and topic not in exclude
+
+
+@dataclasses.dataclass(frozen=True)
+class VizConfig:
+    """How the viz node logs the graph to Rerun (valve_twin/io/rerun_views.py)."""
+
+    sink: str = param_field('spawn', '', '', VIEWS, 'none, save:PATH.rrd, spawn, connect[:URL] '
+                            'or serve[:PORT] (gRPC on 127.0.0.1)', text=True)
+    memory_limit: str = param_field(
+        '1GiB', '', '', VIEWS, "the viewer's (spawn) or the server's (serve) memory limit: "
+        'the oldest data are dropped beyond it', text=True)
+    phase_window: float = param_field(0.02, 's', '', VIEWS, 'phase portrait: trailing window '
+                                      '(sim time)', min=0.001, max=10.0)
+    phase_period: float = param_field(0.05, 's', '', VIEWS, 'phase portrait: redrawn every '
+                                      '(sim time)', min=0.001, max=10.0)
+    spectrum_window: float = param_field(0.1, 's', '', VIEWS, 'spectrum of x: window (sim time)',
+                                         min=0.005, max=10.0)
+    spectrum_period: float = param_field(0.1, 's', '', VIEWS, 'spectrum of x: every (sim time)',
+                                         min=0.001, max=10.0)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+        from valve_twin.io.rerun_views import parse_sink, SinkError
+        try:
+            parse_sink(self.sink)
+        except SinkError as exc:
+            raise ParameterError(f'sink: {exc}') from None
+
+    def replace(self, **changes) -> VizConfig:
+        """Validated copy with some fields changed."""
+        return replace_checked(self, changes)

@@ -46,6 +46,7 @@ class GraphOptions:
     domain_id: int | None = None
     record_args: list[str] | None = None    #: start the recorder with these --ros-args
     replay_args: list[str] | None = None    #: replay instead of sim + dyno, these args
+    viz_args: list[str] | None = None       #: start the viz node with these --ros-args
 
 
 def _die_with_parent() -> None:
@@ -143,8 +144,10 @@ def launch_graph(options: GraphOptions) -> dict:
     procs = {'monitor': _child('monitor_node', options.monitor_args, env)}
     if options.record_args is not None:
         procs['record'] = _child('record_node', options.record_args, env)
+    if options.viz_args is not None:
+        procs['viz'] = _child('viz_node', options.viz_args, env)
     if options.replay_args is None:              # the sim holds t = 0 until the monitor, the
-        listeners = 2 + (options.record_args is not None)   # observer (and recorder) listen
+        listeners = 2 + (options.record_args is not None) + (options.viz_args is not None)
         procs['sim'] = _child('sim_node', options.sim_args +
                               ['-p', f'wait_subscribers:={float(listeners)}'], env)
         procs['dyno'] = _child('dyno_node', options.dyno_args, env)
@@ -177,9 +180,9 @@ def launch_graph(options: GraphOptions) -> dict:
             executor.spin_once(timeout_sec=0.05)
         wall = time.monotonic() - (wall0 if wall0 is not None else started)
         cpu = _cpu_seconds(procs)
-        producers = {n: p for n, p in procs.items() if n != 'record'}
-        codes = _stop(producers)                  # then the recorder, which has all by now
-        codes.update(_stop({n: p for n, p in procs.items() if n == 'record'}))
+        sinks = ('record', 'viz')                 # stopped last: they have everything by then
+        codes = _stop({n: p for n, p in procs.items() if n not in sinks})
+        codes.update(_stop({n: p for n, p in procs.items() if n in sinks}))
         for _ in range(10):                       # drain what is still in flight
             executor.spin_once(timeout_sec=0.02)
     finally:

@@ -1,0 +1,120 @@
+"""Rerun views: sinks, the dashboard blueprint, a saved .rrd read back with Rerun's reader."""
+
+from __future__ import annotations
+
+import json
+import socket
+import time
+
+import numpy as np
+import psutil
+import pytest
+
+from conftest import run_cli
+from valve_twin.core.flow_input import constant_flow
+from valve_twin.core.model import LPM, ValveModel
+from valve_twin.core.params import ValveParams
+from valve_twin.io.rerun_views import (DashboardLogger, open_stream, parse_sink, SIGNALS,
+                                       SinkError)
+
+
+def read_rrd(path):
+    """{entity: (sim times [s], values)} of the timed scalar entities, the static series
+    names, the other timed entities' row counts, the number of blueprints."""
+    from rerun.chunk import RrdReader
+    reader = RrdReader(path)
+    series: dict[str, list] = {}
+    names: dict[str, str] = {}
+    rows: dict[str, int] = {}
+    for chunk in reader.stream().to_chunks():
+        batch = chunk.to_record_batch()
+        columns = batch.schema.names
+        if chunk.is_static:
+            if 'SeriesLines:names' in columns:
+                names[chunk.entity_path] = batch.column('SeriesLines:names').to_pylist()[0][0]
+            continue
+        rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
+        if 'Scalars:scalars' in columns and 'sim_time' in columns:
+            t = batch.column('sim_time').cast('int64').to_numpy() * 1e-9
+            v = np.array([row[0] for row in batch.column('Scalars:scalars').to_pylist()])
+            series.setdefault(chunk.entity_path, []).append((t, v))
+    out = {}
+    for entity, parts in series.items():
+        t = np.concatenate([p[0] for p in parts])
+        v = np.concatenate([p[1] for p in parts])
+        order = np.argsort(t, kind='stable')
+        out[entity] = (t[order], v[order])
+    return out, names, rows, len(reader.blueprints())
+
+
+@pytest.fixture(scope='module')
+def chatter_run():
+    from valve_twin.integrate.session import simulate_rodas
+    model = ValveModel(ValveParams().replace(pretension=30.0))
+    return simulate_rodas(model, constant_flow(50 * LPM), 0.12)
+
+
+def test_sink_forms_and_clear_errors():
+    assert parse_sink('none') == ('none', '')
+    assert parse_sink('save:run.rrd') == ('save', 'run.rrd')
+    assert parse_sink('spawn') == ('spawn', '')
+    assert parse_sink('serve') == ('serve', '9876')
+    assert parse_sink('serve:9000') == ('serve', '9000')
+    assert parse_sink('connect')[1].startswith('rerun+http://127.0.0.1:')
+    for bad in ('save:', 'serve:abc', 'serve:70000', 'viewer', 'spawn:x'):
+        with pytest.raises(SinkError):
+            parse_sink(bad)
+
+
+def test_a_saved_run_holds_every_sample_with_units_and_the_dashboard(tmp_path, chatter_run):
+    traj = chatter_run
+    path = tmp_path / 'run.rrd'
+    logger = DashboardLogger(open_stream(f'save:{path}'))
+    logger.trajectory(traj.t, traj.y, traj.q)
+    logger.alarm(0.05, True, 'chatter alarm raised: periodic, 2150 Hz')
+    logger.figures(0.06, 1.5, 0.3)
+    logger.close()
+    series, names, rows, blueprints = read_rrd(path)
+    assert blueprints == 1
+    for s in SIGNALS:
+        t, v = series['/' + s.entity]
+        assert t.size == traj.t.size                           # every sample, once
+        np.testing.assert_allclose(t, traj.t, atol=1e-9)
+        column = np.column_stack([traj.t, traj.y, traj.q])[:, s.column]
+        np.testing.assert_allclose(v, column * s.scale, rtol=1e-12)
+        assert '[' in names['/' + s.entity]                    # the unit in the name
+    assert names['/signals/x'] == 'lift x [mm]'
+    assert rows['/phase'] >= 2 and rows['/spectrum'] >= 1 and rows['/alarms'] == 1
+    assert series['/chaos/lambda_1'][1].tolist() == [1.5]
+
+
+def test_simulate_writes_an_rrd_and_refuses_a_bad_sink(tmp_path):
+    path = tmp_path / 'sim.rrd'
+    out = json.loads(run_cli('simulate', '--q', '50', '--duration', '0.02', '--rerun',
+                             f'save:{path}', '--json').stdout)
+    series, _, _, _ = read_rrd(path)
+    assert series['/signals/x'][0].size == 401
+    assert out['final']['x'] >= 0
+    proc = run_cli('simulate', '--rerun', 'bogus', check=False)
+    assert proc.returncode == 2 and 'unknown Rerun sink' in proc.stderr
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def test_the_grpc_server_listens_on_localhost_only():
+    port = _free_port()
+    stream = open_stream(f'serve:{port}')
+    try:
+        deadline = time.monotonic() + 10
+        listening = []
+        while not listening and time.monotonic() < deadline:
+            listening = [c.laddr for c in psutil.net_connections('tcp')
+                         if c.status == psutil.CONN_LISTEN and c.laddr.port == port]
+            time.sleep(0.1)
+        assert listening and all(addr.ip == '127.0.0.1' for addr in listening), listening
+    finally:
+        stream.disconnect()

@@ -1,0 +1,215 @@
+"""Rerun views of the twin: the dashboard blueprint, the sinks, and batched logging (pure).
+
+One dashboard for every source (the viz node live, `simulate --rerun`, recordings): lift,
+pressure, velocity and flow as time series on the `sim_time` timeline, logged in blocks
+with `send_columns` (never one `log` per sample); a 3-D phase portrait (x, v, p) over a
+trailing window; the spectrum of x as a bar chart; the finite-time exponent and SALI;
+the alarms as a text log. Units are in the series names; the axes are scaled for reading
+(x in mm, p in MPa, Q in L/min).
+
+Sinks (`--rerun` / the viz node's `sink` parameter): `none`, `save:PATH.rrd`, `spawn` (a
+local viewer), `connect[:URL]` (a running viewer; default rerun+http://127.0.0.1:9876/proxy),
+`serve[:PORT]` (a gRPC server bound to 127.0.0.1, default port 9876).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from valve_twin.chaos.spectra import welch_psd
+from valve_twin.core.model import LPM
+
+TIMELINE = 'sim_time'
+DEFAULT_PORT = 9876
+DEFAULT_MEMORY_LIMIT = '1GiB'
+SPECTRUM_MAX_HZ = 5000.0     # the paper's chatter bands lie below 3 kHz
+
+
+@dataclasses.dataclass(frozen=True)
+class Signal:
+    """One telemetry column as plotted."""
+
+    entity: str
+    column: int            #: in the [n x 5] block t, x, v, p, q
+    scale: float           #: SI value times scale = plotted value
+    label: str             #: series name, with its unit
+    color: tuple[int, int, int]
+
+
+SIGNALS = (Signal('signals/x', 1, 1e3, 'lift x [mm]', (230, 80, 60)),
+           Signal('signals/v', 2, 1.0, 'velocity v [m/s]', (60, 140, 230)),
+           Signal('signals/p', 3, 1e-6, 'pressure p [MPa]', (90, 180, 90)),
+           Signal('signals/q', 4, 1.0 / LPM, 'flow Q [L/min]', (200, 160, 40)))
+
+
+class SinkError(ValueError):
+    """A --rerun / sink value that is not one of the documented forms."""
+
+
+def parse_sink(spec: str) -> tuple[str, str]:
+    """'save:run.rrd' -> ('save', 'run.rrd'); checks the form, opens nothing."""
+    kind, _, arg = spec.partition(':')
+    if kind == 'none' and not arg or kind == 'spawn' and not arg:
+        return kind, ''
+    if kind == 'save' and arg:
+        return kind, arg
+    if kind == 'connect':
+        return kind, arg or f'rerun+http://127.0.0.1:{DEFAULT_PORT}/proxy'
+    if kind == 'serve':
+        if arg and not (arg.isdigit() and 0 < int(arg) < 65536):
+            raise SinkError(f'serve:{arg}: the port must be a number in 1..65535')
+        return kind, arg or str(DEFAULT_PORT)
+    raise SinkError(f'unknown Rerun sink {spec!r}: use none, save:PATH.rrd, spawn, '
+                    'connect[:URL] or serve[:PORT]')
+
+
+def dashboard_blueprint(lift_max: float = 1.7e-3):
+    """The dashboard layout sent with every recording (lift axis 0..x2 in mm)."""
+    import rerun.blueprint as rrb
+    top = lift_max * 1e3 * 1.05
+    return rrb.Blueprint(
+        rrb.Vertical(
+            rrb.Horizontal(
+                rrb.TimeSeriesView(origin='/signals/x', name='lift x [mm]',
+                                   axis_y=rrb.ScalarAxis(range=(-0.02 * top, top))),
+                rrb.TimeSeriesView(origin='/signals/p', name='pressure p [MPa]')),
+            rrb.Horizontal(
+                rrb.TimeSeriesView(origin='/signals/v', name='velocity v [m/s]'),
+                rrb.TimeSeriesView(origin='/signals/q', name='flow Q [L/min]')),
+            rrb.Horizontal(
+                rrb.Spatial3DView(origin='/phase', name='phase portrait: x [mm], v [m/s], '
+                                  'p [MPa]'),
+                rrb.BarChartView(origin='/spectrum', name='spectrum of x [mm^2/Hz] vs Hz'),
+                rrb.Vertical(
+                    rrb.TimeSeriesView(origin='/chaos', name='finite-time lambda_1 [1/s], SALI'),
+                    rrb.TextLogView(origin='/alarms', name='alarms'))),
+            row_shares=[2, 2, 3]),
+        collapse_panels=True)
+
+
+def open_stream(spec: str, application_id: str = 'valve_twin', *, lift_max: float = 1.7e-3,
+                memory_limit: str = DEFAULT_MEMORY_LIMIT, recording_id: str | None = None):
+    """A Rerun RecordingStream sending to the sink spec, with the dashboard; None for
+    'none'. Servers bind to 127.0.0.1 only."""
+    kind, arg = parse_sink(spec)
+    if kind == 'none':
+        return None
+    import rerun as rr
+    stream = rr.RecordingStream(application_id, recording_id=recording_id)
+    blueprint = dashboard_blueprint(lift_max)
+    if kind == 'save':
+        stream.set_sinks(rr.FileSink(arg), default_blueprint=blueprint)
+    elif kind == 'spawn':
+        rr.spawn(memory_limit=memory_limit, recording=stream, default_blueprint=blueprint)
+    elif kind == 'connect':
+        stream.set_sinks(rr.GrpcSink(arg), default_blueprint=blueprint)
+    else:
+        stream.set_sinks(rr.GrpcServerSink(bind_ip='127.0.0.1', port=int(arg),
+                                           server_memory_limit=memory_limit),
+                         default_blueprint=blueprint)
+    return stream
+
+
+@dataclasses.dataclass
+class DashboardLogger:
+    """Logs telemetry blocks and the monitor's figures to a stream (see the module).
+
+    phase_window [s sim]: the trailing window of the phase portrait, redrawn every
+    phase_period [s sim]; the spectrum of x over spectrum_window [s sim] every
+    spectrum_period [s sim].
+    """
+
+    stream: object
+    phase_window: float = 0.02
+    phase_period: float = 0.05
+    spectrum_window: float = 0.1
+    spectrum_period: float = 0.1
+    samples: int = 0
+    _recent: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 5)))
+    _next_phase: float = -np.inf
+    _next_spectrum: float = -np.inf
+
+    def __post_init__(self) -> None:
+        import rerun as rr
+        for s in SIGNALS:
+            self.stream.log(s.entity, rr.SeriesLines(names=s.label, colors=[s.color]),
+                            static=True)
+        self.stream.log('chaos/lambda_1', rr.SeriesLines(names='finite-time lambda_1 [1/s]',
+                                                         colors=[[170, 60, 200]]), static=True)
+        self.stream.log('chaos/sali', rr.SeriesLines(names='SALI', colors=[[100, 100, 100]]),
+                        static=True)
+
+    def telemetry(self, block: np.ndarray) -> None:
+        """One [n x 5] block (t, x, v, p, q in SI) at full rate, then the phase portrait and
+        the spectrum when due."""
+        import rerun as rr
+        block = block[np.all(np.isfinite(block), axis=1)]
+        if block.shape[0] == 0:
+            return
+        times = rr.TimeColumn(TIMELINE, duration=block[:, 0])
+        for s in SIGNALS:
+            self.stream.send_columns(s.entity, indexes=[times],
+                                     columns=rr.Scalars.columns(scalars=block[:, s.column] *
+                                                                s.scale))
+        self.samples += block.shape[0]
+        keep = max(self.phase_window, self.spectrum_window)
+        recent = np.concatenate([self._recent, block])
+        self._recent = recent[recent[:, 0] >= block[-1, 0] - keep]
+        t = float(block[-1, 0])
+        if t >= self._next_phase:
+            self._phase(t)
+            self._next_phase = t + self.phase_period
+        if t >= self._next_spectrum:
+            self._spectrum(t)
+            self._next_spectrum = t + self.spectrum_period
+
+    def _phase(self, t: float) -> None:
+        import rerun as rr
+        w = self._recent[self._recent[:, 0] >= t - self.phase_window]
+        points = np.column_stack([w[:, 1] * 1e3, w[:, 2], w[:, 3] * 1e-6])
+        self.stream.set_time(TIMELINE, duration=t)
+        self.stream.log('phase', rr.LineStrips3D([points], radii=0.003,
+                                                 colors=[[230, 80, 60]]))
+
+    def _spectrum(self, t: float) -> None:
+        import rerun as rr
+        w = self._recent[self._recent[:, 0] >= t - self.spectrum_window]
+        if w.shape[0] < 64:
+            return
+        rate = 1.0 / float(np.median(np.diff(w[:, 0])))
+        freqs, power = welch_psd(w[:, 1] * 1e3, rate)
+        shown = freqs <= SPECTRUM_MAX_HZ
+        self.stream.set_time(TIMELINE, duration=t)
+        self.stream.log('spectrum', rr.BarChart(power[shown], abscissa=freqs[shown]))
+
+    def figures(self, t: float, lambda_1: float | None, sali: float | None) -> None:
+        """The monitor's finite-time exponent [1/s] and SALI at sim time t [s]."""
+        import rerun as rr
+        self.stream.set_time(TIMELINE, duration=t)
+        if lambda_1 is not None and np.isfinite(lambda_1):
+            self.stream.log('chaos/lambda_1', rr.Scalars(lambda_1))
+        if sali is not None and np.isfinite(sali):
+            self.stream.log('chaos/sali', rr.Scalars(sali))
+
+    def alarm(self, t: float, active: bool, text: str) -> None:
+        """An alarm change at sim time t [s] (WARN when raised, INFO when cleared)."""
+        import rerun as rr
+        self.stream.set_time(TIMELINE, duration=t)
+        level = rr.TextLogLevel.WARN if active else rr.TextLogLevel.INFO
+        self.stream.log('alarms', rr.TextLog(text, level=level))
+
+    def trajectory(self, t: np.ndarray, y: np.ndarray, q: np.ndarray,
+                   block_s: float = 0.02) -> None:
+        """An offline run, logged as the live graph would log it (blocks of block_s)."""
+        block = np.column_stack([t, y, q])
+        edges = np.searchsorted(t, np.arange(t[0], t[-1] + block_s, block_s), side='right')
+        for lo, hi in zip(np.r_[0, edges[:-1]], edges, strict=True):
+            if hi > lo:
+                self.telemetry(block[lo:hi])
+
+    def close(self) -> None:
+        """Flush and disconnect (a saved .rrd is complete after this)."""
+        self.stream.flush()
+        self.stream.disconnect()

@@ -1,0 +1,103 @@
+"""Viz node: the graph in a Rerun dashboard (valve_twin/io/rerun_views.py).
+
+Subscribes /valve/telemetry (every full-rate block, logged with send_columns on the
+`sim_time` timeline: x, v, p, Q, a trailing 3-D phase portrait, the spectrum of x) and
+/diagnostics (the monitor's finite-time lambda_1 and SALI as series; each alarm change at
+its exact sim time in a text log, WARN when raised). Sink by the `sink` parameter:
+spawn (default), save:PATH.rrd, connect[:URL], serve[:PORT] (bound to 127.0.0.1), none.
+Parameters: every field of VizConfig (read at start).
+"""
+
+from __future__ import annotations
+
+import sys
+
+from rclpy.node import Node
+
+from diagnostic_msgs.msg import DiagnosticArray
+from std_msgs.msg import Float64MultiArray
+
+from valve_twin.core.params import ValveParams
+from valve_twin.io.log_config import VizConfig
+from valve_twin.io.rerun_views import DashboardLogger, open_stream
+from valve_twin.nodes._convert import telemetry_array
+from valve_twin.nodes._ros_params import DataclassParameters
+from valve_twin.nodes._spin import NodeStopRequest, run_node
+from valve_twin.nodes.graph_topics import TELEMETRY_QOS
+
+MONITOR_STATUS = 'valve_monitor: chatter'
+
+
+def _number(values: dict[str, str], key: str) -> float | None:
+    try:
+        return float(values[key])
+    except (KeyError, ValueError):
+        return None
+
+
+class VizNode(Node):
+    """Logs what the graph publishes to a Rerun recording (see the module docstring)."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('valve_viz', **kwargs)
+        self.config_params = DataclassParameters(self, VizConfig())
+        cfg = self.config_params.current
+        try:
+            stream = open_stream(cfg.sink, lift_max=ValveParams().lift_max,
+                                 memory_limit=cfg.memory_limit)
+        except (OSError, RuntimeError, ValueError) as exc:
+            raise NodeStopRequest(f'cannot open the Rerun sink {cfg.sink!r}: {exc}') from exc
+        self.logger = DashboardLogger(stream, cfg.phase_window, cfg.phase_period,
+                                      cfg.spectrum_window, cfg.spectrum_period) \
+            if stream is not None else None
+        self.t_last = 0.0
+        self._last_change: float | None = None
+        self.create_subscription(Float64MultiArray, '/valve/telemetry', self.on_telemetry,
+                                 TELEMETRY_QOS)
+        self.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 10)
+        self.get_logger().info(f'logging the graph to Rerun: {cfg.sink}')
+
+    def on_telemetry(self, msg: Float64MultiArray) -> None:
+        try:
+            block = telemetry_array(msg)
+        except ValueError as exc:
+            self.get_logger().warning(f'ignoring a malformed telemetry block: {exc}')
+            return
+        if block.shape[0] and self.logger is not None:
+            self.logger.telemetry(block)
+            self.t_last = float(block[-1, 0])
+
+    def on_diagnostics(self, msg: DiagnosticArray) -> None:
+        if self.logger is None:
+            return
+        for status in msg.status:
+            if status.name != MONITOR_STATUS:
+                continue
+            values = {kv.key: kv.value for kv in status.values}
+            t = _number(values, 'window_end_sim_time') or self.t_last
+            self.logger.figures(t, _number(values, 'finite_time_lambda_1'),
+                                _number(values, 'sali'))
+            change = _number(values, 'last_alarm_change_sim_time')
+            if change is not None and change != self._last_change:
+                self._last_change = change
+                active = values.get('alarm') == 'true'
+                text = (f"chatter alarm raised: {values.get('label', '')}, "
+                        f"{_number(values, 'dominant_hz') or 0:.0f} Hz" if active
+                        else 'chatter alarm cleared')
+                self.logger.alarm(change, active, text)
+
+    def destroy_node(self) -> None:
+        """Flush the recording (a saved .rrd is complete), then leave the graph."""
+        if self.logger is not None:
+            self.logger.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of `ros2 run valve_twin viz` and `valve-twin viz`."""
+    return run_node(VizNode, list(sys.argv if args is None else args), doc=__doc__,
+                    name='viz', events=True)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
