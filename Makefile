@@ -35,6 +35,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/graph.py --json bench/results/graph.json
 	$(BIN)/python bench/monitor.py --json bench/results/monitor.json
 	$(BIN)/python bench/recorder.py --json bench/results/recorder.json
+	$(BIN)/python bench/viz.py --json bench/results/viz.json
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache .ruff_cache

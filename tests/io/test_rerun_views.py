@@ -118,3 +118,21 @@ def test_the_grpc_server_listens_on_localhost_only():
         assert listening and all(addr.ip == '127.0.0.1' for addr in listening), listening
     finally:
         stream.disconnect()
+
+
+def test_view_puts_a_recording_on_the_dashboard_even_a_truncated_one(tmp_path):
+    from conftest import REPO
+    sample = REPO / 'recordings' / 'sample_chatter.mcap'
+    out = json.loads(run_cli('view', str(sample), '--rerun', f'save:{tmp_path / "s.rrd"}',
+                             '--json').stdout)
+    assert out['samples'] == 12001 and out['alarms'] == 1 and out['integrity'] == 'complete'
+    series, names, rows, blueprints = read_rrd(tmp_path / 's.rrd')
+    assert series['/signals/x'][0].size == 12001 and rows['/alarms'] == 1 and blueprints == 1
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(sample.read_bytes()[:int(sample.stat().st_size * 0.5)])
+    out = json.loads(run_cli('view', str(cut), '--rerun', f'save:{tmp_path / "c.rrd"}',
+                             '--json').stdout)
+    assert out['integrity'] == 'truncated' and 0 < out['samples'] < 12001
+    proc = run_cli('view', str(tmp_path / 'missing.mcap'), '--rerun', 'save:x.rrd',
+                   check=False)
+    assert proc.returncode == 2 and 'no recording at' in proc.stderr

@@ -18,10 +18,10 @@ VERBS = {
     'record': 'valve_twin.cli.record_cmd',
     'replay': 'valve_twin.cli.replay_cmd',
     'info': 'valve_twin.cli.info_cmd',
+    'view': 'valve_twin.cli.view_cmd',
 }
 PLANNED = {
     'study': 'reproduce a figure or table of the paper', 'sweep': 'parameter sweep (dask)',
-    'view': 'open a recording in Rerun',
 }
 
 

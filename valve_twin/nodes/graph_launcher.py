@@ -217,6 +217,7 @@ def launch_graph(options: GraphOptions) -> dict:
         'alarms': alarms,
         'monitor': chatter,
         'recorder': last_diag.get('valve_record: status', {}),
+        'viz': last_diag.get('valve_viz: status', {}),
         'files': [],
         'exit_codes': codes,
         'crashed': crashed,

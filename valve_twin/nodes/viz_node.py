@@ -11,10 +11,11 @@ Parameters: every field of VizConfig (read at start).
 from __future__ import annotations
 
 import sys
+import time
 
 from rclpy.node import Node
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Float64MultiArray
 
 from valve_twin.core.params import ValveParams
@@ -26,6 +27,7 @@ from valve_twin.nodes._spin import NodeStopRequest, run_node
 from valve_twin.nodes.graph_topics import TELEMETRY_QOS
 
 MONITOR_STATUS = 'valve_monitor: chatter'
+STATUS_PERIOD = 1.0          # [s] wall
 
 
 def _number(values: dict[str, str], key: str) -> float | None:
@@ -55,6 +57,9 @@ class VizNode(Node):
         self.create_subscription(Float64MultiArray, '/valve/telemetry', self.on_telemetry,
                                  TELEMETRY_QOS)
         self.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._cpu_mark: tuple[float, float] | None = None    # (wall, CPU) at the 1st block
+        self.create_timer(STATUS_PERIOD, self.publish_status)
         self.get_logger().info(f'logging the graph to Rerun: {cfg.sink}')
 
     def on_telemetry(self, msg: Float64MultiArray) -> None:
@@ -64,6 +69,8 @@ class VizNode(Node):
             self.get_logger().warning(f'ignoring a malformed telemetry block: {exc}')
             return
         if block.shape[0] and self.logger is not None:
+            if self._cpu_mark is None:
+                self._cpu_mark = (time.monotonic(), time.process_time())
             self.logger.telemetry(block)
             self.t_last = float(block[-1, 0])
 
@@ -85,6 +92,21 @@ class VizNode(Node):
                         f"{_number(values, 'dominant_hz') or 0:.0f} Hz" if active
                         else 'chatter alarm cleared')
                 self.logger.alarm(change, active, text)
+
+    def publish_status(self) -> None:
+        """'valve_viz: status': samples logged, CPU share of one core since the 1st block."""
+        now, cpu = time.monotonic(), time.process_time()
+        mark = self._cpu_mark or (now, cpu)
+        samples = self.logger.samples if self.logger is not None else 0
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name='valve_viz: status',
+                                  hardware_id='valve_twin', message='logging to Rerun')
+        cpu_percent = 100.0 * (cpu - mark[1]) / max(now - mark[0], 1e-9)
+        status.values = [KeyValue(key='samples', value=str(samples)),
+                         KeyValue(key='cpu_percent', value=f'{cpu_percent:.1f}'),
+                         KeyValue(key='sink', value=self.config_params.current.sink)]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(msg)
 
     def destroy_node(self) -> None:
         """Flush the recording (a saved .rrd is complete), then leave the graph."""
