@@ -24,7 +24,14 @@ run: $(STAMP)
 	$(BIN)/valve-twin indicators --q 10 --set pretension=30 --duration 0.3 \
 	    --plot recordings/indicators
 
+# Chromium for the web-viewer test (tests/io/test_rerun_web.py): installed with apt where
+# this runs as root (as on CI); elsewhere that one test skips and says why.
 test: $(STAMP)
+	@command -v chromium >/dev/null || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
+	  { apt-get install -y -q --no-install-recommends chromium fonts-dejavu-core >/dev/null 2>&1 || \
+	    { apt-get update -q >/dev/null 2>&1 && \
+	      apt-get install -y -q --no-install-recommends chromium fonts-dejavu-core >/dev/null 2>&1; }; }; } || \
+	  echo "make test: Chromium could not be installed; the web-viewer test will skip"
 	$(BIN)/python -m pytest
 
 lint: $(STAMP)

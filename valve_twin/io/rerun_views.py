@@ -182,7 +182,9 @@ class DashboardLogger:
         freqs, power = welch_psd(w[:, 1] * 1e3, rate)
         shown = freqs <= SPECTRUM_MAX_HZ
         self.stream.set_time(TIMELINE, duration=t)
-        self.stream.log('spectrum', rr.BarChart(power[shown], abscissa=freqs[shown]))
+        self.stream.log('spectrum', rr.BarChart(power[shown], abscissa=freqs[shown],
+                                                widths=np.full(int(shown.sum()),
+                                                               freqs[1] - freqs[0])))
 
     def figures(self, t: float, lambda_1: float | None, sali: float | None) -> None:
         """The monitor's finite-time exponent [1/s] and SALI at sim time t [s]."""

@@ -1,0 +1,151 @@
+"""The dashboard in Rerun's web viewer, served on 127.0.0.1 and opened in headless Chromium.
+
+The screenshot (kept in test-artifacts/rerun_dashboard.png) must show the four series in
+their colours, i.e. the plots hold data, not an empty layout. `make test` installs Chromium
+with apt where it runs as root (as on CI); elsewhere this test skips and says why.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import shutil
+import socket
+import subprocess
+import time
+import urllib.parse
+import urllib.request
+
+import numpy as np
+import pytest
+
+from conftest import REPO, VENV_BIN
+
+CHROMIUM = shutil.which('chromium') or shutil.which('chromium-browser')
+ARTIFACTS = REPO / 'test-artifacts'
+pytestmark = pytest.mark.skipif(
+    CHROMIUM is None, reason='Chromium is not installed (make test installs it with apt when '
+    'run as root; otherwise: apt-get install chromium)')
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def _wait_for_port(port: int, timeout: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        with socket.socket() as s:
+            if s.connect_ex(('127.0.0.1', port)) == 0:
+                return
+        time.sleep(0.2)
+    raise AssertionError(f'nothing listens on 127.0.0.1:{port}')
+
+
+class DevTools:
+    """The Chrome DevTools protocol over a websocket: send a command, wait for its reply."""
+
+    def __init__(self, port: int) -> None:
+        import websocket
+        deadline = time.monotonic() + 30
+        while True:
+            try:
+                with urllib.request.urlopen(f'http://127.0.0.1:{port}/json') as reply:
+                    pages = [p for p in json.load(reply) if p.get('type') == 'page']
+                if pages:
+                    break
+            except OSError:
+                pass
+            if time.monotonic() > deadline:
+                raise AssertionError('Chromium gave no DevTools page')
+            time.sleep(0.3)
+        self.ws = websocket.create_connection(pages[0]['webSocketDebuggerUrl'], timeout=60,
+                                              suppress_origin=True)
+        self.next_id = 0
+
+    def call(self, method: str, **params) -> dict:
+        self.next_id += 1
+        self.ws.send(json.dumps({'id': self.next_id, 'method': method, 'params': params}))
+        while True:
+            reply = json.loads(self.ws.recv())
+            if reply.get('id') == self.next_id:
+                return reply.get('result', {})
+
+    def screenshot(self) -> np.ndarray:
+        import matplotlib.image
+        data = base64.b64decode(self.call('Page.captureScreenshot', format='png')['data'])
+        self.last_png = data
+        return (matplotlib.image.imread(io.BytesIO(data), format='png')[..., :3] * 255
+                ).astype(np.int16)
+
+
+def _pixels_of(image: np.ndarray, rgb: tuple[int, int, int], tol: int = 40) -> int:
+    return int(np.sum(np.all(np.abs(image - np.array(rgb)) <= tol, axis=-1)))
+
+
+def _plotted(counts: dict[str, int]) -> bool:
+    """x, v and p oscillate (thousands of pixels of their colour); Q is one flat line."""
+    return all(n > (100 if label.startswith('flow') else 2000) for label, n in counts.items())
+
+
+@pytest.fixture
+def dashboard_rrd(tmp_path):
+    from valve_twin.core.flow_input import constant_flow
+    from valve_twin.core.model import LPM, ValveModel
+    from valve_twin.core.params import ValveParams
+    from valve_twin.integrate.session import simulate_rodas
+    from valve_twin.io.rerun_views import DashboardLogger, open_stream
+    traj = simulate_rodas(ValveModel(ValveParams().replace(mass=0.0205)),
+                          constant_flow(100 * LPM), 0.1)
+    path = tmp_path / 'dashboard.rrd'
+    logger = DashboardLogger(open_stream(f'save:{path}'))
+    logger.trajectory(traj.t, traj.y, traj.q)
+    logger.alarm(0.02, True, 'chatter alarm raised: periodic, 744 Hz')
+    logger.close()
+    return path
+
+
+def test_the_web_viewer_shows_the_dashboard_with_data(tmp_path, dashboard_rrd):
+    from valve_twin.io.rerun_views import SIGNALS
+    web, grpc, cdp = _free_port(), _free_port(), _free_port()
+    viewer = subprocess.Popen([str(VENV_BIN / 'rerun'), '--serve-web', '--bind', '127.0.0.1',
+                               '--web-viewer-port', str(web), '--port', str(grpc),
+                               str(dashboard_rrd)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    chrome = None
+    try:
+        _wait_for_port(web)
+        chrome = subprocess.Popen(
+            [CHROMIUM, '--headless', '--no-sandbox', '--disable-gpu', '--disable-quic',
+             '--no-first-run', '--disable-background-networking', '--disable-component-update',
+             '--disable-sync', f'--user-data-dir={tmp_path / "chrome"}',
+             f'--remote-debugging-port={cdp}', '--remote-debugging-address=127.0.0.1',
+             '--remote-allow-origins=*', '--window-size=1600,1000', 'about:blank'],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        tools = DevTools(cdp)
+        source = urllib.parse.quote(f'rerun+http://127.0.0.1:{grpc}/proxy', safe='')
+        tools.call('Page.enable')
+        tools.call('Page.navigate', url=f'http://127.0.0.1:{web}/?url={source}')
+        deadline, counts = time.monotonic() + 90, {}
+        while time.monotonic() < deadline:
+            time.sleep(3)
+            image = tools.screenshot()
+            counts = {s.label: _pixels_of(image, s.color) for s in SIGNALS}
+            if _plotted(counts):
+                break
+        ARTIFACTS.mkdir(exist_ok=True)
+        (ARTIFACTS / 'rerun_dashboard.png').write_bytes(tools.last_png)
+        assert _plotted(counts), \
+            f'series colours in the screenshot (pixels): {counts}; see {ARTIFACTS}'
+        assert float(image.std()) > 10.0                      # not a blank page
+    finally:
+        for proc in (chrome, viewer):
+            if proc is not None:
+                proc.terminate()
+                try:
+                    proc.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
