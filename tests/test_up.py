@@ -176,9 +176,13 @@ def test_a_node_still_compiling_stops_at_once_on_a_signal(tmp_path, signum):
     env.pop('NUMBA_CACHE_DIR', None)
     proc = subprocess.Popen(VALVE_TWIN + ['sim'], cwd=REPO, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(6)                           # imported; compiling the integrator
-    assert proc.poll() is None
-    proc.send_signal(signum)
-    _, err = proc.communicate(timeout=10)
+    try:
+        time.sleep(6)                       # imported; compiling the integrator
+        assert proc.poll() is None
+        proc.send_signal(signum)
+        _, err = proc.communicate(timeout=10)
+    finally:
+        proc.kill()                         # never leave a compiling process behind
+        proc.wait()
     assert proc.returncode == 0, err
     assert 'Traceback' not in err

@@ -10,7 +10,9 @@ from __future__ import annotations
 import base64
 import io
 import json
+import os
 import shutil
+import signal
 import socket
 import subprocess
 import time
@@ -114,7 +116,8 @@ def test_the_web_viewer_shows_the_dashboard_with_data(tmp_path, dashboard_rrd):
     viewer = subprocess.Popen([str(VENV_BIN / 'rerun'), '--serve-web', '--bind', '127.0.0.1',
                                '--web-viewer-port', str(web), '--port', str(grpc),
                                str(dashboard_rrd)],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)   # the wrapper script starts the binary
     chrome = None
     try:
         _wait_for_port(web)
@@ -124,7 +127,7 @@ def test_the_web_viewer_shows_the_dashboard_with_data(tmp_path, dashboard_rrd):
              '--disable-sync', f'--user-data-dir={tmp_path / "chrome"}',
              f'--remote-debugging-port={cdp}', '--remote-debugging-address=127.0.0.1',
              '--remote-allow-origins=*', '--window-size=1600,1000', 'about:blank'],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         tools = DevTools(cdp)
         source = urllib.parse.quote(f'rerun+http://127.0.0.1:{grpc}/proxy', safe='')
         tools.call('Page.enable')
@@ -142,10 +145,19 @@ def test_the_web_viewer_shows_the_dashboard_with_data(tmp_path, dashboard_rrd):
             f'series colours in the screenshot (pixels): {counts}; see {ARTIFACTS}'
         assert float(image.std()) > 10.0                      # not a blank page
     finally:
-        for proc in (chrome, viewer):
-            if proc is not None:
-                proc.terminate()
-                try:
-                    proc.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
+        for proc in (chrome, viewer):          # the whole process group: Chromium's
+            if proc is not None:               # renderers, the viewer binary under its
+                _stop_group(proc)              # wrapper script
+
+
+def _stop_group(proc: subprocess.Popen) -> None:
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            return
+        try:
+            proc.wait(timeout=10)
+            time.sleep(0.5)                    # let the group's other members go too
+        except subprocess.TimeoutExpired:
+            continue

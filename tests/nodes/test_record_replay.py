@@ -144,9 +144,10 @@ def test_replay_keeps_the_recorded_timing_within_one_percent(tmp_path, context):
     rec = McapRecorder(path)
     rec.add_channel(ChannelSpec('/dyno/flow_rate', 'std_msgs/msg/Float64',
                                 schema_text('std_msgs/msg/Float64')))
+    t0 = 1_797_210_000_123_456_896          # ns since the epoch; as a float it rounds up
     for i in range(1001):
         rec.write('/dyno/flow_rate', serialize_message(Float64(data=float(i))),
-                  10**18 + i * 10_000_000, 10**18)
+                  t0 + i * 10_000_000, t0)
     rec.close()
     node = rclpy.create_node('timing_listener', context=context)
     arrivals = []

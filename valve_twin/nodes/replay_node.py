@@ -97,7 +97,7 @@ class ReplayNode(Node):
                                           f'playing the {report.messages} messages recovered')
         if not counts:
             raise RecordingError(f'{cfg.path}: no messages to play')
-        if first + cfg.start * 1e9 > last:
+        if first + int(round(cfg.start * 1e9)) > last:
             raise RecordingError(f'{cfg.path}: start = {cfg.start:g} s is past the end of the '
                                  f'recording ({(last - first) * 1e-9:.3f} s)')
         self.first_ns = first
@@ -130,12 +130,12 @@ class ReplayNode(Node):
     def _restart(self) -> None:
         cfg = self.config_params.current
         self.plays += 1
-        self._stream = in_log_time_order(
-            m for m in self.reader.messages(self.plan)
-            if m.log_time_ns >= self.first_ns + cfg.start * 1e9)
+        self._rec0 = self.first_ns + int(round(cfg.start * 1e9))   # integers: a float
+        self._stream = in_log_time_order(                           # ns since the epoch
+            m for m in self.reader.messages(self.plan)              # is off by up to 256
+            if m.log_time_ns >= self._rec0)
         self._next = next(self._stream, None)
         self._wall0 = time.monotonic()
-        self._rec0 = self.first_ns + int(cfg.start * 1e9)
 
     def _waiting(self, now: float, cfg: ReplayConfig) -> bool:
         pub = self.publishers_by_topic.get(self._busiest)
@@ -157,7 +157,7 @@ class ReplayNode(Node):
             if self._waiting(now, cfg):
                 return
             self._restart()
-        due_ns = self._rec0 + (now - self._wall0) * cfg.rate * 1e9
+        due_ns = self._rec0 + int((now - self._wall0) * cfg.rate * 1e9)
         while self._next is not None and self._next.log_time_ns <= due_ns:
             pub = self.publishers_by_topic.get(self._next.topic)
             if pub is not None:
