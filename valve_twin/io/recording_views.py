@@ -15,17 +15,9 @@ import numpy as np
 from mcap_ros2.decoder import DecoderFactory
 
 from valve_twin.io.mcap_reader import RecordingReader
-from valve_twin.io.rerun_views import DashboardLogger
+from valve_twin.io.rerun_views import alarm_text, DashboardLogger, MONITOR_STATUS, MonitorFigures
 
 TOPICS = ('/valve/telemetry', '/diagnostics', '/valve/chatter')
-MONITOR_STATUS = 'valve_monitor: chatter'
-
-
-def _number(values: dict[str, str], key: str) -> float | None:
-    try:
-        return float(values[key])
-    except (KeyError, ValueError):
-        return None
 
 
 def log_recording(path: str | Path, logger: DashboardLogger) -> dict:
@@ -34,7 +26,8 @@ def log_recording(path: str | Path, logger: DashboardLogger) -> dict:
     reader = RecordingReader(path)
     factory = DecoderFactory()
     decoders: dict[str, object] = {}
-    t_last, last_change = 0.0, None
+    monitor = MonitorFigures(logger)
+    t_last = 0.0
     counts = {'samples': 0, 'alarms': 0, 'figures': 0}
     has_status = False
     for msg in reader.messages(TOPICS):
@@ -49,31 +42,13 @@ def log_recording(path: str | Path, logger: DashboardLogger) -> dict:
                 counts['samples'] += block.shape[0]
         elif msg.topic == '/diagnostics':
             for status in value.status:
-                if status.name != MONITOR_STATUS:
-                    continue
-                has_status = True
-                values = {kv.key: kv.value for kv in status.values}
-                logger.figures(_number(values, 'window_end_sim_time') or t_last,
-                               _number(values, 'finite_time_lambda_1'),
-                               _number(values, 'sali'))
-                counts['figures'] += 1
-                change = _number(values, 'last_alarm_change_sim_time')
-                if change is not None and change != last_change:
-                    last_change = change
-                    active = values.get('alarm') == 'true'
-                    logger.alarm(change, active, _alarm_text(active, values))
-                    counts['alarms'] += 1
+                if status.name == MONITOR_STATUS:
+                    has_status = True
+                    counts['figures'] += 1
+                    counts['alarms'] += monitor.push({kv.key: kv.value for kv in status.values},
+                                                     t_last)
         elif not has_status and (value.data or counts['alarms']):
-            logger.alarm(t_last, bool(value.data), _alarm_text(bool(value.data), {}))
+            logger.alarm(t_last, bool(value.data), alarm_text(bool(value.data), {}))
             counts['alarms'] += 1
     return {**counts, 'integrity': reader.integrity,
             'problems': [p for r in reader.reports for p in r.problems]}
-
-
-def _alarm_text(active: bool, values: dict[str, str]) -> str:
-    if not active:
-        return 'chatter alarm cleared'
-    detail = ', '.join(p for p in (values.get('label', ''),
-                                   f"{float(values['dominant_hz']):.0f} Hz"
-                                   if 'dominant_hz' in values else '') if p)
-    return 'chatter alarm raised' + (f': {detail}' if detail else '')

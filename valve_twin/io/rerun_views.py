@@ -25,6 +25,7 @@ TIMELINE = 'sim_time'
 DEFAULT_PORT = 9876
 DEFAULT_MEMORY_LIMIT = '1GiB'
 SPECTRUM_MAX_HZ = 5000.0     # the paper's chatter bands lie below 3 kHz
+MONITOR_STATUS = 'valve_monitor: chatter'   # the monitor's DiagnosticStatus name
 
 
 @dataclasses.dataclass(frozen=True)
@@ -215,3 +216,40 @@ class DashboardLogger:
         """Flush and disconnect (a saved .rrd is complete after this)."""
         self.stream.flush()
         self.stream.disconnect()
+
+
+def _number(values: dict[str, str], key: str) -> float | None:
+    try:
+        return float(values[key])
+    except (KeyError, ValueError):
+        return None
+
+
+def alarm_text(active: bool, values: dict[str, str]) -> str:
+    """'chatter alarm raised: periodic, 2150 Hz' from the monitor's figures (or cleared)."""
+    if not active:
+        return 'chatter alarm cleared'
+    hz = _number(values, 'dominant_hz')
+    detail = ', '.join(p for p in (values.get('label', ''), f'{hz:.0f} Hz' if hz else '') if p)
+    return 'chatter alarm raised' + (f': {detail}' if detail else '')
+
+
+@dataclasses.dataclass
+class MonitorFigures:
+    """The monitor's status key-values (as it puts them on /diagnostics) onto the dashboard:
+    lambda_1 and SALI as series, each alarm change once, at its exact sim time."""
+
+    logger: DashboardLogger
+    _last_change: float | None = None
+
+    def push(self, values: dict[str, str], t_fallback: float) -> bool:
+        """One status; True if it carried a new alarm change."""
+        self.logger.figures(_number(values, 'window_end_sim_time') or t_fallback,
+                            _number(values, 'finite_time_lambda_1'), _number(values, 'sali'))
+        change = _number(values, 'last_alarm_change_sim_time')
+        if change is None or change == self._last_change:
+            return False
+        self._last_change = change
+        active = values.get('alarm') == 'true'
+        self.logger.alarm(change, active, alarm_text(active, values))
+        return True

@@ -28,6 +28,16 @@ def telemetry_block(t: np.ndarray, y: np.ndarray, q: np.ndarray) -> Float64Multi
     return msg
 
 
+def received_block(msg: Float64MultiArray, logger) -> np.ndarray | None:
+    """The (n, 5) block of a received telemetry message; None, with a warning on logger (a
+    node's), if it is malformed."""
+    try:
+        return telemetry_array(msg)
+    except ValueError as exc:
+        logger.warning(f'ignoring a malformed telemetry block: {exc}')
+        return None
+
+
 def telemetry_array(msg: Float64MultiArray) -> np.ndarray:
     """Inverse of telemetry_block: an (n, 5) array."""
     return np.frombuffer(msg.data, dtype=np.float64).reshape(-1, 5) if len(msg.data) else \

@@ -25,11 +25,11 @@ from rclpy.signals import SignalHandlerOptions
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Bool, Float64MultiArray
 
+from valve_twin.io.rerun_views import MONITOR_STATUS
 from valve_twin.io.telemetry import latencies, TelemetryCounter
 from valve_twin.nodes._convert import telemetry_array
 from valve_twin.nodes.graph_topics import ALARM_QOS, TELEMETRY_QOS
 
-MONITOR_STATUS = 'valve_monitor: chatter'
 STOP_GRACE_S = 10.0
 STARTUP_TIMEOUT_S = 120.0     # first telemetry must arrive by then (a cold numba cache: ~40 s)
 
@@ -192,7 +192,7 @@ def launch_graph(options: GraphOptions) -> dict:
         for s, handler in old.items():
             signal.signal(s, handler)
     timing = last_diag.get('valve_sim: timing', {})
-    chatter = last_diag.get('valve_monitor: chatter', {})
+    chatter = last_diag.get(MONITOR_STATUS, {})
     if exact:                 # the monitor publishes its figures at once on every change
         alarms = exact        # (the Bool topic only has the observer's sim time)
     lock = [float(timing.get(k, 'nan')) for k in ('lock_wall0', 'lock_sim0', 'real_time_factor')]

@@ -26,7 +26,7 @@ from valve_twin.core.run_config import SimConfig
 from valve_twin.monitor.config import MonitorConfig
 from valve_twin.monitor.online import OnlineMonitor
 from valve_twin.monitor.online_ftle import StreamedExponent
-from valve_twin.nodes._convert import telemetry_array
+from valve_twin.nodes._convert import received_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
 from valve_twin.nodes.graph_topics import ALARM_QOS, COMMAND_QOS, TELEMETRY_QOS
@@ -76,10 +76,8 @@ class MonitorNode(Node):
         self.commanded_flow = float(msg.data)
 
     def on_telemetry(self, msg: Float64MultiArray) -> None:
-        try:
-            block = telemetry_array(msg)
-        except ValueError as exc:
-            self.get_logger().warning(f'ignoring a malformed telemetry block: {exc}')
+        block = received_block(msg, self.get_logger())
+        if block is None:
             return
         block = block[np.isfinite(block[:, 0])]
         if block.shape[0] == 0:

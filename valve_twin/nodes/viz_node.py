@@ -20,21 +20,14 @@ from std_msgs.msg import Float64MultiArray
 
 from valve_twin.core.params import ValveParams
 from valve_twin.io.log_config import VizConfig
-from valve_twin.io.rerun_views import DashboardLogger, open_stream
-from valve_twin.nodes._convert import telemetry_array
+from valve_twin.io.rerun_views import (DashboardLogger, MONITOR_STATUS, MonitorFigures,
+                                       open_stream)
+from valve_twin.nodes._convert import received_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import NodeStopRequest, run_node
 from valve_twin.nodes.graph_topics import TELEMETRY_QOS
 
-MONITOR_STATUS = 'valve_monitor: chatter'
 STATUS_PERIOD = 1.0          # [s] wall
-
-
-def _number(values: dict[str, str], key: str) -> float | None:
-    try:
-        return float(values[key])
-    except (KeyError, ValueError):
-        return None
 
 
 class VizNode(Node):
@@ -53,7 +46,7 @@ class VizNode(Node):
                                       cfg.spectrum_window, cfg.spectrum_period) \
             if stream is not None else None
         self.t_last = 0.0
-        self._last_change: float | None = None
+        self.monitor = MonitorFigures(self.logger) if self.logger is not None else None
         self.create_subscription(Float64MultiArray, '/valve/telemetry', self.on_telemetry,
                                  TELEMETRY_QOS)
         self.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 10)
@@ -63,35 +56,19 @@ class VizNode(Node):
         self.get_logger().info(f'logging the graph to Rerun: {cfg.sink}')
 
     def on_telemetry(self, msg: Float64MultiArray) -> None:
-        try:
-            block = telemetry_array(msg)
-        except ValueError as exc:
-            self.get_logger().warning(f'ignoring a malformed telemetry block: {exc}')
-            return
-        if block.shape[0] and self.logger is not None:
+        block = received_block(msg, self.get_logger())
+        if block is not None and block.shape[0] and self.logger is not None:
             if self._cpu_mark is None:
                 self._cpu_mark = (time.monotonic(), time.process_time())
             self.logger.telemetry(block)
             self.t_last = float(block[-1, 0])
 
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
-        if self.logger is None:
+        if self.monitor is None:
             return
         for status in msg.status:
-            if status.name != MONITOR_STATUS:
-                continue
-            values = {kv.key: kv.value for kv in status.values}
-            t = _number(values, 'window_end_sim_time') or self.t_last
-            self.logger.figures(t, _number(values, 'finite_time_lambda_1'),
-                                _number(values, 'sali'))
-            change = _number(values, 'last_alarm_change_sim_time')
-            if change is not None and change != self._last_change:
-                self._last_change = change
-                active = values.get('alarm') == 'true'
-                text = (f"chatter alarm raised: {values.get('label', '')}, "
-                        f"{_number(values, 'dominant_hz') or 0:.0f} Hz" if active
-                        else 'chatter alarm cleared')
-                self.logger.alarm(change, active, text)
+            if status.name == MONITOR_STATUS:
+                self.monitor.push({kv.key: kv.value for kv in status.values}, self.t_last)
 
     def publish_status(self) -> None:
         """'valve_viz: status': samples logged, CPU share of one core since the 1st block."""
