@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Iterator, Mapping
+from typing import Any, Iterator, Mapping, Self
 
 from valve_twin.errors import ParameterError
 
@@ -76,7 +76,6 @@ def param_field(default: Any, unit: str, symbol: str, source: str, doc: str, *,
     return dataclasses.field(default=default, metadata=meta)
 
 
-
 def validate_fields(instance: Any) -> None:
     """Check (and normalise to float) every field of a frozen parameter dataclass."""
     for spec in field_specs(type(instance)):
@@ -87,8 +86,21 @@ def validate_fields(instance: Any) -> None:
 LITERAL_VALVE_DIAMETER = math.sqrt(4.0 * 7.2150e-5 / math.pi)
 
 
+class CheckedFields:
+    """Base of the frozen parameter dataclasses: every field is checked against its
+    metadata on construction (a subclass adds cross-field checks after
+    ``super().__post_init__()``), and ``replace`` returns a validated copy."""
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+    def replace(self, **changes: Any) -> Self:
+        """Validated copy with some fields changed; unknown names raise ParameterError."""
+        return replace_checked(self, changes)
+
+
 @dataclasses.dataclass(frozen=True)
-class ValveParams:
+class ValveParams(CheckedFields):
     """Parameters of the relief-valve model (SI units), validated on construction.
 
     Defaults are the paper's Appendix A; the quantities the paper omits are documented
@@ -164,7 +176,7 @@ class ValveParams:
         min=0.0, max=1e5, min_open=True)
 
     def __post_init__(self) -> None:
-        validate_fields(self)
+        super().__post_init__()
         if self.lift_max <= self.lift_min:
             raise ParameterError(
                 f'lift_max = {self.lift_max:g} m must exceed lift_min = {self.lift_min:g} m')
@@ -178,10 +190,6 @@ class ValveParams:
     def stroke(self) -> float:
         """Travel between the stops, x_2 - x_1 [m]."""
         return self.lift_max - self.lift_min
-
-    def replace(self, **changes: Any) -> ValveParams:
-        """Return a validated copy with some fields changed."""
-        return replace_checked(self, changes)
 
 
 def replace_checked(instance: Any, changes: Mapping[str, Any]) -> Any:

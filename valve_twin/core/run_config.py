@@ -9,13 +9,13 @@ from __future__ import annotations
 import dataclasses
 
 from valve_twin.core.model import LPM
-from valve_twin.core.params import param_field, replace_checked, validate_fields
+from valve_twin.core.params import CheckedFields, param_field
 
 CHOICE = 'choice: docs/integrator.md and the design contract'
 
 
 @dataclasses.dataclass(frozen=True)
-class SimConfig:
+class SimConfig(CheckedFields):
     """How the simulation node runs: clock lock, chunking, output rates, input guards."""
 
     real_time_factor: float = param_field(
@@ -57,19 +57,12 @@ class SimConfig:
         30.0, 's', '', CHOICE, 'start anyway after this long (wall) waiting for subscribers',
         min=0.0, max=3600.0)
 
-    def __post_init__(self) -> None:
-        validate_fields(self)
-
-    def replace(self, **changes) -> SimConfig:
-        """Validated copy with some fields changed."""
-        return replace_checked(self, changes)
-
 
 DYNO = 'choice: the damper dyno of the paper (Sec. 2C: 8 Hz ground excitation)'
 
 
 @dataclasses.dataclass(frozen=True)
-class DynoConfig:
+class DynoConfig(CheckedFields):
     """The dynamometer profile node: which flow profile, its parameters, publish rate.
 
     Flows in m^3/s (1 L/min = 1/60000 m^3/s), times in s of sim time. The default is the
@@ -113,10 +106,3 @@ class DynoConfig:
                             choices=('false', 'true'))
     csv_path: str = param_field('', '', '', DYNO,
                                 'csv: file of rows "time [s], flow [L/min]"', text=True)
-
-    def __post_init__(self) -> None:
-        validate_fields(self)
-
-    def replace(self, **changes) -> DynoConfig:
-        """Validated copy with some fields changed."""
-        return replace_checked(self, changes)

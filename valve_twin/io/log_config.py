@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from valve_twin.core.params import param_field, replace_checked, validate_fields
+from valve_twin.core.params import CheckedFields, param_field
 from valve_twin.errors import ParameterError
 
 LOGS = 'choice: docs/recording.md'
@@ -18,7 +18,7 @@ KIB = 1024
 
 
 @dataclasses.dataclass(frozen=True)
-class RecordConfig:
+class RecordConfig(CheckedFields):
     """How the recorder writes MCAP (rosbag2 layout: profile ros2, ros2msg schemas, CDR)."""
 
     path: str = param_field('', '', '', LOGS, "output file; '' = valve_twin_<date>-<time>.mcap "
@@ -43,12 +43,6 @@ class RecordConfig:
         0.0, 's', '', LOGS, 'start a new file after this much recorded (log) time; 0 = off',
         min=0.0, max=1e9)
 
-    def __post_init__(self) -> None:
-        validate_fields(self)
-
-    def replace(self, **changes) -> RecordConfig:
-        """Validated copy with some fields changed."""
-        return replace_checked(self, changes)
 
     def topic_list(self) -> list[str]:
         """The topics asked for ([] = all of the graph's)."""
@@ -56,7 +50,7 @@ class RecordConfig:
 
 
 @dataclasses.dataclass(frozen=True)
-class ReplayConfig:
+class ReplayConfig(CheckedFields):
     """How the replay node plays a recording back."""
 
     path: str = param_field('', '', '', LOGS, 'the recording (.mcap; the first of a split '
@@ -83,12 +77,6 @@ class ReplayConfig:
     clock: str = param_field('true', '', '', LOGS, 'publish /clock (the recorded sim time) so '
                              'use_sim_time nodes follow the replay', choices=('true', 'false'))
 
-    def __post_init__(self) -> None:
-        validate_fields(self)
-
-    def replace(self, **changes) -> ReplayConfig:
-        """Validated copy with some fields changed."""
-        return replace_checked(self, changes)
 
     def selects(self, topic: str) -> bool:
         """Whether topic is played (include list, then exclude list)."""
@@ -98,7 +86,7 @@ class ReplayConfig:
 
 
 @dataclasses.dataclass(frozen=True)
-class VizConfig:
+class VizConfig(CheckedFields):
     """How the viz node logs the graph to Rerun (valve_twin/io/rerun_views.py)."""
 
     sink: str = param_field('spawn', '', '', VIEWS, 'none, save:PATH.rrd, spawn, connect[:URL] '
@@ -116,13 +104,9 @@ class VizConfig:
                                          min=0.001, max=10.0)
 
     def __post_init__(self) -> None:
-        validate_fields(self)
+        super().__post_init__()
         from valve_twin.io.rerun_views import parse_sink, SinkError
         try:
             parse_sink(self.sink)
         except SinkError as exc:
             raise ParameterError(f'sink: {exc}') from None
-
-    def replace(self, **changes) -> VizConfig:
-        """Validated copy with some fields changed."""
-        return replace_checked(self, changes)

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import dataclasses
 
-from valve_twin.core.params import param_field, replace_checked, validate_fields
+from valve_twin.core.params import CheckedFields, param_field
 
 CHOICE = 'choice: docs/indicators.md'
 
 
 @dataclasses.dataclass(frozen=True)
-class MonitorConfig:
+class MonitorConfig(CheckedFields):
     """Windows, thresholds, hysteresis and debounce of the chatter alarm."""
 
     window: float = param_field(
@@ -82,7 +82,7 @@ class MonitorConfig:
         'chatter chaotic', min=1, max=1000)
 
     def __post_init__(self) -> None:
-        validate_fields(self)
+        super().__post_init__()
         if self.amplitude_off > self.amplitude_on:
             raise ValueError(f'amplitude_off = {self.amplitude_off} must not exceed '
                              f'amplitude_on = {self.amplitude_on}')
@@ -94,7 +94,3 @@ class MonitorConfig:
                              f'window = {self.window} s')
         if self.hop > self.window:
             raise ValueError(f'hop = {self.hop} s must not exceed window = {self.window} s')
-
-    def replace(self, **changes) -> MonitorConfig:
-        """Validated copy with some fields changed."""
-        return replace_checked(self, changes)
