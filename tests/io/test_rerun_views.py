@@ -136,3 +136,30 @@ def test_view_puts_a_recording_on_the_dashboard_even_a_truncated_one(tmp_path):
     proc = run_cli('view', str(tmp_path / 'missing.mcap'), '--rerun', 'save:x.rrd',
                    check=False)
     assert proc.returncode == 2 and 'no recording at' in proc.stderr
+
+
+def test_bad_sinks_are_refused_and_spawned_viewers_listen_on_localhost():
+    from valve_twin.io.rerun_views import viewer_command
+    for bad in ('none:', 'spawn:', 'connect:foo', 'connect:http://x:1/proxy'):
+        with pytest.raises(SinkError):
+            parse_sink(bad)
+    assert parse_sink('connect:rerun+http://127.0.0.1:9000/proxy')[1].endswith(':9000/proxy')
+    cmd = viewer_command(9877, '1GiB')
+    assert cmd[cmd.index('--bind') + 1] == '127.0.0.1' and '--memory-limit' in cmd
+    proc = run_cli('simulate', '--duration', '0.01', '--rerun', 'save:/proc/nope/x.rrd',
+                   check=False)
+    assert proc.returncode == 2 and 'cannot open' in proc.stderr and 'Traceback' not in \
+        proc.stderr
+
+
+def test_time_going_back_restarts_the_phase_and_spectrum_windows(tmp_path):
+    path = tmp_path / 'loop.rrd'
+    logger = DashboardLogger(open_stream(f'save:{path}'))
+    t = np.arange(4000) / 20000.0
+    block = np.column_stack([t, 1e-3 * np.sin(4000 * t), np.cos(t), 1e6 + t, np.ones_like(t)])
+    logger.telemetry(block)
+    phases = logger._next_phase
+    logger.telemetry(block[:400])                  # a replay loop: t starts again at 0
+    assert logger._next_phase < phases             # redrawn at once, not after 0.2 s
+    assert logger._recent[:, 0].max() <= block[399, 0]
+    logger.close()

@@ -9,6 +9,7 @@ import numpy as np
 
 from valve_twin.cli._common import (add_json_option, add_param_options,
                                    check_flow_and_duration, emit_json, load_params)
+from valve_twin.cli._rerun import finish, open_dashboard, sink_kind
 from valve_twin.core.model import ValveModel, lpm_to_si
 from valve_twin.core.params import describe
 from valve_twin.errors import ParameterError
@@ -47,11 +48,7 @@ def _check(args: argparse.Namespace) -> None:
         raise ParameterError(f'--rtol = {args.rtol} must lie in [1e-13, 1e-2]')
     if args.out and not args.out.endswith(('.parquet', '.csv')):
         raise ParameterError(f'--out {args.out}: use a .parquet or .csv file')
-    from valve_twin.io.rerun_views import parse_sink, SinkError
-    try:
-        parse_sink(args.rerun)
-    except SinkError as exc:
-        raise ParameterError(f'--rerun: {exc}') from None
+    sink_kind(args.rerun)
 
 
 def _flow_spec(args: argparse.Namespace) -> np.ndarray:
@@ -95,13 +92,12 @@ def run(args: argparse.Namespace) -> int:
         title = f'{flow}, m = {params.mass:g} kg, F0 = {params.pretension:g} N'
         files.append(str(plot_trajectory(traj, args.plot, title=title,
                                          lift_max=params.lift_max)))
-    if args.rerun != 'none':
-        from valve_twin.io.rerun_views import DashboardLogger, open_stream
-        logger = DashboardLogger(open_stream(args.rerun, lift_max=params.lift_max))
+    logger = open_dashboard(args.rerun, params.lift_max)
+    if logger is not None:
         logger.trajectory(traj.t, traj.y, traj.q)
-        logger.close()
-        if args.rerun.startswith('save:'):
-            files.append(args.rerun[len('save:'):])
+        kind, target = sink_kind(args.rerun)
+        if kind == 'save':
+            files.append(target)
     final = traj.y[-1]
     summary = {
         'final': {'x': final[0], 'v': final[1], 'p': final[2]},
@@ -114,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
     }
     if args.json:
         emit_json(summary)
+        finish(logger, args.rerun)
         return 0
     stop = 'never' if traj.t_first_stop is None else f'{traj.t_first_stop * 1e3:.3f} ms'
     flow = f'sine {args.sine} (L/min, Hz)' if args.sine else f'Q = {args.q:g} L/min'
@@ -125,4 +122,5 @@ def run(args: argparse.Namespace) -> int:
           f'first at the upper stop: {stop}')
     for f in files:
         print(f'wrote {f}')
+    finish(logger, args.rerun)
     return 0

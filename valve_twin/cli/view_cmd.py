@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from valve_twin.cli._common import add_json_option, emit_json
+from valve_twin.cli._rerun import finish, open_dashboard, sink_kind
 from valve_twin.errors import ParameterError
 
 HELP = 'open an MCAP recording in Rerun with the dashboard (or save it as .rrd)'
@@ -21,17 +22,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from valve_twin.io.mcap_reader import recording_files
     from valve_twin.io.recording_views import log_recording
-    from valve_twin.io.rerun_views import DashboardLogger, open_stream, parse_sink, SinkError
-    try:
-        kind, _ = parse_sink(args.rerun)
-    except SinkError as exc:
-        raise ParameterError(f'--rerun: {exc}') from None
-    if kind == 'none':
+    if sink_kind(args.rerun)[0] == 'none':
         raise ParameterError('--rerun none would show nothing')
     recording_files(args.path)                       # a missing file: a clear error first
-    logger = DashboardLogger(open_stream(args.rerun))
-    summary = log_recording(args.path, logger)
-    logger.close()
+    logger = open_dashboard(args.rerun)
+    try:
+        summary = log_recording(args.path, logger)
+    except BaseException:
+        logger.close()
+        raise
     if args.json:
         emit_json({'path': args.path, 'sink': args.rerun, **summary})
     else:
@@ -40,4 +39,5 @@ def run(args: argparse.Namespace) -> int:
               f'recording {summary["integrity"]}')
         for problem in summary['problems']:
             print(f'  problem: {problem}')
+    finish(logger, args.rerun)
     return 0

@@ -29,13 +29,17 @@ def log_recording(path: str | Path, logger: DashboardLogger) -> dict:
     monitor = MonitorFigures(logger)
     t_last = 0.0
     counts = {'samples': 0, 'alarms': 0, 'figures': 0}
-    has_status = False
+    has_status = any(_is_monitor_status(m, reader, decoders, factory)   # the alarms come
+                     for m in reader.messages(['/diagnostics']))          # from it, if any
     for msg in reader.messages(TOPICS):
         if msg.topic not in decoders:
             decoders[msg.topic] = factory.decoder_for('cdr', reader.schemas[msg.type_name])
         value = decoders[msg.topic](msg.data)
         if msg.topic == '/valve/telemetry':
-            block = np.asarray(value.data, dtype=float).reshape(-1, 5)
+            data = np.asarray(value.data, dtype=float)
+            if data.size % 5:                        # not a telemetry block: skipped
+                continue
+            block = data.reshape(-1, 5)
             if block.shape[0]:
                 logger.telemetry(block)
                 t_last = float(block[-1, 0])
@@ -43,7 +47,6 @@ def log_recording(path: str | Path, logger: DashboardLogger) -> dict:
         elif msg.topic == '/diagnostics':
             for status in value.status:
                 if status.name == MONITOR_STATUS:
-                    has_status = True
                     counts['figures'] += 1
                     counts['alarms'] += monitor.push({kv.key: kv.value for kv in status.values},
                                                      t_last)
@@ -52,3 +55,9 @@ def log_recording(path: str | Path, logger: DashboardLogger) -> dict:
             counts['alarms'] += 1
     return {**counts, 'integrity': reader.integrity,
             'problems': [p for r in reader.reports for p in r.problems]}
+
+
+def _is_monitor_status(msg, reader, decoders, factory) -> bool:
+    if msg.topic not in decoders:
+        decoders[msg.topic] = factory.decoder_for('cdr', reader.schemas[msg.type_name])
+    return any(s.name == MONITOR_STATUS for s in decoders[msg.topic](msg.data).status)

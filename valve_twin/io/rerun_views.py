@@ -15,6 +15,10 @@ local viewer), `connect[:URL]` (a running viewer; default rerun+http://127.0.0.1
 from __future__ import annotations
 
 import dataclasses
+import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -51,17 +55,21 @@ class SinkError(ValueError):
 
 def parse_sink(spec: str) -> tuple[str, str]:
     """'save:run.rrd' -> ('save', 'run.rrd'); checks the form, opens nothing."""
-    kind, _, arg = spec.partition(':')
-    if kind == 'none' and not arg or kind == 'spawn' and not arg:
-        return kind, ''
+    kind, sep, arg = spec.partition(':')
+    if spec in ('none', 'spawn', 'connect', 'serve'):
+        return kind, {'connect': f'rerun+http://127.0.0.1:{DEFAULT_PORT}/proxy',
+                      'serve': str(DEFAULT_PORT)}.get(kind, '')
     if kind == 'save' and arg:
         return kind, arg
+    if kind == 'connect' and arg.startswith(('rerun+http://', 'rerun+https://')):
+        return kind, arg
     if kind == 'connect':
-        return kind, arg or f'rerun+http://127.0.0.1:{DEFAULT_PORT}/proxy'
+        raise SinkError(f'connect:{arg}: the URL must look like '
+                        f'rerun+http://HOST:PORT/proxy')
+    if kind == 'serve' and arg.isdigit() and 0 < int(arg) < 65536:
+        return kind, arg
     if kind == 'serve':
-        if arg and not (arg.isdigit() and 0 < int(arg) < 65536):
-            raise SinkError(f'serve:{arg}: the port must be a number in 1..65535')
-        return kind, arg or str(DEFAULT_PORT)
+        raise SinkError(f'serve:{arg}: the port must be a number in 1..65535')
     raise SinkError(f'unknown Rerun sink {spec!r}: use none, save:PATH.rrd, spawn, '
                     'connect[:URL] or serve[:PORT]')
 
@@ -90,6 +98,13 @@ def dashboard_blueprint(lift_max: float = 1.7e-3):
         collapse_panels=True)
 
 
+def viewer_command(port: int, memory_limit: str) -> list[str]:
+    """The native viewer, listening on 127.0.0.1:port only, with a memory limit."""
+    exe = shutil.which('rerun') or str(Path(sys.executable).with_name('rerun'))
+    return [exe, '--bind', '127.0.0.1', '--port', str(port), '--memory-limit', memory_limit,
+            '--hide-welcome-screen']
+
+
 def open_stream(spec: str, application_id: str = 'valve_twin', *, lift_max: float = 1.7e-3,
                 memory_limit: str = DEFAULT_MEMORY_LIMIT, recording_id: str | None = None):
     """A Rerun RecordingStream sending to the sink spec, with the dashboard; None for
@@ -102,8 +117,11 @@ def open_stream(spec: str, application_id: str = 'valve_twin', *, lift_max: floa
     blueprint = dashboard_blueprint(lift_max)
     if kind == 'save':
         stream.set_sinks(rr.FileSink(arg), default_blueprint=blueprint)
-    elif kind == 'spawn':
-        rr.spawn(memory_limit=memory_limit, recording=stream, default_blueprint=blueprint)
+    elif kind == 'spawn':                # (rr.spawn would let the viewer bind 0.0.0.0)
+        subprocess.Popen(viewer_command(DEFAULT_PORT, memory_limit), start_new_session=True,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        stream.set_sinks(rr.GrpcSink(f'rerun+http://127.0.0.1:{DEFAULT_PORT}/proxy'),
+                         default_blueprint=blueprint)
     elif kind == 'connect':
         stream.set_sinks(rr.GrpcSink(arg), default_blueprint=blueprint)
     else:
@@ -149,6 +167,9 @@ class DashboardLogger:
         block = block[np.all(np.isfinite(block), axis=1)]
         if block.shape[0] == 0:
             return
+        if self._recent.shape[0] and block[0, 0] < self._recent[-1, 0]:
+            self._recent = self._recent[:0]          # sim time went back (a loop, a reset):
+            self._next_phase = self._next_spectrum = -np.inf    # start the windows over
         times = rr.TimeColumn(TIMELINE, duration=block[:, 0])
         for s in SIGNALS:
             self.stream.send_columns(s.entity, indexes=[times],
@@ -208,14 +229,18 @@ class DashboardLogger:
         """An offline run, logged as the live graph would log it (blocks of block_s)."""
         block = np.column_stack([t, y, q])
         edges = np.searchsorted(t, np.arange(t[0], t[-1] + block_s, block_s), side='right')
+        edges[-1] = t.size                           # (rounding must not drop the last)
         for lo, hi in zip(np.r_[0, edges[:-1]], edges, strict=True):
             if hi > lo:
                 self.telemetry(block[lo:hi])
 
-    def close(self) -> None:
-        """Flush and disconnect (a saved .rrd is complete after this)."""
-        self.stream.flush()
-        self.stream.disconnect()
+    def close(self, timeout_s: float = 10.0) -> None:
+        """Flush (at most timeout_s: a viewer that went away must not hang us) and
+        disconnect; a saved .rrd is complete after this."""
+        try:
+            self.stream.flush(timeout_sec=timeout_s)
+        finally:
+            self.stream.disconnect()
 
 
 def _number(values: dict[str, str], key: str) -> float | None:
@@ -241,11 +266,16 @@ class MonitorFigures:
 
     logger: DashboardLogger
     _last_change: float | None = None
+    _last_window: float | None = None
 
     def push(self, values: dict[str, str], t_fallback: float) -> bool:
-        """One status; True if it carried a new alarm change."""
-        self.logger.figures(_number(values, 'window_end_sim_time') or t_fallback,
-                            _number(values, 'finite_time_lambda_1'), _number(values, 'sali'))
+        """One status; True if it carried a new alarm change. Figures of a window already
+        logged (the monitor repeats them while its window stands still) are skipped."""
+        window = _number(values, 'window_end_sim_time') or t_fallback
+        if window != self._last_window:
+            self._last_window = window
+            self.logger.figures(window, _number(values, 'finite_time_lambda_1'),
+                                _number(values, 'sali'))
         change = _number(values, 'last_alarm_change_sim_time')
         if change is None or change == self._last_change:
             return False

@@ -88,7 +88,10 @@ class VizNode(Node):
     def destroy_node(self) -> None:
         """Flush the recording (a saved .rrd is complete), then leave the graph."""
         if self.logger is not None:
-            self.logger.close()
+            try:
+                self.logger.close()
+            except (RuntimeError, OSError) as exc:     # a viewer that went away
+                print(f'valve_twin viz: could not flush to Rerun: {exc}', file=sys.stderr)
         super().destroy_node()
 
 
