@@ -12,6 +12,7 @@ import rclpy
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 from valve_twin.errors import ParameterError
@@ -39,6 +40,16 @@ def _shut_down(_signum, _frame) -> None:
     """SIGINT/SIGTERM once the node spins: stop the loop, no exception mid-callback (the
     recorder must never be interrupted half-way through writing a chunk)."""
     rclpy.try_shutdown()
+
+
+def _interrupt_while_building(unraisable) -> None:
+    """A Ctrl-C or SIGTERM that lands inside a C callback while the node is being built
+    (numba compiling calls back into Python) cannot propagate and would be printed as a
+    traceback. It is not lost: rclpy has shut the context down, and building the node then
+    fails with an RCLError, which run_node takes for the clean stop it is."""
+    if isinstance(unraisable.exc_value, KeyboardInterrupt):
+        return
+    sys.__unraisablehook__(unraisable)
 
 
 def _spin(node: Node, events: bool) -> None:
@@ -74,11 +85,17 @@ def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: st
     signal.signal(signal.SIGTERM, _stop_like_ctrl_c)  # rclpy.init chains to it
     rclpy.init(args=argv)
     node = None
+    sys.unraisablehook = _interrupt_while_building
     try:
         node = factory()
+        sys.unraisablehook = sys.__unraisablehook__
         _spin(node, events)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except _rclpy.RCLError:
+        if rclpy.ok():
+            raise
+        return 0           # a signal shut the context down while the node was being built
     except (ParameterError, InvalidParameterValueException) as exc:
         print(f'valve_twin {name}: invalid parameter: {exc}', file=sys.stderr)
         return 2
