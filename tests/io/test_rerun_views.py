@@ -14,13 +14,17 @@ from conftest import run_cli
 from valve_twin.core.flow_input import constant_flow
 from valve_twin.core.model import LPM, ValveModel
 from valve_twin.core.params import ValveParams
+from valve_twin.io.log_config import VizConfig
 from valve_twin.io.rerun_views import (DashboardLogger, open_stream, parse_sink, SIGNALS,
                                        SinkError)
 
+FULL_RATE = VizConfig(sink='none', overview_hz=0.0)
 
-def read_rrd(path):
+
+def read_rrd(path, static_bars=None):
     """{entity: (sim times [s], values)} of the timed scalar entities, the static series
-    names, the other timed entities' row counts, the number of blueprints."""
+    names, the other timed entities' row counts, the number of blueprints; static_bars (a
+    dict), if given, gets {entity: [(abscissa, values), ...]} of the static bar charts."""
     from rerun.chunk import RrdReader
     reader = RrdReader(path)
     series: dict[str, list] = {}
@@ -30,6 +34,12 @@ def read_rrd(path):
         batch = chunk.to_record_batch()
         columns = batch.schema.names
         if chunk.is_static:
+            if static_bars is not None and 'BarChart:values' in columns:
+                for values, abscissa in zip(batch.column('BarChart:values').to_pylist(),
+                                            batch.column('BarChart:abscissa').to_pylist(),
+                                            strict=True):
+                    static_bars.setdefault(chunk.entity_path, []).append(
+                        (_tensor(abscissa[0]), _tensor(values[0])))
             if 'SeriesLines:names' in columns:
                 names[chunk.entity_path] = batch.column('SeriesLines:names').to_pylist()[0][0]
             continue
@@ -45,6 +55,14 @@ def read_rrd(path):
         order = np.argsort(t, kind='stable')
         out[entity] = (t[order], v[order])
     return out, names, rows, len(reader.blueprints())
+
+
+def _tensor(value) -> np.ndarray:
+    """A TensorData cell of a record batch as a flat array."""
+    kind, = [k for k, v in value['buffer'].items() if v is not None] if isinstance(
+        value['buffer'], dict) else [None]
+    data = value['buffer'][kind] if kind else value['buffer']
+    return np.asarray(data, dtype=float).ravel()
 
 
 @pytest.fixture(scope='module')
@@ -69,7 +87,7 @@ def test_sink_forms_and_clear_errors():
 def test_a_saved_run_holds_every_sample_with_units_and_the_dashboard(tmp_path, chatter_run):
     traj = chatter_run
     path = tmp_path / 'run.rrd'
-    logger = DashboardLogger(open_stream(f'save:{path}'))
+    logger = DashboardLogger(open_stream(f'save:{path}'), FULL_RATE)
     logger.trajectory(traj.t, traj.y, traj.q)
     logger.alarm(0.05, True, 'chatter alarm raised: periodic, 2150 Hz')
     logger.figures(0.06, 1.5, 0.3)
@@ -88,13 +106,49 @@ def test_a_saved_run_holds_every_sample_with_units_and_the_dashboard(tmp_path, c
     assert series['/chaos/lambda_1'][1].tolist() == [1.5]
 
 
+def test_the_overview_keeps_each_buckets_extremes_and_a_full_rate_recent_window(
+        tmp_path, chatter_run):
+    traj = chatter_run
+    path = tmp_path / 'overview.rrd'
+    config = VizConfig(sink='none', overview_hz=1000.0, recent_window=0.01)
+    logger = DashboardLogger(open_stream(f'save:{path}'), config)
+    logger.trajectory(traj.t, traj.y, traj.q)
+    logger.close()
+    bars: dict = {}
+    series, _, _, blueprints = read_rrd(path, bars)
+    assert blueprints == 1
+    block = np.column_stack([traj.t, traj.y, traj.q])
+    bucket = np.floor(traj.t * 1000.0 + 1e-9)
+    for s in SIGNALS:
+        t, v = series['/' + s.entity]
+        assert t.size <= 2 * np.unique(bucket).size < traj.t.size / 5   # decimated
+        assert np.all(np.diff(t) > 0)                                   # in time order
+        values = block[:, s.column] * s.scale
+        for b in np.unique(bucket):                # each bucket: its own min and max
+            inside = bucket == b
+            shown = v[np.floor(t * 1000.0 + 1e-9) == b]
+            assert shown.min() == pytest.approx(values[inside].min(), rel=1e-12, abs=1e-12)
+            assert shown.max() == pytest.approx(values[inside].max(), rel=1e-12, abs=1e-12)
+    abscissa, lift_mm = bars['/recent/x'][-1]      # static: the last window replaces the rest
+    n = int(round(0.01 * 20000)) + 1
+    assert lift_mm.size == n and abscissa[-1] == pytest.approx(0.0, abs=1e-6)
+    end = np.flatnonzero(traj.t <= logger._next_spectrum - config.spectrum_period + 1e-12)[-1]
+    np.testing.assert_allclose(lift_mm, traj.y[end - n + 1:end + 1, 0] * 1e3, rtol=1e-6)
+
+
 def test_simulate_writes_an_rrd_and_refuses_a_bad_sink(tmp_path):
     path = tmp_path / 'sim.rrd'
     out = json.loads(run_cli('simulate', '--q', '50', '--duration', '0.02', '--rerun',
                              f'save:{path}', '--json').stdout)
     series, _, _, _ = read_rrd(path)
-    assert series['/signals/x'][0].size == 401
+    assert series['/signals/x'][0].size == 401            # short runs: every sample
     assert out['final']['x'] >= 0
+    run_cli('simulate', '--q', '50', '--duration', '0.02', '--rerun', f'save:{path}',
+            '--overview-hz', '1000', '--json')
+    series, _, _, _ = read_rrd(path)
+    assert series['/signals/x'][0].size <= 2 * 21
+    proc = run_cli('simulate', '--overview-hz', '-1', '--rerun', f'save:{path}', check=False)
+    assert proc.returncode == 2 and 'overview_hz' in proc.stderr
     proc = run_cli('simulate', '--rerun', 'bogus', check=False)
     assert proc.returncode == 2 and 'unknown Rerun sink' in proc.stderr
 
@@ -126,8 +180,13 @@ def test_view_puts_a_recording_on_the_dashboard_even_a_truncated_one(tmp_path):
     out = json.loads(run_cli('view', str(sample), '--rerun', f'save:{tmp_path / "s.rrd"}',
                              '--json').stdout)
     assert out['samples'] == 12001 and out['alarms'] == 1 and out['integrity'] == 'complete'
+    assert out['overview_hz'] == 0                        # 0.6 s: every sample
     series, names, rows, blueprints = read_rrd(tmp_path / 's.rrd')
     assert series['/signals/x'][0].size == 12001 and rows['/alarms'] == 1 and blueprints == 1
+    out = json.loads(run_cli('view', str(sample), '--rerun', f'save:{tmp_path / "d.rrd"}',
+                             '--overview-hz', '500', '--json').stdout)
+    series, _, _, _ = read_rrd(tmp_path / 'd.rrd')
+    assert out['overview_hz'] == 500 and series['/signals/x'][0].size <= 2 * 301
     cut = tmp_path / 'cut.mcap'
     cut.write_bytes(sample.read_bytes()[:int(sample.stat().st_size * 0.5)])
     out = json.loads(run_cli('view', str(cut), '--rerun', f'save:{tmp_path / "c.rrd"}',
@@ -154,7 +213,7 @@ def test_bad_sinks_are_refused_and_spawned_viewers_listen_on_localhost():
 
 def test_time_going_back_restarts_the_phase_and_spectrum_windows(tmp_path):
     path = tmp_path / 'loop.rrd'
-    logger = DashboardLogger(open_stream(f'save:{path}'))
+    logger = DashboardLogger(open_stream(f'save:{path}'), FULL_RATE)
     t = np.arange(4000) / 20000.0
     block = np.column_stack([t, 1e-3 * np.sin(4000 * t), np.cos(t), 1e6 + t, np.ones_like(t)])
     logger.telemetry(block)

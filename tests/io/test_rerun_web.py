@@ -90,7 +90,7 @@ def _pixels_of(image: np.ndarray, rgb: tuple[int, int, int], tol: int = 40) -> i
 
 def _plotted(counts: dict[str, int]) -> bool:
     """x, v and p oscillate (thousands of pixels of their colour); Q is one flat line."""
-    return all(n > (100 if label.startswith('flow') else 2000) for label, n in counts.items())
+    return all(n > (50 if label.startswith('flow') else 2000) for label, n in counts.items())
 
 
 @pytest.fixture

@@ -17,15 +17,23 @@ def sink_kind(spec: str) -> tuple[str, str]:
         raise ParameterError(f'--rerun: {exc}') from None
 
 
-def open_dashboard(spec: str, lift_max: float = 1.7e-3):
-    """A DashboardLogger on the sink (None for none); a sink that cannot be opened (a bad
-    directory, a port in use) is a ParameterError, not a traceback."""
+def add_overview_option(parser) -> None:
+    parser.add_argument('--overview-hz', type=float, default=None, metavar='HZ',
+                        help='Rerun series: the min and max of each 1/HZ s (0 = every '
+                        'sample); default: every sample for runs up to 60 s, 1000 beyond')
+
+
+def open_dashboard(spec: str, lift_max: float = 1.7e-3, config=None):
+    """A DashboardLogger on the sink (None for none), with config (a VizConfig, default
+    the viz node's); a sink that cannot be opened (a bad directory, a port in use) is a
+    ParameterError, not a traceback."""
     kind, _ = sink_kind(spec)
     if kind == 'none':
         return None
     from valve_twin.io.rerun_views import DashboardLogger, open_stream
     try:
-        return DashboardLogger(open_stream(spec, lift_max=lift_max))
+        stream = open_stream(spec, lift_max=lift_max)
+        return DashboardLogger(stream) if config is None else DashboardLogger(stream, config)
     except (OSError, RuntimeError, ValueError) as exc:
         raise ParameterError(f'--rerun {spec}: cannot open it: {exc}') from None
 

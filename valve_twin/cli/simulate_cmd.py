@@ -9,7 +9,7 @@ import numpy as np
 
 from valve_twin.cli._common import (add_json_option, add_param_options,
                                    check_flow_and_duration, emit_json, load_params)
-from valve_twin.cli._rerun import finish, open_dashboard, sink_kind
+from valve_twin.cli._rerun import add_overview_option, finish, open_dashboard, sink_kind
 from valve_twin.core.model import ValveModel, lpm_to_si
 from valve_twin.core.params import describe
 from valve_twin.errors import ParameterError
@@ -36,6 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--rerun', metavar='SINK', default='none',
                         help='also log the run to Rerun with the dashboard: save:PATH.rrd, '
                         'spawn, connect[:URL], serve[:PORT] (127.0.0.1) or none')
+    add_overview_option(parser)
     add_param_options(parser)
     add_json_option(parser)
 
@@ -49,6 +50,12 @@ def _check(args: argparse.Namespace) -> None:
     if args.out and not args.out.endswith(('.parquet', '.csv')):
         raise ParameterError(f'--out {args.out}: use a .parquet or .csv file')
     sink_kind(args.rerun)
+    _view_config(args)
+
+
+def _view_config(args: argparse.Namespace):
+    from valve_twin.io.rerun_views import offline_config
+    return offline_config(args.duration, args.overview_hz)
 
 
 def _flow_spec(args: argparse.Namespace) -> np.ndarray:
@@ -92,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
         title = f'{flow}, m = {params.mass:g} kg, F0 = {params.pretension:g} N'
         files.append(str(plot_trajectory(traj, args.plot, title=title,
                                          lift_max=params.lift_max)))
-    logger = open_dashboard(args.rerun, params.lift_max)
+    logger = open_dashboard(args.rerun, params.lift_max, _view_config(args))
     if logger is not None:
         logger.trajectory(traj.t, traj.y, traj.q)
         kind, target = sink_kind(args.rerun)

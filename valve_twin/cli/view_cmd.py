@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from valve_twin.cli._common import add_json_option, emit_json
-from valve_twin.cli._rerun import finish, open_dashboard, sink_kind
+from valve_twin.cli._rerun import add_overview_option, finish, open_dashboard, sink_kind
 from valve_twin.errors import ParameterError
 
 HELP = 'open an MCAP recording in Rerun with the dashboard (or save it as .rrd)'
@@ -16,6 +16,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--rerun', metavar='SINK', default='spawn',
                         help='spawn (default: a local viewer), save:PATH.rrd, connect[:URL], '
                         'serve[:PORT] (127.0.0.1)')
+    add_overview_option(parser)
     add_json_option(parser)
 
 
@@ -24,10 +25,12 @@ def run(args: argparse.Namespace) -> int:
     from valve_twin.io.recording_views import log_recording
     if sink_kind(args.rerun)[0] == 'none':
         raise ParameterError('--rerun none would show nothing')
+    from valve_twin.io.rerun_views import offline_config
     recording_files(args.path)                       # a missing file: a clear error first
+    offline_config(None, args.overview_hz)           # a bad --overview-hz: an error first
     logger = open_dashboard(args.rerun)
     try:
-        summary = log_recording(args.path, logger)
+        summary = log_recording(args.path, logger, args.overview_hz)
     except BaseException:
         logger.close()
         raise

@@ -102,6 +102,12 @@ class VizConfig(CheckedFields):
                                          min=0.005, max=10.0)
     spectrum_period: float = param_field(0.1, 's', '', VIEWS, 'spectrum of x: every (sim time)',
                                          min=0.001, max=10.0)
+    overview_hz: float = param_field(
+        1000.0, 'Hz', '', VIEWS, 'series: the min and max of each 1/overview_hz of sim time '
+        '(keeps a long run within the viewer memory); 0 = every sample', min=0.0, max=1e6)
+    recent_window: float = param_field(
+        0.05, 's', '', VIEWS, 'while decimating: the lift over this trailing window at full '
+        'rate, replaced every spectrum_period (sim time)', min=0.001, max=1.0)
 
     def __post_init__(self) -> None:
         super().__post_init__()

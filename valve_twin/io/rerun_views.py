@@ -2,7 +2,8 @@
 
 One dashboard for every source (the viz node live, `simulate --rerun`, recordings): lift,
 pressure, velocity and flow as time series on the `sim_time` timeline, logged in blocks
-with `send_columns` (never one `log` per sample); a 3-D phase portrait (x, v, p) over a
+with `send_columns` (never one `log` per sample), as a min/max overview for long runs with
+the lift at full rate over a trailing window beside it; a 3-D phase portrait (x, v, p) over a
 trailing window; the spectrum of x as a bar chart; the finite-time exponent and SALI;
 the alarms as a text log. Units are in the series names; the axes are scaled for reading
 (x in mm, p in MPa, Q in L/min).
@@ -24,12 +25,16 @@ import numpy as np
 
 from valve_twin.chaos.spectra import welch_psd
 from valve_twin.core.model import LPM
+from valve_twin.io.log_config import VizConfig
 
 TIMELINE = 'sim_time'
 DEFAULT_PORT = 9876
 DEFAULT_MEMORY_LIMIT = '1GiB'
 SPECTRUM_MAX_HZ = 5000.0     # the paper's chatter bands lie below 3 kHz
 MONITOR_STATUS = 'valve_monitor: chatter'   # the monitor's DiagnosticStatus name
+FULL_RATE_MAX_S = 60.0       # [s sim] offline runs up to this long: every sample by default
+OVERVIEW_SEND_S = 0.25       # [s sim] overview points are sent in columns of this span (few
+                             # large chunks: the viewer's cost per chunk dominates small ones)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,7 +88,10 @@ def dashboard_blueprint(lift_max: float = 1.7e-3):
             rrb.Horizontal(
                 rrb.TimeSeriesView(origin='/signals/x', name='lift x [mm]',
                                    axis_y=rrb.ScalarAxis(range=(-0.02 * top, top))),
-                rrb.TimeSeriesView(origin='/signals/p', name='pressure p [MPa]')),
+                rrb.BarChartView(origin='/recent', name='lift x [mm], the last window at '
+                                 'full rate, vs ms before its end'),
+                rrb.TimeSeriesView(origin='/signals/p', name='pressure p [MPa]'),
+                column_shares=[3, 2, 3]),
             rrb.Horizontal(
                 rrb.TimeSeriesView(origin='/signals/v', name='velocity v [m/s]'),
                 rrb.TimeSeriesView(origin='/signals/q', name='flow Q [L/min]')),
@@ -131,22 +139,35 @@ def open_stream(spec: str, application_id: str = 'valve_twin', *, lift_max: floa
     return stream
 
 
+def offline_config(span_s: float | None, overview_hz: float | None = None) -> VizConfig:
+    """The view settings of an offline run (simulate, view) spanning span_s [s sim]:
+    overview_hz if given; else every sample up to FULL_RATE_MAX_S, the overview beyond
+    (or when the span is unknown)."""
+    if overview_hz is None:
+        short = span_s is not None and span_s <= FULL_RATE_MAX_S
+        overview_hz = 0.0 if short else VizConfig().overview_hz
+    return VizConfig(sink='none', overview_hz=overview_hz)
+
+
 @dataclasses.dataclass
 class DashboardLogger:
     """Logs telemetry blocks and the monitor's figures to a stream (see the module).
 
-    phase_window [s sim]: the trailing window of the phase portrait, redrawn every
-    phase_period [s sim]; the spectrum of x over spectrum_window [s sim] every
-    spectrum_period [s sim].
+    config (VizConfig, the one source of the defaults): the phase portrait over the
+    trailing phase_window [s sim], redrawn every phase_period; the spectrum of x over
+    spectrum_window every spectrum_period; the overview series at overview_hz (the min and
+    the max of each 1/overview_hz bucket, at their sample times, so that every peak stays
+    visible; 0 = every sample) and, while it decimates, the lift over the trailing
+    recent_window at full rate, a panel that replaces itself (static) every
+    spectrum_period, and the phase portrait replaced in the same way, so that the viewer
+    holds one window of them, never the whole run (docs/views.md: the memory measured).
     """
 
     stream: object
-    phase_window: float = 0.02
-    phase_period: float = 0.05
-    spectrum_window: float = 0.1
-    spectrum_period: float = 0.1
+    config: VizConfig = dataclasses.field(default_factory=VizConfig)
     samples: int = 0
     _recent: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 5)))
+    _pending: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 5)))
     _next_phase: float = -np.inf
     _next_spectrum: float = -np.inf
 
@@ -160,23 +181,35 @@ class DashboardLogger:
         self.stream.log('chaos/sali', rr.SeriesLines(names='SALI', colors=[[100, 100, 100]]),
                         static=True)
 
+    @property
+    def decimates(self) -> bool:
+        """Whether the series are the min/max overview (else every sample)."""
+        return self.config.overview_hz > 0
+
     def telemetry(self, block: np.ndarray) -> None:
-        """One [n x 5] block (t, x, v, p, q in SI) at full rate, then the phase portrait and
-        the spectrum when due."""
-        import rerun as rr
+        """One [n x 5] block (t, x, v, p, q in SI) at full rate: the series (every sample or
+        the overview), then the phase portrait, the spectrum and the recent window when
+        due."""
         block = block[np.all(np.isfinite(block), axis=1)]
         if block.shape[0] == 0:
             return
         if self._recent.shape[0] and block[0, 0] < self._recent[-1, 0]:
-            self._recent = self._recent[:0]          # sim time went back (a loop, a reset):
-            self._next_phase = self._next_spectrum = -np.inf    # start the windows over
-        times = rr.TimeColumn(TIMELINE, duration=block[:, 0])
-        for s in SIGNALS:
-            self.stream.send_columns(s.entity, indexes=[times],
-                                     columns=rr.Scalars.columns(scalars=block[:, s.column] *
-                                                                s.scale))
+            self._flush_overview()                   # sim time went back (a loop, a reset):
+            self._recent = self._recent[:0]          # start the windows over
+            self._next_phase = self._next_spectrum = -np.inf
+        if self.decimates:
+            rows = np.concatenate([self._pending, block])
+            if rows[-1, 0] - rows[0, 0] >= OVERVIEW_SEND_S:
+                bucket = np.floor(rows[:, 0] * self.config.overview_hz + 1e-9)
+                done = bucket < bucket[-1]           # the last bucket may still grow
+                self._pending = rows[~done]
+                self._send_series(rows[done], bucket[done])
+            else:
+                self._pending = rows
+        else:
+            self._send_series(block, None)
         self.samples += block.shape[0]
-        keep = max(self.phase_window, self.spectrum_window)
+        keep = max(self.phase_window, self.spectrum_window, self.config.recent_window)
         recent = np.concatenate([self._recent, block])
         self._recent = recent[recent[:, 0] >= block[-1, 0] - keep]
         t = float(block[-1, 0])
@@ -185,15 +218,72 @@ class DashboardLogger:
             self._next_phase = t + self.phase_period
         if t >= self._next_spectrum:
             self._spectrum(t)
+            self._recent_window(t)
             self._next_spectrum = t + self.spectrum_period
+
+    @property
+    def phase_window(self) -> float:
+        return self.config.phase_window
+
+    @property
+    def phase_period(self) -> float:
+        return self.config.phase_period
+
+    @property
+    def spectrum_window(self) -> float:
+        return self.config.spectrum_window
+
+    @property
+    def spectrum_period(self) -> float:
+        return self.config.spectrum_period
+
+    def _send_series(self, rows: np.ndarray, bucket: np.ndarray | None) -> None:
+        """The 4 series of rows: every row (bucket None) or each bucket's min and max."""
+        import rerun as rr
+        if rows.shape[0] == 0:
+            return
+        if bucket is not None:
+            starts = np.flatnonzero(np.r_[True, bucket[1:] != bucket[:-1]])
+            ends = np.r_[starts[1:], bucket.size] - 1
+        for s in SIGNALS:
+            values = rows[:, s.column]
+            if bucket is None:
+                keep = slice(None)
+            else:                          # rows sorted by bucket, then by value in each
+                order = np.lexsort((values, bucket))
+                keep = np.unique(np.concatenate([order[starts], order[ends]]))  # time order
+            times = rr.TimeColumn(TIMELINE, duration=rows[keep, 0])
+            self.stream.send_columns(s.entity, indexes=[times],
+                                     columns=rr.Scalars.columns(scalars=values[keep] *
+                                                                s.scale))
+
+    def _flush_overview(self) -> None:
+        if self._pending.shape[0]:
+            rows = self._pending
+            self._send_series(rows, np.floor(rows[:, 0] * self.config.overview_hz + 1e-9))
+            self._pending = rows[:0]
+
+    def _recent_window(self, t: float) -> None:
+        """The lift over the trailing recent_window at full rate, replacing the last one."""
+        import rerun as rr
+        if not self.decimates:
+            return
+        w = self._recent[self._recent[:, 0] >= t - self.config.recent_window]
+        if w.shape[0] < 2:
+            return
+        dt_ms = float(np.median(np.diff(w[:, 0]))) * 1e3
+        self.stream.log('recent/x', rr.BarChart(
+            (w[:, 1] * 1e3).astype(np.float32), abscissa=((w[:, 0] - t) * 1e3).astype(
+                np.float32), widths=np.full(w.shape[0], dt_ms, dtype=np.float32),
+            color=SIGNALS[0].color), static=True)
 
     def _phase(self, t: float) -> None:
         import rerun as rr
         w = self._recent[self._recent[:, 0] >= t - self.phase_window]
         points = np.column_stack([w[:, 1] * 1e3, w[:, 2], w[:, 3] * 1e-6])
         self.stream.set_time(TIMELINE, duration=t)
-        self.stream.log('phase', rr.LineStrips3D([points], radii=0.003,
-                                                 colors=[[230, 80, 60]]))
+        self.stream.log('phase', rr.LineStrips3D([points], radii=0.003, colors=[[230, 80, 60]]),
+                        static=self.decimates)     # a long run keeps only the latest
 
     def _spectrum(self, t: float) -> None:
         import rerun as rr
@@ -235,9 +325,10 @@ class DashboardLogger:
                 self.telemetry(block[lo:hi])
 
     def close(self, timeout_s: float = 10.0) -> None:
-        """Flush (at most timeout_s: a viewer that went away must not hang us) and
-        disconnect; a saved .rrd is complete after this."""
+        """Log the overview's last bucket, flush (at most timeout_s: a viewer that went away
+        must not hang us) and disconnect; a saved .rrd is complete after this."""
         try:
+            self._flush_overview()
             self.stream.flush(timeout_sec=timeout_s)
         finally:
             self.stream.disconnect()

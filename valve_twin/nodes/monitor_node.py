@@ -23,6 +23,7 @@ from std_msgs.msg import Bool, Float64, Float64MultiArray
 from valve_twin.core.model import ValveModel, si_to_lpm
 from valve_twin.core.params import ValveParams
 from valve_twin.core.run_config import SimConfig
+from valve_twin.io.rerun_views import MONITOR_STATUS
 from valve_twin.monitor.config import MonitorConfig
 from valve_twin.monitor.online import OnlineMonitor
 from valve_twin.monitor.online_ftle import StreamedExponent
@@ -138,7 +139,7 @@ class MonitorNode(Node):
         level = DiagnosticStatus.WARN if active else DiagnosticStatus.OK
         message = (f"chatter ({figures.get('label')}, {figures.get('dominant_hz', 0):.0f} Hz)"
                    if active else 'no chatter')
-        status = DiagnosticStatus(level=level, name='valve_monitor: chatter',
+        status = DiagnosticStatus(level=level, name=MONITOR_STATUS,
                                   hardware_id='valve_twin', message=message)
         status.values = [KeyValue(key=k, value=v if isinstance(v, str) else repr(float(v)))
                          for k, v in figures.items()]

@@ -42,9 +42,7 @@ class VizNode(Node):
                                  memory_limit=cfg.memory_limit)
         except (OSError, RuntimeError, ValueError) as exc:
             raise NodeStopRequest(f'cannot open the Rerun sink {cfg.sink!r}: {exc}') from exc
-        self.logger = DashboardLogger(stream, cfg.phase_window, cfg.phase_period,
-                                      cfg.spectrum_window, cfg.spectrum_period) \
-            if stream is not None else None
+        self.logger = DashboardLogger(stream, cfg) if stream is not None else None
         self.t_last = 0.0
         self.monitor = MonitorFigures(self.logger) if self.logger is not None else None
         self.create_subscription(Float64MultiArray, '/valve/telemetry', self.on_telemetry,
