@@ -93,8 +93,9 @@ def test_up_monitor_raises_the_chatter_alarm_of_a_chattering_valve(tmp_path):
     series, _, rows, blueprints = read_rrd(rrd)
     t, _ = series['/signals/x']
     assert blueprints == 1 and rows['/alarms'] == 1 and rows['/chaos/lambda_1'] >= 1
-    assert t[0] == 0.0 and np.allclose(np.diff(t), 1 / 20000, rtol=1e-6)   # every sample
-    assert t.size >= summary['samples_received']
+    buckets = np.unique(np.floor(t * 1000.0 + 1e-9))        # the 1 kHz min/max overview
+    assert t[0] == 0.0 and np.all(np.diff(t) > 0) and t.size <= 2 * buckets.size
+    assert buckets.size >= summary['samples_received'] / 20 - 1   # every ms of the run
 
 
 def test_ctrl_c_stops_every_child_cleanly():
