@@ -26,6 +26,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
   <!-- pyarrow, mcap, mcap-ros2-support, rerun-sdk have no rosdep key everywhere: installed
        with pip from requirements.txt -->
 

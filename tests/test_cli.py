@@ -95,9 +95,11 @@ def test_simulate_dyno_sine_with_rebound(tmp_path):
     assert out['max_lift'] > 1e-4
 
 
-def test_planned_verbs_say_not_implemented():
-    proc = run_cli('study', check=False)
+def test_planned_and_unknown_studies_are_clear_errors():
+    proc = run_cli('study', 'calibrate', check=False)
     assert proc.returncode == 2 and 'not implemented yet' in proc.stderr
+    proc = run_cli('study', 'bogus', check=False)
+    assert proc.returncode == 2 and 'not a study' in proc.stderr
 
 
 def test_indicators_json_contract_and_paper_figures(tmp_path):

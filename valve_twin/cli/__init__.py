@@ -19,9 +19,8 @@ VERBS = {
     'replay': 'valve_twin.cli.replay_cmd',
     'info': 'valve_twin.cli.info_cmd',
     'view': 'valve_twin.cli.view_cmd',
-}
-PLANNED = {
-    'study': 'reproduce a figure or table of the paper', 'sweep': 'parameter sweep (dask)',
+    'study': 'valve_twin.cli.study_cmd',
+    'sweep': 'valve_twin.cli.sweep_cmd',
 }
 
 
@@ -38,9 +37,6 @@ def build_parser() -> argparse.ArgumentParser:
     for name in NODE_VERBS:
         sub.add_parser(name, help=f'run the {name} node (arguments go to it: --ros-args ...)',
                        add_help=False)
-    for name, text in PLANNED.items():
-        verb = sub.add_parser(name, help=f'{text} (not implemented yet)', add_help=False)
-        verb.set_defaults(run=None, planned=name)
     return parser
 
 
@@ -59,9 +55,6 @@ def main(argv: list[str] | None = None) -> int:
     argv = argv[:len(argv) - len(ros_tail)]
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
-    if args.run is None:
-        print(f'valve-twin {args.planned}: not implemented yet', file=sys.stderr)
-        return 2
     if extra:
         parser.error(f'unrecognized arguments: {" ".join(extra)}')
     if ros_tail and not getattr(importlib.import_module(VERBS[args.verb]), 'NODE', False):

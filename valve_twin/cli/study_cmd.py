@@ -1,0 +1,54 @@
+"""`valve-twin study NAME --out DIR`: reproduce one result of the paper into a folder."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+from pathlib import Path
+
+from valve_twin.cli._common import add_json_option, emit_json
+from valve_twin.errors import ParameterError
+
+HELP = 'reproduce a figure or table of the paper (PNG, Parquet, summary.json)'
+
+STUDIES = {
+    'stability-maps': 'valve_twin.studies.stability_maps',
+}
+"""Implemented studies: name -> module with run_study(out, quick=, scheduler=, workers=)."""
+PLANNED = ('fixed-points', 'opening', 'bleed', 'mass', 'pretension', 'stiffness', 'damping',
+           'compressibility', 'chaos', 'calibrate')
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('name', metavar='NAME',
+                        help=f'one of: {", ".join(STUDIES)} (planned: {", ".join(PLANNED)})')
+    parser.add_argument('--out', metavar='DIR', help='output folder (default study_<NAME>)')
+    parser.add_argument('--quick', action='store_true',
+                        help='a reduced form (shorter runs) that checks the pipeline')
+    parser.add_argument('--scheduler', metavar='tcp://HOST:PORT',
+                        help='an existing dask scheduler (default: a local cluster)')
+    parser.add_argument('--workers', type=int, metavar='N',
+                        help='local cluster: worker processes (default: one per core)')
+    add_json_option(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.name not in STUDIES:
+        state = 'is not implemented yet' if args.name in PLANNED else 'is not a study'
+        raise ParameterError(f'study {args.name!r} {state}; available: {", ".join(STUDIES)}')
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError(f'--workers = {args.workers} must be at least 1')
+    out = Path(args.out or f'study_{args.name}')
+    module = importlib.import_module(STUDIES[args.name])
+    summary = module.run_study(out, quick=args.quick, scheduler=args.scheduler,
+                               workers=args.workers)
+    if args.json:
+        emit_json(summary)
+        return 0
+    print(f'study {args.name}: {summary.get("agree")} of {summary.get("cells_total")} cells '
+          f'agree with the paper ({summary.get("agree_with_transients")} counting decaying '
+          f'chatter as unstable); {summary["computed"]} computed on {summary["workers"]} '
+          f'workers in {summary["wall_s"]:.2f} s')
+    for f in summary['files']:
+        print(f'wrote {f}')
+    return 0

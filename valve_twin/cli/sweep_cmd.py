@@ -1,0 +1,94 @@
+"""`valve-twin sweep`: a parameter grid over flows on dask, cached per case (resumable)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from valve_twin.cli._common import add_json_option, emit_json, parse_flow_list
+from valve_twin.errors import ParameterError
+
+HELP = 'run a parameter grid on dask (local cluster or --scheduler), cached per case'
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--spec', metavar='FILE.yaml',
+                        help='grid, flows_lpm, base, duration, rtol (docs/sweeps.md)')
+    parser.add_argument('--grid', metavar='NAME=V1,V2,...', action='append', default=[],
+                        help='values of one model parameter (SI units); repeatable')
+    parser.add_argument('--q', metavar='LIST', help='flow rates [L/min], e.g. 10,50,100,500')
+    parser.add_argument('--set', metavar='NAME=VALUE', action='append', default=[],
+                        help='a fixed override for every case; repeatable')
+    parser.add_argument('--duration', type=float, help='each run [s] (default 0.2)')
+    parser.add_argument('--rtol', type=float, help='relative tolerance (default 1e-6)')
+    parser.add_argument('--out', metavar='DIR', default='sweep_out',
+                        help='cases.parquet, summary.json and the case cache (default '
+                        'sweep_out)')
+    parser.add_argument('--scheduler', metavar='tcp://HOST:PORT',
+                        help='an existing dask scheduler (default: a local cluster)')
+    parser.add_argument('--workers', type=int, metavar='N',
+                        help='local cluster: worker processes (default: one per core)')
+    add_json_option(parser)
+
+
+def _pairs(items: list[str], option: str) -> dict[str, str]:
+    out = {}
+    for item in items:
+        name, sep, value = item.partition('=')
+        if not sep or not name.strip() or not value.strip():
+            raise ParameterError(f'{option} {item!r}: use NAME=VALUE')
+        out[name.strip()] = value.strip()
+    return out
+
+
+def build_spec(args: argparse.Namespace):
+    """The spec file (if any) with the flags on top."""
+    from valve_twin.studies.sweep_spec import load_spec, spec_from_mapping
+    data = load_spec(args.spec).as_dict() if args.spec else {}
+    grid = dict(data.get('grid', {}))
+    for name, values in _pairs(args.grid, '--grid').items():
+        grid[name] = values.split(',')
+    data['grid'] = grid
+    if args.q:
+        data['flows_lpm'] = parse_flow_list(args.q)
+    data['base'] = {**data.get('base', {}), **_pairs(args.set, '--set')}
+    for key in ('duration', 'rtol'):
+        if getattr(args, key) is not None:
+            data[key] = getattr(args, key)
+    return spec_from_mapping(data)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+    from valve_twin.studies.outputs import write_rows, write_summary
+    from valve_twin.studies.sweep_engine import run_sweep
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError(f'--workers = {args.workers} must be at least 1')
+    if args.scheduler and not args.scheduler.startswith(('tcp://', 'tls://', 'inproc://')):
+        raise ParameterError(f'--scheduler {args.scheduler}: use tcp://HOST:PORT')
+    spec = build_spec(args)
+    out = Path(args.out)
+    cases = spec.cases()
+    result = run_sweep(cases, out / 'cache', scheduler=args.scheduler, workers=args.workers)
+    files = [str(write_rows(result.rows, out / 'cases.parquet'))]
+    summary = {'spec': spec.as_dict(), 'wall_s': result.wall_s, 'startup_s': result.startup_s,
+               'workers': result.workers, 'computed': result.computed,
+               'cached': result.cached, 'failed': result.failed,
+               'scheduler': args.scheduler or 'local'}
+    files.append(str(write_summary({**summary, 'cases': result.rows}, out / 'summary.json')))
+    if args.json:
+        emit_json({'cases': result.rows, **summary, 'files': files})
+        return 0
+    print(f'{len(cases)} cases: {result.computed} computed on {result.workers} workers in '
+          f'{result.wall_s:.2f} s (+{result.startup_s:.1f} s start), {result.cached} from '
+          f'the cache, {result.failed} failed')
+    for case, row in zip(cases, result.rows, strict=True):
+        if row.get('status') != 'ok':
+            print(f'  {case.label:40s} ERROR {row.get("error")}')
+            continue
+        hz = f'{row["dominant_hz"]:.0f} Hz' if row.get('dominant_hz') else ''
+        print(f'  {case.label:40s} {row["class"]:17s} {row["motion"]:9s} {hz:>8s} '
+              f'p-p {row["amplitude"]:.3f} stroke')
+    for f in files:
+        print(f'wrote {f}', file=sys.stderr)
+    return 0

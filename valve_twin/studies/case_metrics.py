@@ -1,0 +1,116 @@
+"""What one case of a study or sweep is: a run from rest at a constant flow, and its figures.
+
+Pure module. A case is a set of parameter overrides and a flow rate; the run starts in
+the paper's initial state (seated, at rest, zero gauge pressure, the flow stepped on at
+t = 0) and lasts `duration` seconds. The stability criterion (docs/REPRODUCTION.md):
+
+- `unstable`: a sustained oscillation, the peak-to-peak lift over the second half of the
+  run above SUSTAINED_AMPLITUDE of the stroke. A damper valve in this state never gives a
+  steady force for the flow, whatever happened at start-up;
+- `transient_chatter`: no sustained oscillation, but a sequence of at least
+  CHATTER_REBOUNDS rebounds from the upper stop (each a drop of more than REBOUND_DEPTH of
+  the stroke below it after touching it, seen on the 20 kHz samples) before it settles:
+  a decaying chattering sequence, start-up triggered;
+- `stable`: neither.
+
+For a sustained oscillation, `motion` is `periodic` when the spectral peak of the lift
+holds at least PERIODIC_PEAK_FRACTION of its power, else `irregular` (the chaos study
+computes Lyapunov exponents; a sweep only looks at the spectrum).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from valve_twin.chaos.spectra import summarize
+from valve_twin.core.equilibria import primary_equilibrium, solve_equilibria
+from valve_twin.core.flow_input import constant_flow
+from valve_twin.core.model import lpm_to_si, ValveModel
+from valve_twin.core.params import ValveParams
+from valve_twin.integrate.session import simulate_rodas
+
+SUSTAINED_AMPLITUDE = 0.01     # of the stroke, peak-to-peak over the second half
+CHATTER_REBOUNDS = 3
+REBOUND_DEPTH = 1e-4
+"""A rebound: a drop below the upper stop of more than this fraction of the stroke
+(0.17 um at the baseline stroke): 30 times the static penetration of the penalty stop
+under the largest hydraulic force of the tables (~50 N / 1e10 N/m = 5 nm) and over 1000
+times the integrator's absolute x tolerance, so a flight off the stop, not contact
+compliance or noise."""
+SETTLE_BAND = 0.01             # of the stroke around the final lift
+PERIODIC_PEAK_FRACTION = 0.3
+RATE_HZ = 20000.0              # [Hz] output grid of a case
+DEFAULT_DURATION = 0.2         # [s] the paper's runs
+DEFAULT_RTOL = 1e-6
+
+
+def rebounds(x: np.ndarray, x2: float, depth: float) -> int:
+    """How often the sampled lift x [m] drops below x2 - depth after touching x2."""
+    touched = False
+    count = 0
+    for at_stop, below in zip(x >= x2, x < x2 - depth, strict=True):
+        if at_stop:
+            touched = True
+        elif below and touched:
+            count += 1
+            touched = False
+    return count
+
+
+def settling_time(t: np.ndarray, x: np.ndarray, band: float) -> float:
+    """Last time [s] the lift is farther than band [m] from its final value (mean of the
+    last 5 % of the run); 0 if never."""
+    tail = x[int(0.95 * x.size):]
+    outside = np.flatnonzero(np.abs(x - tail.mean()) > band)
+    return float(t[outside[-1]]) if outside.size else 0.0
+
+
+def equilibrium_figures(model: ValveModel, q: float) -> dict[str, Any] | None:
+    """The primary equilibrium at q [m^3/s]: lift [m], pressure [Pa], stop, stability."""
+    eq = primary_equilibrium(solve_equilibria(model, q))
+    if eq is None:
+        return None
+    return {'x': eq.x, 'p': eq.p, 'on_stop': eq.on_stop, 'stable': bool(eq.stable),
+            'max_real_eigenvalue': float(np.max(eq.eigenvalues.real))}
+
+
+def run_case(overrides: dict[str, float], q_lpm: float, *,
+             duration: float = DEFAULT_DURATION, rtol: float = DEFAULT_RTOL) -> dict[str, Any]:
+    """Simulate one case and return its figures (JSON-ready; SI units, flow in L/min)."""
+    params = ValveParams().replace(**overrides)
+    model = ValveModel(params)
+    q = lpm_to_si(q_lpm)
+    wall0 = time.perf_counter()
+    traj = simulate_rodas(model, constant_flow(q), duration, rate_hz=RATE_HZ, rtol=rtol)
+    wall = time.perf_counter() - wall0
+    stroke = params.stroke
+    half = traj.t >= duration / 2
+    amplitude = float(np.ptp(traj.x[half]) / stroke)
+    n_rebounds = rebounds(traj.x, params.lift_max, REBOUND_DEPTH * stroke)
+    if amplitude > SUSTAINED_AMPLITUDE:
+        cls = 'unstable'
+    elif n_rebounds >= CHATTER_REBOUNDS:
+        cls = 'transient_chatter'
+    else:
+        cls = 'stable'
+    spectrum = summarize(traj.x[half], RATE_HZ)
+    sustained = cls == 'unstable'
+    return {
+        'overrides': dict(overrides), 'q_lpm': float(q_lpm), 'duration_s': duration,
+        'class': cls,
+        'motion': (('periodic' if spectrum.peak_fraction >= PERIODIC_PEAK_FRACTION
+                    else 'irregular') if sustained else 'steady'),
+        'dominant_hz': spectrum.dominant_hz if sustained else None,
+        'peak_fraction': spectrum.peak_fraction if sustained else None,
+        'amplitude': amplitude, 'rebounds': n_rebounds,
+        't_first_stop': traj.t_first_stop,
+        'settling_time_s': None if sustained else settling_time(traj.t, traj.x,
+                                                                SETTLE_BAND * stroke),
+        'max_lift': float(traj.x.max()),
+        'final': {'x': float(traj.x[-1]), 'v': float(traj.v[-1]), 'p': float(traj.p[-1])},
+        'equilibrium': equilibrium_figures(model, q),
+        'steps': traj.stats.steps, 'wall_s': wall,
+    }

@@ -1,0 +1,137 @@
+"""Running a sweep on dask.distributed, with a result cache per case (resumable).
+
+Pure module (no ROS). Cases run as tasks on a local cluster (one single-threaded worker
+process per core, every port bound to 127.0.0.1, the scheduler's HTTP routes on a free
+port) or on an existing scheduler (`tcp://HOST:PORT`, whose workers must have valve_twin
+installed). Each finished case is
+written at once to `cache_dir/<key>.json` (the key: sweep_spec.Case.key), so a sweep that
+is interrupted resumes where it stopped, and a second sweep over overlapping cases
+computes only the new ones. A case that raises is recorded with its error (and cached,
+since the same code would fail again); the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+from valve_twin.studies.sweep_spec import Case, code_version
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepResult:
+    """rows: one per case, in case order; counts of computed, cached and failed cases."""
+
+    rows: list[dict[str, Any]]
+    wall_s: float
+    workers: int
+    computed: int
+    cached: int
+    failed: int
+    startup_s: float
+
+
+def evaluate(case: dict[str, Any]) -> dict[str, Any]:
+    """One case on a worker: its figures, or its error (never raises)."""
+    from valve_twin.studies.case_metrics import run_case
+    try:
+        return {'status': 'ok', **run_case(case['overrides'], case['q_lpm'],
+                                           duration=case['duration'], rtol=case['rtol'])}
+    except Exception as exc:                        # recorded; the sweep goes on
+        return {'status': 'error', 'error': f'{type(exc).__name__}: {exc}',
+                'overrides': case['overrides'], 'q_lpm': case['q_lpm']}
+
+
+def _warm_up() -> float:
+    """Load (or compile) the JIT and import what a case needs, once per worker."""
+    from valve_twin.studies.case_metrics import run_case
+    t0 = time.perf_counter()
+    run_case({}, 10.0, duration=1e-3)
+    return time.perf_counter() - t0
+
+
+def _write_atomic(path: Path, row: dict[str, Any]) -> None:
+    tmp = path.with_suffix(f'.tmp{os.getpid()}')
+    tmp.write_text(json.dumps(row, sort_keys=True))
+    os.replace(tmp, path)
+
+
+def _read_cached(path: Path) -> dict[str, Any] | None:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):          # absent, or cut short by a crash: recompute
+        return None
+
+
+def open_client(scheduler: str | None, workers: int | None):
+    """(client, cluster or None): a local cluster on 127.0.0.1, or the given scheduler."""
+    from dask.distributed import Client, LocalCluster
+    if scheduler:
+        return Client(scheduler, timeout='30s'), None
+    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                           processes=True, host='127.0.0.1', dashboard_address='127.0.0.1:0',
+                           silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def run_sweep(cases: list[Case], cache_dir: str | Path, *, scheduler: str | None = None,
+              workers: int | None = None, progress: bool = True) -> SweepResult:
+    """Compute every case not in the cache, on dask; rows in case order."""
+    cache = Path(cache_dir)
+    cache.mkdir(parents=True, exist_ok=True)
+    code = code_version()
+    keys = [c.key(code) for c in cases]
+    rows: list[dict[str, Any] | None] = [_read_cached(cache / f'{k}.json') for k in keys]
+    pending = [i for i, row in enumerate(rows) if row is None]
+    for row in rows:
+        if row is not None:
+            row['cached'] = True
+    n_workers = 0
+    computed = 0
+    startup = 0.0
+    t0 = time.perf_counter()
+    if pending:
+        from dask.distributed import as_completed
+        from tqdm import tqdm
+        client, cluster = open_client(scheduler, workers)
+        try:
+            client.run(_warm_up)
+            n_workers = len(client.scheduler_info()['workers'])
+            startup = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            futures = {client.submit(evaluate, dataclasses.asdict(cases[i]), pure=False,
+                                     key=f'case-{keys[i]}'): i for i in pending}
+            bar = tqdm(total=len(pending), desc='sweep', unit='case', disable=not progress)
+            for future in as_completed(futures):
+                i = futures[future]
+                try:
+                    row = future.result()
+                except Exception as exc:            # a worker died: not cached, recorded
+                    row = {'status': 'error', 'error': f'{type(exc).__name__}: {exc}',
+                           'overrides': cases[i].overrides, 'q_lpm': cases[i].q_lpm}
+                else:
+                    row['key'] = keys[i]
+                    _write_atomic(cache / f'{keys[i]}.json', row)
+                row['cached'] = False
+                rows[i] = row
+                computed += 1
+                bar.update()
+            bar.close()
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    done = [r for r in rows if r is not None]
+    return SweepResult(rows=done, wall_s=time.perf_counter() - t0, workers=n_workers,
+                       computed=computed, cached=len(done) - computed,
+                       failed=sum(r.get('status') != 'ok' for r in done), startup_s=startup)
+
+
+def science(row: dict[str, Any]) -> dict[str, Any]:
+    """A row without what depends on the run (wall time, cache flag): for comparisons."""
+    return {k: v for k, v in row.items() if k not in ('wall_s', 'cached')}

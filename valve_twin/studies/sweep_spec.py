@@ -1,0 +1,141 @@
+"""A parameter sweep as data: the grid, the flows, the run settings, and each case's key.
+
+Pure module. A spec (YAML, or the sweep command's flags)::
+
+    duration: 0.2            # [s] each run, from rest
+    rtol: 1.0e-6
+    flows_lpm: [10, 50, 100, 500]
+    base: {damping: 12.0}    # overrides applied to every case
+    grid:                    # every combination of these values
+      mass: [0.0005, 0.0105, 0.0205]
+      pretension: [0.35, 30.0]
+
+Every name is a ValveParams field and every value is checked against its bounds before
+anything runs. A case's key hashes its full parameter set, flow, duration, tolerance and
+the code that computes it (CODE_FILES), so a cached result is reused only for the same
+question asked of the same code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from valve_twin import __version__
+from valve_twin.core.params import ValveParams
+from valve_twin.errors import ParameterError
+from valve_twin.studies.case_metrics import DEFAULT_DURATION, DEFAULT_RTOL
+
+PACKAGE = Path(__file__).resolve().parents[1]
+CODE_FILES = ('core/*.py', 'integrate/*.py', 'chaos/spectra.py', 'studies/case_metrics.py')
+"""The sources a case's result depends on (their bytes enter the cache key)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Case:
+    """One run of a sweep: parameter overrides and a flow rate [L/min]."""
+
+    overrides: dict[str, float]
+    q_lpm: float
+    duration: float
+    rtol: float
+
+    @property
+    def label(self) -> str:
+        parts = [f'{k}={v:g}' for k, v in self.overrides.items()]
+        return ' '.join(parts + [f'Q={self.q_lpm:g} L/min'])
+
+    def key(self, code: str) -> str:
+        """Cache key: the full parameters, flow, duration, rtol and the code version."""
+        params = {**dataclasses.asdict(ValveParams()), **self.overrides}   # (unvalidated:
+        # a case with a bad value gets a key too, and its error is what is cached)
+        text = json.dumps({'params': params, 'q_lpm': self.q_lpm, 'duration': self.duration,
+                           'rtol': self.rtol, 'code': code}, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepSpec:
+    """The grid (name -> values), the flows [L/min], fixed overrides, run settings."""
+
+    grid: dict[str, tuple[float, ...]]
+    flows_lpm: tuple[float, ...]
+    base: dict[str, float] = dataclasses.field(default_factory=dict)
+    duration: float = DEFAULT_DURATION
+    rtol: float = DEFAULT_RTOL
+
+    def __post_init__(self) -> None:
+        if not self.flows_lpm:
+            raise ParameterError('a sweep needs at least one flow rate (flows_lpm / --q)')
+        for q in self.flows_lpm:
+            if not (math.isfinite(q) and 0 <= q <= 1e4):
+                raise ParameterError(f'flow {q} L/min must lie in [0, 10000]')
+        if not (math.isfinite(self.duration) and 0 < self.duration <= 60):
+            raise ParameterError(f'duration = {self.duration} s must lie in (0, 60]')
+        if not 1e-12 <= self.rtol <= 1e-3:
+            raise ParameterError(f'rtol = {self.rtol} must lie in [1e-12, 1e-3]')
+        for name, values in self.grid.items():
+            if not values:
+                raise ParameterError(f'grid {name}: no values')
+        for overrides in self._combinations():
+            ValveParams().replace(**overrides)           # names and bounds: ParameterError
+
+    def _combinations(self):
+        names = list(self.grid)
+        for values in itertools.product(*(self.grid[n] for n in names)):
+            yield {**self.base, **dict(zip(names, values, strict=True))}
+
+    def cases(self) -> list[Case]:
+        """Every combination of the grid, each at every flow (grid order, then flow)."""
+        return [Case(overrides, float(q), self.duration, self.rtol)
+                for overrides in self._combinations() for q in self.flows_lpm]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {'grid': {k: list(v) for k, v in self.grid.items()},
+                'flows_lpm': list(self.flows_lpm), 'base': dict(self.base),
+                'duration': self.duration, 'rtol': self.rtol}
+
+
+def spec_from_mapping(data: dict[str, Any]) -> SweepSpec:
+    """A SweepSpec from a parsed YAML mapping (ParameterError on unknown keys or types)."""
+    known = {'grid', 'flows_lpm', 'base', 'duration', 'rtol'}
+    if not isinstance(data, dict) or set(data) - known:
+        extra = sorted(set(data) - known) if isinstance(data, dict) else data
+        raise ParameterError(f'sweep spec: unknown keys {extra}; use {sorted(known)}')
+    try:
+        grid = {str(k): tuple(float(v) for v in (vals if isinstance(vals, list) else [vals]))
+                for k, vals in (data.get('grid') or {}).items()}
+        flows = tuple(float(q) for q in data.get('flows_lpm') or ())
+        base = {str(k): float(v) for k, v in (data.get('base') or {}).items()}
+        return SweepSpec(grid, flows, base, float(data.get('duration', DEFAULT_DURATION)),
+                         float(data.get('rtol', DEFAULT_RTOL)))
+    except (TypeError, ValueError, AttributeError) as exc:
+        raise ParameterError(f'sweep spec: {exc}') from None
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """Read a YAML sweep spec (ParameterError if missing or malformed)."""
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except OSError as exc:
+        raise ParameterError(f'sweep spec {path}: {exc.strerror}') from None
+    except yaml.YAMLError as exc:
+        raise ParameterError(f'sweep spec {path}: not valid YAML ({exc})') from None
+    return spec_from_mapping(data)
+
+
+def code_version() -> str:
+    """The package version and a hash of the sources in CODE_FILES."""
+    digest = hashlib.sha256()
+    for pattern in CODE_FILES:
+        for path in sorted(PACKAGE.glob(pattern)):
+            digest.update(path.name.encode())
+            digest.update(path.read_bytes())
+    return f'{__version__}+{digest.hexdigest()[:12]}'
