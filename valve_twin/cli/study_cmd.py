@@ -12,10 +12,12 @@ from valve_twin.errors import ParameterError
 HELP = 'reproduce a figure or table of the paper (PNG, Parquet, summary.json)'
 
 STUDIES = {
+    'fixed-points': 'valve_twin.studies.fixed_points_study',
+    'opening': 'valve_twin.studies.opening',
     'stability-maps': 'valve_twin.studies.stability_maps',
 }
 """Implemented studies: name -> module with run_study(out, quick=, scheduler=, workers=)."""
-PLANNED = ('fixed-points', 'opening', 'bleed', 'mass', 'pretension', 'stiffness', 'damping',
+PLANNED = ('bleed', 'mass', 'pretension', 'stiffness', 'damping',
            'compressibility', 'chaos', 'calibrate')
 
 
@@ -45,10 +47,13 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         emit_json(summary)
         return 0
-    print(f'study {args.name}: {summary.get("agree")} of {summary.get("cells_total")} cells '
-          f'agree with the paper ({summary.get("agree_with_transients")} counting decaying '
-          f'chatter as unstable); {summary["computed"]} computed on {summary["workers"]} '
-          f'workers in {summary["wall_s"]:.2f} s')
+    if 'agree' in summary:
+        print(f'study {args.name}: {summary["agree"]} of {summary["cells_total"]} cells agree '
+              f'with the paper ({summary["agree_with_transients"]} counting decaying chatter '
+              f'as unstable); {summary["computed"]} computed on {summary["workers"]} workers '
+              f'in {summary["wall_s"]:.2f} s')
+    else:
+        print(f'study {args.name}: done')
     for f in summary['files']:
         print(f'wrote {f}')
     return 0

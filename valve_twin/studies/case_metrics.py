@@ -4,9 +4,11 @@ Pure module. A case is a set of parameter overrides and a flow rate; the run sta
 the paper's initial state (seated, at rest, zero gauge pressure, the flow stepped on at
 t = 0) and lasts `duration` seconds. The stability criterion (docs/REPRODUCTION.md):
 
-- `unstable`: a sustained oscillation, the peak-to-peak lift over the second half of the
-  run above SUSTAINED_AMPLITUDE of the stroke. A damper valve in this state never gives a
-  steady force for the flow, whatever happened at start-up;
+- `unstable`: a sustained oscillation: the peak-to-peak lift over the last quarter of the
+  run above SUSTAINED_AMPLITUDE of the stroke and at least SUSTAINED_RATIO of that over the
+  third quarter (not dying out, as the slow focus of a low-flow equilibrium does). A
+  damper valve in this state never gives a steady force for the flow, whatever happened at
+  start-up;
 - `transient_chatter`: no sustained oscillation, but a sequence of at least
   CHATTER_REBOUNDS rebounds from the upper stop (each a drop of more than REBOUND_DEPTH of
   the stroke below it after touching it, seen on the 20 kHz samples) before it settles:
@@ -32,7 +34,8 @@ from valve_twin.core.model import lpm_to_si, ValveModel
 from valve_twin.core.params import ValveParams
 from valve_twin.integrate.session import simulate_rodas
 
-SUSTAINED_AMPLITUDE = 0.01     # of the stroke, peak-to-peak over the second half
+SUSTAINED_AMPLITUDE = 0.01     # of the stroke, peak-to-peak over the last quarter
+SUSTAINED_RATIO = 0.5          # last quarter / third quarter, peak-to-peak
 CHATTER_REBOUNDS = 3
 REBOUND_DEPTH = 1e-4
 """A rebound: a drop below the upper stop of more than this fraction of the stroke
@@ -88,9 +91,11 @@ def run_case(overrides: dict[str, float], q_lpm: float, *,
     wall = time.perf_counter() - wall0
     stroke = params.stroke
     half = traj.t >= duration / 2
-    amplitude = float(np.ptp(traj.x[half]) / stroke)
+    third = half & (traj.t < 0.75 * duration)
+    amplitude = float(np.ptp(traj.x[traj.t >= 0.75 * duration]) / stroke)
+    earlier = float(np.ptp(traj.x[third]) / stroke)
     n_rebounds = rebounds(traj.x, params.lift_max, REBOUND_DEPTH * stroke)
-    if amplitude > SUSTAINED_AMPLITUDE:
+    if amplitude > SUSTAINED_AMPLITUDE and amplitude >= SUSTAINED_RATIO * earlier:
         cls = 'unstable'
     elif n_rebounds >= CHATTER_REBOUNDS:
         cls = 'transient_chatter'
