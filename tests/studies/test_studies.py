@@ -13,7 +13,7 @@ def test_fixed_points_study_puts_closed_form_root_and_settled_state_together(tmp
     flows = {r['q_lpm']: r for r in out['flows']}
     assert sorted(flows) == [2.0, 4.0, 8.0, 14.0, 20.0]
     assert out['max_residual'] < 1e-10                        # f(y_e) = 0
-    for q, row in flows.items():
+    for row in flows.values():
         assert abs(row['analytic']['x'] - row['equilibrium']['x']) < 1e-9 * 1.7e-3
         assert row['stable'] and not row['on_stop']
     assert flows[2.0]['settled_rel_error']['x'] < 1e-6     # fast focus: settled in 0.1 s
