@@ -32,3 +32,22 @@ def test_opening_study_reaches_the_stop_sooner_at_higher_flow(tmp_path):
     assert 3.0 < first[0] < 5.0                   # 3.9 ms at 50 L/min (physics.md)
     for name in ('opening.png', 'opening.parquet', 'summary.json'):
         assert (tmp_path / name).stat().st_size > 500
+
+
+def test_a_parametric_study_writes_orbits_series_spectra_map_and_classes(tmp_path):
+    from valve_twin.cli.study_cmd import PARAMETRIC
+    from valve_twin.studies.parametric import STUDIES
+    assert set(PARAMETRIC) == set(STUDIES)
+    out = json.loads(run_cli('study', 'damping', '--quick', '--workers', '1', '--out',
+                             str(tmp_path), '--json').stdout)
+    assert out['parameter'] == 'damping' and out['failed'] == 0
+    assert len(out['cases']) == len(STUDIES['damping'].values) * 4
+    weak = {c['q_lpm']: c for c in out['cases'] if c['value'] == 1.0}
+    strong = {c['q_lpm']: c for c in out['cases'] if c['value'] == 400.0}
+    # more damping delays the opening (paper Sec. 3C-5)
+    assert weak[50.0]['t_first_stop'] is not None
+    assert strong[50.0]['t_first_stop'] is None or \
+        strong[50.0]['t_first_stop'] > 2 * weak[50.0]['t_first_stop']
+    for name in ('orbits.png', 'timeseries.png', 'spectra.png', 'map.png', 'cases.parquet',
+                 'summary.json'):
+        assert (tmp_path / name).stat().st_size > 500

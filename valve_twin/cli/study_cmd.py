@@ -11,14 +11,17 @@ from valve_twin.errors import ParameterError
 
 HELP = 'reproduce a figure or table of the paper (PNG, Parquet, summary.json)'
 
+PARAMETRIC = ('bleed', 'mass', 'pretension', 'stiffness', 'damping', 'compressibility')
+"""The keys of studies.parametric.STUDIES (not imported here: it loads the integrator)."""
 STUDIES = {
     'fixed-points': 'valve_twin.studies.fixed_points_study',
     'opening': 'valve_twin.studies.opening',
     'stability-maps': 'valve_twin.studies.stability_maps',
+    **{name: 'valve_twin.studies.parametric' for name in PARAMETRIC},
 }
-"""Implemented studies: name -> module with run_study(out, quick=, scheduler=, workers=)."""
-PLANNED = ('bleed', 'mass', 'pretension', 'stiffness', 'damping',
-           'compressibility', 'chaos', 'calibrate')
+"""Implemented studies: name -> module with run_study(out, quick=, scheduler=, workers=)
+(the parametric ones: run_parametric(name, out, ...))."""
+PLANNED = ('chaos', 'calibrate')
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -42,8 +45,9 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f'--workers = {args.workers} must be at least 1')
     out = Path(args.out or f'study_{args.name}')
     module = importlib.import_module(STUDIES[args.name])
-    summary = module.run_study(out, quick=args.quick, scheduler=args.scheduler,
-                               workers=args.workers)
+    options = {'quick': args.quick, 'scheduler': args.scheduler, 'workers': args.workers}
+    summary = (module.run_parametric(args.name, out, **options) if args.name in PARAMETRIC
+               else module.run_study(out, **options))
     if args.json:
         emit_json(summary)
         return 0

@@ -80,9 +80,19 @@ def equilibrium_figures(model: ValveModel, q: float) -> dict[str, Any] | None:
             'max_real_eigenvalue': float(np.max(eq.eigenvalues.real))}
 
 
+def lift_trace(t: np.ndarray, x: np.ndarray, rate_hz: float) -> list[float]:
+    """The largest lift [m] in each 1/rate_hz of the run (a displacement map's row)."""
+    bucket = np.floor(t * rate_hz + 1e-9).astype(np.int64)
+    out = np.full(int(bucket[-1]) + 1, np.nan)
+    np.fmax.at(out, bucket, x)
+    return [float(v) for v in out]
+
+
 def run_case(overrides: dict[str, float], q_lpm: float, *,
-             duration: float = DEFAULT_DURATION, rtol: float = DEFAULT_RTOL) -> dict[str, Any]:
-    """Simulate one case and return its figures (JSON-ready; SI units, flow in L/min)."""
+             duration: float = DEFAULT_DURATION, rtol: float = DEFAULT_RTOL,
+             trace_hz: float = 0.0) -> dict[str, Any]:
+    """Simulate one case and return its figures (JSON-ready; SI units, flow in L/min);
+    with trace_hz > 0 also `x_trace`, the largest lift per 1/trace_hz s."""
     params = ValveParams().replace(**overrides)
     model = ValveModel(params)
     q = lpm_to_si(q_lpm)
@@ -118,4 +128,5 @@ def run_case(overrides: dict[str, float], q_lpm: float, *,
         'final': {'x': float(traj.x[-1]), 'v': float(traj.v[-1]), 'p': float(traj.p[-1])},
         'equilibrium': equilibrium_figures(model, q),
         'steps': traj.stats.steps, 'wall_s': wall,
+        **({'x_trace': lift_trace(traj.t, traj.x, trace_hz)} if trace_hz > 0 else {}),
     }

@@ -46,6 +46,7 @@ class Case:
     q_lpm: float
     duration: float
     rtol: float
+    trace_hz: float = 0.0        #: > 0: also the largest lift per 1/trace_hz s (maps)
 
     @property
     def label(self) -> str:
@@ -57,7 +58,8 @@ class Case:
         params = {**dataclasses.asdict(ValveParams()), **self.overrides}   # (unvalidated:
         # a case with a bad value gets a key too, and its error is what is cached)
         text = json.dumps({'params': params, 'q_lpm': self.q_lpm, 'duration': self.duration,
-                           'rtol': self.rtol, 'code': code}, sort_keys=True)
+                           'rtol': self.rtol, 'trace_hz': self.trace_hz, 'code': code},
+                          sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
