@@ -4,9 +4,11 @@ Pure module. A case is a set of parameter overrides and a flow rate; the run sta
 the paper's initial state (seated, at rest, zero gauge pressure, the flow stepped on at
 t = 0) and lasts `duration` seconds. The stability criterion (docs/REPRODUCTION.md):
 
-- `unstable`: a sustained oscillation: the peak-to-peak lift over the last quarter of the
-  run above SUSTAINED_AMPLITUDE of the stroke and at least SUSTAINED_RATIO of that over the
-  third quarter (not dying out, as the slow focus of a low-flow equilibrium does). A
+- `unstable`: a sustained oscillation: over the last quarter of the run the lift crosses
+  its mean at least MIN_CROSSINGS times (it oscillates, rather than still opening
+  slowly), its peak-to-peak is above SUSTAINED_AMPLITUDE of the stroke and at least
+  SUSTAINED_RATIO of that over the third quarter (not dying out, as the slow focus of a
+  low-flow equilibrium does). A
   damper valve in this state never gives a steady force for the flow, whatever happened at
   start-up;
 - `transient_chatter`: no sustained oscillation, but a sequence of at least
@@ -36,6 +38,7 @@ from valve_twin.integrate.session import simulate_rodas
 
 SUSTAINED_AMPLITUDE = 0.01     # of the stroke, peak-to-peak over the last quarter
 SUSTAINED_RATIO = 0.5          # last quarter / third quarter, peak-to-peak
+MIN_CROSSINGS = 4              # of the mean over the last quarter: two periods at least
 CHATTER_REBOUNDS = 3
 REBOUND_DEPTH = 1e-4
 """A rebound: a drop below the upper stop of more than this fraction of the stroke
@@ -102,10 +105,13 @@ def run_case(overrides: dict[str, float], q_lpm: float, *,
     stroke = params.stroke
     half = traj.t >= duration / 2
     third = half & (traj.t < 0.75 * duration)
-    amplitude = float(np.ptp(traj.x[traj.t >= 0.75 * duration]) / stroke)
+    last = traj.x[traj.t >= 0.75 * duration]
+    amplitude = float(np.ptp(last) / stroke)
     earlier = float(np.ptp(traj.x[third]) / stroke)
+    crossings = int(np.count_nonzero(np.diff(np.signbit(last - last.mean()))))
     n_rebounds = rebounds(traj.x, params.lift_max, REBOUND_DEPTH * stroke)
-    if amplitude > SUSTAINED_AMPLITUDE and amplitude >= SUSTAINED_RATIO * earlier:
+    if (amplitude > SUSTAINED_AMPLITUDE and amplitude >= SUSTAINED_RATIO * earlier
+            and crossings >= MIN_CROSSINGS):
         cls = 'unstable'
     elif n_rebounds >= CHATTER_REBOUNDS:
         cls = 'transient_chatter'
