@@ -95,11 +95,11 @@ def test_simulate_dyno_sine_with_rebound(tmp_path):
     assert out['max_lift'] > 1e-4
 
 
-def test_planned_and_unknown_studies_are_clear_errors():
-    proc = run_cli('study', 'calibrate', check=False)
-    assert proc.returncode == 2 and 'not implemented yet' in proc.stderr
+def test_unknown_studies_and_bad_worker_counts_are_clear_errors():
     proc = run_cli('study', 'bogus', check=False)
-    assert proc.returncode == 2 and 'not a study' in proc.stderr
+    assert proc.returncode == 2 and 'not a study' in proc.stderr and 'calibrate' in proc.stderr
+    proc = run_cli('study', 'opening', '--workers', '0', check=False)
+    assert proc.returncode == 2 and 'workers' in proc.stderr
 
 
 def test_indicators_json_contract_and_paper_figures(tmp_path):

@@ -51,3 +51,31 @@ def test_a_parametric_study_writes_orbits_series_spectra_map_and_classes(tmp_pat
     for name in ('orbits.png', 'timeseries.png', 'spectra.png', 'map.png', 'cases.parquet',
                  'summary.json'):
         assert (tmp_path / name).stat().st_size > 500
+
+
+def test_the_calibration_finds_the_default_perimeter_in_its_zero_objective_range(tmp_path):
+    out = json.loads(run_cli('study', 'calibrate', '--quick', '--out', str(tmp_path),
+                             '--json').stdout)
+    scan = {round(r['perimeter'], 4): r for r in out['scan']}
+    assert scan[0.226]['objective'] == 0                     # the calibrated default
+    assert scan[0.0301]['mismatches'] >= 1                   # literal perimeter misses Tab. 2
+    assert scan[0.35]['outside_band'] >= 1                   # too large: above the band
+    assert out['estimate']['range'] == [0.226, 0.226]        # the one zero of the 3
+    cells = out['cells_at_default']
+    assert len(cells) == 16 and all(c['linear_class'] == c['paper_class'] for c in cells)
+    for name in ('calibration.png', 'calibration.parquet', 'summary.json'):
+        assert (tmp_path / name).stat().st_size > 500
+
+
+def test_the_chaos_study_computes_exponents_and_sali_for_both_pretensions(tmp_path):
+    out = json.loads(run_cli('study', 'chaos', '--quick', '--out', str(tmp_path),
+                             '--json').stdout)
+    assert [c['pretension'] for c in out['cases']] == [30.0, 60.0]
+    for case in out['cases']:
+        assert len(case['exponents']) == 3
+        assert abs(sum(case['exponents']) - case['trace_average']) < 1e-3 * abs(
+            case['trace_average'])                          # sum = mean divergence
+        assert 0 < case['sali_min'] <= case['sali_final'] + 1e-300
+    for sub in ('F0_30N', 'F0_60N'):
+        for name in ('lyapunov.png', 'sali.png'):
+            assert (tmp_path / sub / name).stat().st_size > 500

@@ -14,6 +14,8 @@ HELP = 'reproduce a figure or table of the paper (PNG, Parquet, summary.json)'
 PARAMETRIC = ('bleed', 'mass', 'pretension', 'stiffness', 'damping', 'compressibility')
 """The keys of studies.parametric.STUDIES (not imported here: it loads the integrator)."""
 STUDIES = {
+    'calibrate': 'valve_twin.studies.calibrate',
+    'chaos': 'valve_twin.studies.chaos_study',
     'fixed-points': 'valve_twin.studies.fixed_points_study',
     'opening': 'valve_twin.studies.opening',
     'stability-maps': 'valve_twin.studies.stability_maps',
@@ -21,12 +23,11 @@ STUDIES = {
 }
 """Implemented studies: name -> module with run_study(out, quick=, scheduler=, workers=)
 (the parametric ones: run_parametric(name, out, ...))."""
-PLANNED = ('chaos', 'calibrate')
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('name', metavar='NAME',
-                        help=f'one of: {", ".join(STUDIES)} (planned: {", ".join(PLANNED)})')
+                        help=f'one of: {", ".join(STUDIES)}')
     parser.add_argument('--out', metavar='DIR', help='output folder (default study_<NAME>)')
     parser.add_argument('--quick', action='store_true',
                         help='a reduced form (shorter runs) that checks the pipeline')
@@ -39,8 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.name not in STUDIES:
-        state = 'is not implemented yet' if args.name in PLANNED else 'is not a study'
-        raise ParameterError(f'study {args.name!r} {state}; available: {", ".join(STUDIES)}')
+        raise ParameterError(f'study {args.name!r} is not a study; available: '
+                             f'{", ".join(STUDIES)}')
     if args.workers is not None and args.workers < 1:
         raise ParameterError(f'--workers = {args.workers} must be at least 1')
     out = Path(args.out or f'study_{args.name}')
