@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from conftest import run_cli
 
 
@@ -34,12 +36,30 @@ def test_opening_study_reaches_the_stop_sooner_at_higher_flow(tmp_path):
         assert (tmp_path / name).stat().st_size > 500
 
 
+@pytest.mark.parametrize('name', ['bleed', 'mass', 'pretension', 'stiffness',
+                                  'compressibility'])
+def test_every_parametric_study_runs_in_its_reduced_form(tmp_path, name):
+    from valve_twin.studies.parametric import STUDIES
+    out = json.loads(run_cli('study', name, '--quick', '--workers', '1', '--out',
+                             str(tmp_path), '--json').stdout)
+    assert out['failed'] == 0 and len(out['cases']) == len(STUDIES[name].values) * 4
+    for file in ('orbits.png', 'timeseries.png', 'spectra.png', 'map.png', 'cases.parquet',
+                 'summary.json'):
+        assert (tmp_path / file).stat().st_size > 500
+
+
 def test_a_parametric_study_writes_orbits_series_spectra_map_and_classes(tmp_path):
     from valve_twin.cli.study_cmd import PARAMETRIC
     from valve_twin.studies.parametric import STUDIES
     assert set(PARAMETRIC) == set(STUDIES)
+    rrd = tmp_path / 'damping.rrd'
     out = json.loads(run_cli('study', 'damping', '--quick', '--workers', '1', '--out',
-                             str(tmp_path), '--json').stdout)
+                             str(tmp_path), '--rrd', str(rrd), '--json').stdout)
+    from rerun.chunk import RrdReader
+    reader = RrdReader(rrd)
+    entities = {c.entity_path for c in reader.stream().to_chunks() if not c.is_static}
+    assert len(entities) == len(STUDIES['damping'].values) * 4      # one series per curve
+    assert len(reader.blueprints()) == 1
     assert out['parameter'] == 'damping' and out['failed'] == 0
     assert len(out['cases']) == len(STUDIES['damping'].values) * 4
     weak = {c['q_lpm']: c for c in out['cases'] if c['value'] == 1.0}

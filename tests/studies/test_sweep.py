@@ -156,3 +156,12 @@ def test_the_sweep_command_writes_its_files_and_refuses_bad_options(tmp_path):
                        (['--q', '1', '--scheduler', 'localhost:1'], 'tcp://')):
         proc = run_cli('sweep', *bad, '--out', str(tmp_path / 'x'), check=False)
         assert proc.returncode == 2 and words in proc.stderr, proc.stderr
+
+
+def test_indicators_tell_chaotic_from_periodic_chatter(tmp_path):
+    out = json.loads(run_cli('sweep', '--grid', 'pretension=30', '--q', '10,50', '--duration',
+                             '0.1', '--indicators', '--workers', '2', '--out',
+                             str(tmp_path), '--json').stdout)
+    motion = {c['q_lpm']: (c['motion'], c['lambda_1_per_cycle']) for c in out['cases']}
+    assert motion[10.0][0] == 'chaotic' and motion[10.0][1] > 0.3    # docs/indicators.md
+    assert motion[50.0][0] == 'periodic' and abs(motion[50.0][1]) < 0.02

@@ -29,6 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('name', metavar='NAME',
                         help=f'one of: {", ".join(STUDIES)}')
     parser.add_argument('--out', metavar='DIR', help='output folder (default study_<NAME>)')
+    parser.add_argument('--rrd', metavar='PATH.rrd',
+                        help='also save the curves as a Rerun recording (the parametric '
+                        'studies and chaos)')
     parser.add_argument('--quick', action='store_true',
                         help='a reduced form (shorter runs) that checks the pipeline')
     parser.add_argument('--scheduler', metavar='tcp://HOST:PORT',
@@ -44,9 +47,14 @@ def run(args: argparse.Namespace) -> int:
                              f'{", ".join(STUDIES)}')
     if args.workers is not None and args.workers < 1:
         raise ParameterError(f'--workers = {args.workers} must be at least 1')
+    if args.rrd and args.name not in (*PARAMETRIC, 'chaos'):
+        raise ParameterError(f'--rrd: study {args.name} has no curves over time to log '
+                             '(its results are maps and tables: see its PNG)')
     out = Path(args.out or f'study_{args.name}')
     module = importlib.import_module(STUDIES[args.name])
     options = {'quick': args.quick, 'scheduler': args.scheduler, 'workers': args.workers}
+    if args.rrd:
+        options['rrd'] = Path(args.rrd)
     summary = (module.run_parametric(args.name, out, **options) if args.name in PARAMETRIC
                else module.run_study(out, **options))
     if args.json:

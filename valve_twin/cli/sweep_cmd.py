@@ -21,6 +21,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='a fixed override for every case; repeatable')
     parser.add_argument('--duration', type=float, help='each run [s] (default 0.2)')
     parser.add_argument('--rtol', type=float, help='relative tolerance (default 1e-6)')
+    parser.add_argument('--indicators', action='store_true',
+                        help='Lyapunov exponents for the sustained cases, to tell periodic '
+                        'from chaotic (costly: rtol 1e-9)')
     parser.add_argument('--out', metavar='DIR', default='sweep_out',
                         help='cases.parquet, summary.json and the case cache (default '
                         'sweep_out)')
@@ -55,6 +58,8 @@ def build_spec(args: argparse.Namespace):
     for key in ('duration', 'rtol'):
         if getattr(args, key) is not None:
             data[key] = getattr(args, key)
+    if args.indicators:
+        data['indicators'] = True
     return spec_from_mapping(data)
 
 

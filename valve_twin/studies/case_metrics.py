@@ -18,8 +18,10 @@ t = 0) and lasts `duration` seconds. The stability criterion (docs/REPRODUCTION.
 - `stable`: neither.
 
 For a sustained oscillation, `motion` is `periodic` when the spectral peak of the lift
-holds at least PERIODIC_PEAK_FRACTION of its power, else `irregular` (the chaos study
-computes Lyapunov exponents; a sweep only looks at the spectrum).
+holds at least PERIODIC_PEAK_FRACTION of its power, else `irregular`; with indicators=True
+it is `periodic` or `chaotic` from the largest Lyapunov exponent per dominant period
+(studies.indicators.analyse_run at rtol 1e-9, over the second half: costly, so only for
+sustained cases and only when asked).
 """
 
 from __future__ import annotations
@@ -93,7 +95,7 @@ def lift_trace(t: np.ndarray, x: np.ndarray, rate_hz: float) -> list[float]:
 
 def run_case(overrides: dict[str, float], q_lpm: float, *,
              duration: float = DEFAULT_DURATION, rtol: float = DEFAULT_RTOL,
-             trace_hz: float = 0.0) -> dict[str, Any]:
+             trace_hz: float = 0.0, indicators: bool = False) -> dict[str, Any]:
     """Simulate one case and return its figures (JSON-ready; SI units, flow in L/min);
     with trace_hz > 0 also `x_trace`, the largest lift per 1/trace_hz s."""
     params = ValveParams().replace(**overrides)
@@ -119,11 +121,18 @@ def run_case(overrides: dict[str, float], q_lpm: float, *,
         cls = 'stable'
     spectrum = summarize(traj.x[half], RATE_HZ)
     sustained = cls == 'unstable'
+    motion = (('periodic' if spectrum.peak_fraction >= PERIODIC_PEAK_FRACTION
+               else 'irregular') if sustained else 'steady')
+    per_cycle = None
+    if indicators and sustained:
+        from valve_twin.studies.indicators import analyse_run
+        report = analyse_run(model, constant_flow(q), duration)
+        per_cycle = report.lambda_1_per_cycle
+        motion = 'chaotic' if report.motion == 'chaotic' else 'periodic'
     return {
         'overrides': dict(overrides), 'q_lpm': float(q_lpm), 'duration_s': duration,
         'class': cls,
-        'motion': (('periodic' if spectrum.peak_fraction >= PERIODIC_PEAK_FRACTION
-                    else 'irregular') if sustained else 'steady'),
+        'motion': motion, 'lambda_1_per_cycle': per_cycle,
         'dominant_hz': spectrum.dominant_hz if sustained else None,
         'peak_fraction': spectrum.peak_fraction if sustained else None,
         'amplitude': amplitude, 'rebounds': n_rebounds,

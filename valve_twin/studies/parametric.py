@@ -6,7 +6,8 @@ Pure module. For a study (bleed, mass, pretension, stiffness, damping, compressi
 - timeseries.png and spectra.png: the lift x(t) and its Welch spectrum (second half);
 - map.png: the displacement map over value x time x flow (0-100 L/min): per value, the
   largest lift in each millisecond against time and flow, as the paper's Figs. 3C-4/7/10/13;
-- cases.parquet and summary.json: every run's figures (case_metrics) and class.
+- cases.parquet and summary.json: every run's figures (case_metrics) and class;
+- optionally (rrd) the lift series as a Rerun recording, one panel per flow.
 
 The runs go through the sweep engine (dask, cached per case). The values: the paper's
 tables for mass and pretension; elsewhere the paper gives only ranges in its text, so the
@@ -162,8 +163,19 @@ def plot_map(study: Parametric, rows: list[dict[str, Any]], path: Path,
     return path
 
 
+def save_rerun(study: Parametric, trajs: dict, path: Path) -> Path:
+    """The lift series of the four flows, one panel each, as a Rerun recording."""
+    from valve_twin.io.rerun_series import save_series
+    symbol = study.label.split()[0]
+    panels = {f'Q = {q:g} L/min': {f'{symbol} = {v * study.scale:g}':
+                                   (trajs[v, q].t, trajs[v, q].x * 1e3)
+                                   for v in study.values} for q in FLOWS_LPM}
+    return save_series(path, panels, y_label='lift x [mm]')
+
+
 def run_parametric(name: str, out: Path, *, quick: bool = False, scheduler: str | None = None,
-                   workers: int | None = None, progress: bool = True) -> dict[str, Any]:
+                   workers: int | None = None, progress: bool = True,
+                   rrd: Path | None = None) -> dict[str, Any]:
     """Compute and write the study; the summary (classes per value and flow)."""
     study = STUDIES[name]
     duration = QUICK_DURATION if quick else DEFAULT_DURATION
@@ -182,6 +194,8 @@ def run_parametric(name: str, out: Path, *, quick: bool = False, scheduler: str 
              str(plot_map(study, map_rows, out / 'map.png', duration)),
              str(write_rows([{k: v for k, v in r.items() if k != 'x_trace'}
                              for r in result.rows], out / 'cases.parquet'))]
+    if rrd is not None:
+        files.append(str(save_rerun(study, trajs, rrd)))
     classes = [{'value': r['overrides'].get(study.parameter), 'q_lpm': r['q_lpm'],
                 'class': r.get('class'), 'motion': r.get('motion'),
                 'dominant_hz': r.get('dominant_hz'), 'amplitude': r.get('amplitude'),

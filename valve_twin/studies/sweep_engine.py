@@ -42,7 +42,8 @@ def evaluate(case: dict[str, Any]) -> dict[str, Any]:
     try:
         return {'status': 'ok', **run_case(case['overrides'], case['q_lpm'],
                                            duration=case['duration'], rtol=case['rtol'],
-                                           trace_hz=case.get('trace_hz', 0.0))}
+                                           trace_hz=case.get('trace_hz', 0.0),
+                                           indicators=case.get('indicators', False))}
     except Exception as exc:                        # recorded; the sweep goes on
         return {'status': 'error', 'error': f'{type(exc).__name__}: {exc}',
                 'overrides': case['overrides'], 'q_lpm': case['q_lpm']}

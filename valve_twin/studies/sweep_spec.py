@@ -4,6 +4,7 @@ Pure module. A spec (YAML, or the sweep command's flags)::
 
     duration: 0.2            # [s] each run, from rest
     rtol: 1.0e-6
+    indicators: false        # true: Lyapunov exponents for sustained cases (costly)
     flows_lpm: [10, 50, 100, 500]
     base: {damping: 12.0}    # overrides applied to every case
     grid:                    # every combination of these values
@@ -47,6 +48,7 @@ class Case:
     duration: float
     rtol: float
     trace_hz: float = 0.0        #: > 0: also the largest lift per 1/trace_hz s (maps)
+    indicators: bool = False     #: Lyapunov exponents for sustained cases (periodic/chaotic)
 
     @property
     def label(self) -> str:
@@ -58,7 +60,8 @@ class Case:
         params = {**dataclasses.asdict(ValveParams()), **self.overrides}   # (unvalidated:
         # a case with a bad value gets a key too, and its error is what is cached)
         text = json.dumps({'params': params, 'q_lpm': self.q_lpm, 'duration': self.duration,
-                           'rtol': self.rtol, 'trace_hz': self.trace_hz, 'code': code},
+                           'rtol': self.rtol, 'trace_hz': self.trace_hz,
+                           'indicators': self.indicators, 'code': code},
                           sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
@@ -72,6 +75,7 @@ class SweepSpec:
     base: dict[str, float] = dataclasses.field(default_factory=dict)
     duration: float = DEFAULT_DURATION
     rtol: float = DEFAULT_RTOL
+    indicators: bool = False
 
     def __post_init__(self) -> None:
         if not self.flows_lpm:
@@ -96,18 +100,19 @@ class SweepSpec:
 
     def cases(self) -> list[Case]:
         """Every combination of the grid, each at every flow (grid order, then flow)."""
-        return [Case(overrides, float(q), self.duration, self.rtol)
+        return [Case(overrides, float(q), self.duration, self.rtol,
+                     indicators=self.indicators)
                 for overrides in self._combinations() for q in self.flows_lpm]
 
     def as_dict(self) -> dict[str, Any]:
         return {'grid': {k: list(v) for k, v in self.grid.items()},
                 'flows_lpm': list(self.flows_lpm), 'base': dict(self.base),
-                'duration': self.duration, 'rtol': self.rtol}
+                'duration': self.duration, 'rtol': self.rtol, 'indicators': self.indicators}
 
 
 def spec_from_mapping(data: dict[str, Any]) -> SweepSpec:
     """A SweepSpec from a parsed YAML mapping (ParameterError on unknown keys or types)."""
-    known = {'grid', 'flows_lpm', 'base', 'duration', 'rtol'}
+    known = {'grid', 'flows_lpm', 'base', 'duration', 'rtol', 'indicators'}
     if not isinstance(data, dict) or set(data) - known:
         extra = sorted(set(data) - known) if isinstance(data, dict) else data
         raise ParameterError(f'sweep spec: unknown keys {extra}; use {sorted(known)}')
@@ -117,7 +122,8 @@ def spec_from_mapping(data: dict[str, Any]) -> SweepSpec:
         flows = tuple(float(q) for q in data.get('flows_lpm') or ())
         base = {str(k): float(v) for k, v in (data.get('base') or {}).items()}
         return SweepSpec(grid, flows, base, float(data.get('duration', DEFAULT_DURATION)),
-                         float(data.get('rtol', DEFAULT_RTOL)))
+                         float(data.get('rtol', DEFAULT_RTOL)),
+                         bool(data.get('indicators', False)))
     except (TypeError, ValueError, AttributeError) as exc:
         raise ParameterError(f'sweep spec: {exc}') from None
 
