@@ -8,10 +8,10 @@ import math
 import sys
 from typing import Any
 
-import numpy as np
 
 from valve_twin.core.params import ValveParams, parse_assignments, with_overrides
 from valve_twin.errors import ParameterError
+from valve_twin.io.json_values import jsonable
 
 
 def add_param_options(parser: argparse.ArgumentParser) -> None:
@@ -58,21 +58,7 @@ def parse_flow_list(text: str) -> list[float]:
     return values
 
 
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
-
-
 def emit_json(obj: dict[str, Any]) -> None:
     """Write obj as one JSON document on stdout (non-finite numbers become null)."""
-    json.dump(_jsonable(obj), sys.stdout, indent=2, allow_nan=False)
+    json.dump(jsonable(obj), sys.stdout, indent=2, allow_nan=False)
     sys.stdout.write('\n')
