@@ -222,3 +222,21 @@ def test_time_going_back_restarts_the_phase_and_spectrum_windows(tmp_path):
     assert logger._next_phase < phases             # redrawn at once, not after 0.2 s
     assert logger._recent[:, 0].max() <= block[399, 0]
     logger.close()
+
+
+def test_the_overview_flushes_its_last_bucket_when_time_goes_back(tmp_path):
+    path = tmp_path / 'loop_overview.rrd'
+    logger = DashboardLogger(open_stream(f'save:{path}'),
+                             VizConfig(sink='none', overview_hz=1000.0))
+    t = np.arange(2000) / 20000.0                    # 0 .. 0.09995 s
+    block = np.column_stack([t, 1e-3 * np.sin(4000 * t), np.cos(t), 1e6 + t,
+                             np.ones_like(t)])
+    logger.telemetry(np.concatenate([block, block[:400]]))   # goes back inside one block
+    assert logger._pending[:, 0].max() <= block[399, 0]      # only the second pass waits
+    logger.close()
+    series, _, _, _ = read_rrd(path)
+    times, lift = series['/signals/x']
+    first_pass_last_bucket = times[times >= 0.099]
+    assert first_pass_last_bucket.size >= 1                  # flushed, not lost
+    assert lift.max() == pytest.approx(block[:, 1].max() * 1e3, rel=1e-12)
+    assert times.size <= 2 * (100 + 20)                      # min/max per bucket, both passes

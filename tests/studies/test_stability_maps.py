@@ -11,7 +11,7 @@ def test_the_reduced_study_compares_all_32_cells_and_writes_its_files(tmp_path):
     out = json.loads(run_cli('study', 'stability-maps', '--quick', '--workers', '2',
                              '--out', str(tmp_path), '--json').stdout)
     cells = out['cells']
-    assert len(cells) == 32 and {c['table'] for c in cells} == {1, 2}
+    assert out['failed'] == 0 and len(cells) == 32 and {c['table'] for c in cells} == {1, 2}
     assert sum(c['paper_class'] == 'unstable' for c in cells) == 17      # the paper's count
     assert all(c['class'] in ('stable', 'unstable') for c in cells)
     assert out['agree'] == sum(c['class'] == c['paper_class'] for c in cells)

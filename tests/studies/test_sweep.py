@@ -53,12 +53,20 @@ def test_a_case_classes_a_settling_and_a_chattering_valve():
 
 
 def test_a_failing_case_is_recorded_and_the_sweep_goes_on(tmp_path):
+    from valve_twin.studies.sweep_spec import code_version
     bad = Case({'mass': -1.0}, 10.0, 0.01, 1e-6)       # past the spec's checks
-    assert evaluate(vars(bad))['status'] == 'error'
+    row = evaluate(vars(bad))
+    assert row['status'] == 'error' and row['transient'] is False   # it would fail again
+    assert row['code'] == code_version()
     good = SMALL.cases()[:1]
-    result = run_sweep([bad, *good], tmp_path / 'cache', workers=1, progress=False)
+    cache = tmp_path / 'cache'
+    cache.mkdir()
+    (cache / f'{good[0].key(code_version())}.json').write_text('null')   # not a result
+    (cache / 'x.tmp123').write_text('{')                 # a crash between write and rename
+    result = run_sweep([bad, *good], cache, workers=1, progress=False)
     assert result.failed == 1 and 'mass' in result.rows[0]['error']
-    assert result.rows[1]['status'] == 'ok'
+    assert result.rows[1]['status'] == 'ok' and result.computed == 2
+    assert not list(cache.glob('*.tmp*'))
 
 
 def test_one_and_two_workers_give_identical_results_and_the_cache_is_reused(tmp_path):

@@ -20,7 +20,8 @@ def sink_kind(spec: str) -> tuple[str, str]:
 def add_overview_option(parser) -> None:
     parser.add_argument('--overview-hz', type=float, default=None, metavar='HZ',
                         help='Rerun series: the min and max of each 1/HZ s (0 = every '
-                        'sample); default: every sample for runs up to 60 s, 1000 beyond')
+                        'sample); default: every sample for runs of up to 1.2 million samples '
+                        '(60 s at 20 kHz), 1000 beyond')
 
 
 def open_dashboard(spec: str, lift_max: float = 1.7e-3, config=None):

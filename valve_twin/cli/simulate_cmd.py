@@ -55,7 +55,7 @@ def _check(args: argparse.Namespace) -> None:
 
 def _view_config(args: argparse.Namespace):
     from valve_twin.io.rerun_views import offline_config
-    return offline_config(args.duration, args.overview_hz)
+    return offline_config(args.duration * args.rate + 1, args.overview_hz)
 
 
 def _flow_spec(args: argparse.Namespace) -> np.ndarray:

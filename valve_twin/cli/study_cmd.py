@@ -35,7 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--quick', action='store_true',
                         help='a reduced form (shorter runs) that checks the pipeline')
     parser.add_argument('--scheduler', metavar='tcp://HOST:PORT',
-                        help='an existing dask scheduler (default: a local cluster)')
+                        help='an existing dask scheduler (default: a local cluster; for the '
+                        'sweep-based studies: stability-maps, opening, the parametric ones)')
     parser.add_argument('--workers', type=int, metavar='N',
                         help='local cluster: worker processes (default: one per core)')
     add_json_option(parser)

@@ -1,7 +1,8 @@
 """An MCAP recording into the Rerun dashboard, with the project's own reader (pure).
 
-The telemetry blocks give the series (every sample of a recording up to a minute long,
-the min/max overview beyond, as `rerun_views.offline_config` says); the monitor's
+The telemetry blocks give the series (every sample of a recording of up to 1.2 million
+samples, a minute of sim time at 20 kHz, the min/max overview beyond, as
+`rerun_views.offline_config` says); the monitor's
 status on /diagnostics gives the finite-time exponent, SALI and the alarm changes at their
 exact sim times; a recording without the monitor's status falls back to /valve/chatter
 (stamped with the sim time of the telemetry received before it). Truncated or damaged
@@ -26,7 +27,8 @@ def log_recording(path: str | Path, logger: DashboardLogger,
                   overview_hz: float | None = None) -> dict:
     """Log the recording's telemetry, figures and alarms; what was logged and the reader's
     integrity verdict. The series are decimated as `offline_config` says for the
-    recording's span (overview_hz None: every sample up to a minute of log time)."""
+    recording's length in samples (overview_hz None: every sample up to a minute of sim
+    time at 20 kHz)."""
     reader = RecordingReader(path)
     factory = DecoderFactory()
     decoders: dict[str, object] = {}
@@ -34,14 +36,15 @@ def log_recording(path: str | Path, logger: DashboardLogger,
     t_last = 0.0
     counts = {'samples': 0, 'alarms': 0, 'figures': 0}
     has_status = False                   # the alarms come from the monitor's status, if any
-    first = last = None
+    first = last = None                  # telemetry blocks: their sim times tell the length
     for m in reader.messages(['/diagnostics', '/valve/telemetry']):
-        first = m.log_time_ns if first is None else first
-        last = m.log_time_ns
-        if m.topic == '/diagnostics' and not has_status:
+        if m.topic == '/valve/telemetry':
+            first = m if first is None else first
+            last = m
+        elif not has_status:
             has_status = _is_monitor_status(m, reader, decoders, factory)
-    span = (last - first) * 1e-9 if first is not None else None
-    logger.config = offline_config(span, overview_hz)
+    logger.config = offline_config(_samples_between(first, last, reader, decoders, factory),
+                                   overview_hz)
     for msg in reader.messages(TOPICS):
         if msg.topic not in decoders:
             decoders[msg.topic] = factory.decoder_for('cdr', reader.schemas[msg.type_name])
@@ -66,6 +69,21 @@ def log_recording(path: str | Path, logger: DashboardLogger,
             counts['alarms'] += 1
     return {**counts, 'overview_hz': logger.config.overview_hz, 'integrity': reader.integrity,
             'problems': [p for r in reader.reports for p in r.problems]}
+
+
+def _samples_between(first, last, reader, decoders, factory) -> float | None:
+    """About how many samples the telemetry holds: its sim-time span over the sample
+    interval of its first block (None if that cannot be read)."""
+    try:
+        blocks = []
+        for msg in (first, last):
+            if msg.topic not in decoders:
+                decoders[msg.topic] = factory.decoder_for('cdr', reader.schemas[msg.type_name])
+            blocks.append(np.asarray(decoders[msg.topic](msg.data).data, float).reshape(-1, 5))
+        dt = float(np.median(np.diff(blocks[0][:, 0])))
+        return (blocks[1][-1, 0] - blocks[0][0, 0]) / dt + 1
+    except (AttributeError, KeyError, ValueError, IndexError, ZeroDivisionError):
+        return None
 
 
 def _is_monitor_status(msg, reader, decoders, factory) -> bool:

@@ -19,6 +19,7 @@ import dataclasses
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -32,9 +33,11 @@ DEFAULT_PORT = 9876
 DEFAULT_MEMORY_LIMIT = '1GiB'
 SPECTRUM_MAX_HZ = 5000.0     # the paper's chatter bands lie below 3 kHz
 MONITOR_STATUS = 'valve_monitor: chatter'   # the monitor's DiagnosticStatus name
-FULL_RATE_MAX_S = 60.0       # [s sim] offline runs up to this long: every sample by default
+FULL_RATE_MAX_SAMPLES = 1_200_000   # offline runs up to this many samples (60 s of sim
+                                    # time at 20 kHz): every sample by default
 OVERVIEW_SEND_S = 0.25       # [s sim] overview points are sent in columns of this span (few
                              # large chunks: the viewer's cost per chunk dominates small ones)
+OVERVIEW_SEND_WALL_S = 0.5   # [s wall] ... or at least this often (a slow live run)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -139,12 +142,12 @@ def open_stream(spec: str, application_id: str = 'valve_twin', *, lift_max: floa
     return stream
 
 
-def offline_config(span_s: float | None, overview_hz: float | None = None) -> VizConfig:
-    """The view settings of an offline run (simulate, view) spanning span_s [s sim]:
-    overview_hz if given; else every sample up to FULL_RATE_MAX_S, the overview beyond
-    (or when the span is unknown)."""
+def offline_config(samples: float | None, overview_hz: float | None = None) -> VizConfig:
+    """The view settings of an offline run (simulate, view) of about `samples` telemetry
+    samples: overview_hz if given; else every sample up to FULL_RATE_MAX_SAMPLES, the
+    overview beyond (or when the count is unknown)."""
     if overview_hz is None:
-        short = span_s is not None and span_s <= FULL_RATE_MAX_S
+        short = samples is not None and samples <= FULL_RATE_MAX_SAMPLES
         overview_hz = 0.0 if short else VizConfig().overview_hz
     return VizConfig(sink='none', overview_hz=overview_hz)
 
@@ -170,6 +173,7 @@ class DashboardLogger:
     _pending: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 5)))
     _next_phase: float = -np.inf
     _next_spectrum: float = -np.inf
+    _last_send: float = dataclasses.field(default_factory=time.monotonic)
 
     def __post_init__(self) -> None:
         import rerun as rr
@@ -193,13 +197,19 @@ class DashboardLogger:
         block = block[np.all(np.isfinite(block), axis=1)]
         if block.shape[0] == 0:
             return
+        back = np.flatnonzero(np.diff(block[:, 0]) < 0)
+        if back.size:                                # time goes back inside the block:
+            self.telemetry(block[:back[0] + 1])      # the parts one after the other
+            self.telemetry(block[back[0] + 1:])
+            return
         if self._recent.shape[0] and block[0, 0] < self._recent[-1, 0]:
             self._flush_overview()                   # sim time went back (a loop, a reset):
             self._recent = self._recent[:0]          # start the windows over
             self._next_phase = self._next_spectrum = -np.inf
         if self.decimates:
             rows = np.concatenate([self._pending, block])
-            if rows[-1, 0] - rows[0, 0] >= OVERVIEW_SEND_S:
+            if (rows[-1, 0] - rows[0, 0] >= OVERVIEW_SEND_S
+                    or time.monotonic() - self._last_send >= OVERVIEW_SEND_WALL_S):
                 bucket = np.floor(rows[:, 0] * self.config.overview_hz + 1e-9)
                 done = bucket < bucket[-1]           # the last bucket may still grow
                 self._pending = rows[~done]
@@ -242,6 +252,7 @@ class DashboardLogger:
         import rerun as rr
         if rows.shape[0] == 0:
             return
+        self._last_send = time.monotonic()
         if bucket is not None:
             starts = np.flatnonzero(np.r_[True, bucket[1:] != bucket[:-1]])
             ends = np.r_[starts[1:], bucket.size] - 1

@@ -21,7 +21,7 @@ For a sustained oscillation, `motion` is `periodic` when the spectral peak of th
 holds at least PERIODIC_PEAK_FRACTION of its power, else `irregular`; with indicators=True
 it is `periodic` or `chaotic` from the largest Lyapunov exponent per dominant period
 (studies.indicators.analyse_run at rtol 1e-9, over the second half: costly, so only for
-sustained cases and only when asked).
+sustained cases and only when asked; `fixed_point` if at that tolerance it settles).
 """
 
 from __future__ import annotations
@@ -128,7 +128,7 @@ def run_case(overrides: dict[str, float], q_lpm: float, *,
         from valve_twin.studies.indicators import analyse_run
         report = analyse_run(model, constant_flow(q), duration)
         per_cycle = report.lambda_1_per_cycle
-        motion = 'chaotic' if report.motion == 'chaotic' else 'periodic'
+        motion = report.motion              # periodic, chaotic, or fixed_point if it settled
     return {
         'overrides': dict(overrides), 'q_lpm': float(q_lpm), 'duration_s': duration,
         'class': cls,

@@ -147,13 +147,18 @@ def plot_map(study: Parametric, rows: list[dict[str, Any]], path: Path,
     n = len(study.values)
     plt, fig, axes = _figure(1, n, figsize=(3.2 * n, 3.8), sharey=True, squeeze=False)
     image = None
+    flows = sorted({r['q_lpm'] for r in rows})
+    width = max((len(r['x_trace']) for r in rows if r.get('status') == 'ok'), default=1)
     for ax, v in zip(axes[0], study.values, strict=True):
-        mine = sorted((r for r in rows if r.get('status') == 'ok' and
-                       r['overrides'][study.parameter] == v), key=lambda r: r['q_lpm'])
-        grid = np.array([r['x_trace'] for r in mine]) * 1e3
-        flows = [r['q_lpm'] for r in mine]
+        grid = np.full((len(flows), width), np.nan)       # a failed case: a blank row
+        for r in rows:
+            if r.get('status') == 'ok' and r['overrides'][study.parameter] == v:
+                trace = np.asarray(r['x_trace'], dtype=float) * 1e3
+                grid[flows.index(r['q_lpm']), :trace.size] = trace
+        step = flows[1] - flows[0] if len(flows) > 1 else 1.0
         image = ax.imshow(grid, aspect='auto', origin='lower', cmap='gray_r', vmin=0,
-                          vmax=1.8, extent=(0, duration * 1e3, flows[0], flows[-1]))
+                          vmax=1.8, extent=(0, duration * 1e3, flows[0] - step / 2,
+                                            flows[-1] + step / 2))
         ax.set_title(f'{study.label} = {v * study.scale:g}', fontsize=9)
         ax.set_xlabel('t [ms]')
     axes[0][0].set_ylabel('Q [L/min]')

@@ -24,16 +24,18 @@ QUICK_DURATION = 0.05     # [s] the reduced form (tests): the same cells, shorte
 
 
 def cells_table(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One dict per cell: table, mass, pretension, q_lpm, class (stable/unstable), the
-    detailed class, the paper's class, the dominant frequency and both agreements."""
+    """One dict per cell: table, mass, pretension, q_lpm, class (stable/unstable, or error
+    for a cell that failed, which agrees with nothing), the detailed class, the paper's
+    class, the dominant frequency and both agreements."""
     from valve_twin.core.params import ValveParams
     base = ValveParams()
     out = []
     for cell, row in zip(stability_table_cells(), rows, strict=True):
         params = base.replace(**cell.overrides)
-        detail = row.get('class', 'error')
-        ours = 'unstable' if detail == 'unstable' else 'stable'
-        wide = 'unstable' if detail in ('unstable', 'transient_chatter') else 'stable'
+        detail = row.get('class', 'error') if row.get('status') == 'ok' else 'error'
+        ours = {'unstable': 'unstable', 'error': 'error'}.get(detail, 'stable')
+        wide = {'unstable': 'unstable', 'transient_chatter': 'unstable',
+                'error': 'error'}.get(detail, 'stable')
         out.append({'table': cell.table, 'name': cell.name, 'mass': params.mass,
                     'pretension': params.pretension, 'q_lpm': cell.q_lpm, 'class': ours,
                     'class_detail': detail, 'motion': row.get('motion'),
@@ -61,7 +63,7 @@ def plot(cells: list[dict[str, Any]], path: Path) -> Path:
             i, j = values.index(c[key]), FLOWS_LPM.index(c['q_lpm'])
             grid[i, j] = colours.get(c['class_detail'], 3)
             hz = f"\n{c['dominant_hz']:.0f} Hz" if c['dominant_hz'] else ''
-            mark = 'ok' if c['agrees'] else 'differs'
+            mark = ('ok' if c['agrees'] else 'differs') if c['class'] != 'error' else 'failed'
             ax.text(j, i, f"paper: {c['paper_class']}\n{mark}{hz}", ha='center',
                     va='center', fontsize=8)
         ax.imshow(grid, cmap=cmap, vmin=0, vmax=3, aspect='auto')

@@ -6,13 +6,17 @@ port) or on an existing scheduler (`tcp://HOST:PORT`, whose workers must have va
 installed). Each finished case is
 written at once to `cache_dir/<key>.json` (the key: sweep_spec.Case.key), so a sweep that
 is interrupted resumes where it stopped, and a second sweep over overlapping cases
-computes only the new ones. A case that raises is recorded with its error (and cached,
-since the same code would fail again); the sweep goes on.
+computes only the new ones. A case that raises is recorded with its error; the sweep goes
+on. Deterministic errors (a bad parameter, a failed integration, a math error) are cached,
+since the same code would fail again; others (memory, I/O, a dead worker) are not, so the
+next run retries them. A row computed by a worker whose code version differs from the
+client's is reported (`code_mismatch`) and not cached.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import logging
 import os
@@ -36,17 +40,29 @@ class SweepResult:
     startup_s: float
 
 
+@functools.lru_cache(maxsize=1)
+def _worker_code() -> str:
+    return code_version()
+
+
 def evaluate(case: dict[str, Any]) -> dict[str, Any]:
-    """One case on a worker: its figures, or its error (never raises)."""
+    """One case on a worker: its figures, or its error (never raises). `code` is the
+    worker's code version; `transient` marks an error that another run may not repeat."""
+    from valve_twin.errors import IntegrationError, ParameterError
     from valve_twin.studies.case_metrics import run_case
     try:
-        return {'status': 'ok', **run_case(case['overrides'], case['q_lpm'],
-                                           duration=case['duration'], rtol=case['rtol'],
-                                           trace_hz=case.get('trace_hz', 0.0),
-                                           indicators=case.get('indicators', False))}
+        row = {'status': 'ok', **run_case(case['overrides'], case['q_lpm'],
+                                          duration=case['duration'], rtol=case['rtol'],
+                                          trace_hz=case.get('trace_hz', 0.0),
+                                          indicators=case.get('indicators', False))}
     except Exception as exc:                        # recorded; the sweep goes on
-        return {'status': 'error', 'error': f'{type(exc).__name__}: {exc}',
-                'overrides': case['overrides'], 'q_lpm': case['q_lpm']}
+        deterministic = isinstance(exc, (ParameterError, IntegrationError, ValueError,
+                                         ArithmeticError))
+        row = {'status': 'error', 'error': f'{type(exc).__name__}: {exc}',
+               'overrides': case['overrides'], 'q_lpm': case['q_lpm'],
+               'transient': not deterministic}
+    row['code'] = _worker_code()
+    return row
 
 
 def _warm_up() -> float:
@@ -64,10 +80,12 @@ def _write_atomic(path: Path, row: dict[str, Any]) -> None:
 
 
 def _read_cached(path: Path) -> dict[str, Any] | None:
+    """A cached row, or None (absent, cut short by a crash, or not a row: recompute)."""
     try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):          # absent, or cut short by a crash: recompute
+        row = json.loads(path.read_text())
+    except (OSError, ValueError):
         return None
+    return row if isinstance(row, dict) and row.get('status') in ('ok', 'error') else None
 
 
 def open_client(scheduler: str | None, workers: int | None):
@@ -86,6 +104,8 @@ def run_sweep(cases: list[Case], cache_dir: str | Path, *, scheduler: str | None
     """Compute every case not in the cache, on dask; rows in case order."""
     cache = Path(cache_dir)
     cache.mkdir(parents=True, exist_ok=True)
+    for stale in cache.glob('*.tmp*'):              # left by a crash between write and rename
+        stale.unlink(missing_ok=True)
     code = code_version()
     keys = [c.key(code) for c in cases]
     rows: list[dict[str, Any] | None] = [_read_cached(cache / f'{k}.json') for k in keys]
@@ -118,7 +138,10 @@ def run_sweep(cases: list[Case], cache_dir: str | Path, *, scheduler: str | None
                            'overrides': cases[i].overrides, 'q_lpm': cases[i].q_lpm}
                 else:
                     row['key'] = keys[i]
-                    _write_atomic(cache / f'{keys[i]}.json', row)
+                    if row.get('code') != code:     # a worker runs other code: not ours
+                        row['code_mismatch'] = True
+                    elif not row.get('transient'):
+                        _write_atomic(cache / f'{keys[i]}.json', row)
                 row['cached'] = False
                 rows[i] = row
                 computed += 1
@@ -136,4 +159,4 @@ def run_sweep(cases: list[Case], cache_dir: str | Path, *, scheduler: str | None
 
 def science(row: dict[str, Any]) -> dict[str, Any]:
     """A row without what depends on the run (wall time, cache flag): for comparisons."""
-    return {k: v for k, v in row.items() if k not in ('wall_s', 'cached')}
+    return {k: v for k, v in row.items() if k not in ('wall_s', 'cached', 'code')}

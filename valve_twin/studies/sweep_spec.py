@@ -13,8 +13,8 @@ Pure module. A spec (YAML, or the sweep command's flags)::
 
 Every name is a ValveParams field and every value is checked against its bounds before
 anything runs. A case's key hashes its full parameter set, flow, duration, tolerance and
-the code that computes it (CODE_FILES), so a cached result is reused only for the same
-question asked of the same code.
+the code that computes it (CODE_FILES: the whole package), so a cached result is reused
+only for the same question asked of the same code.
 """
 
 from __future__ import annotations
@@ -35,8 +35,10 @@ from valve_twin.errors import ParameterError
 from valve_twin.studies.case_metrics import DEFAULT_DURATION, DEFAULT_RTOL
 
 PACKAGE = Path(__file__).resolve().parents[1]
-CODE_FILES = ('core/*.py', 'integrate/*.py', 'chaos/spectra.py', 'studies/case_metrics.py')
-"""The sources a case's result depends on (their bytes enter the cache key)."""
+CODE_FILES = ('**/*.py',)
+"""The sources whose bytes enter the cache key: the whole package (a result depends on the
+model, the integrator, the indicators, the classification and the row format; hashing
+everything cannot miss one, at the price of recomputing after unrelated edits)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,8 +85,8 @@ class SweepSpec:
         for q in self.flows_lpm:
             if not (math.isfinite(q) and 0 <= q <= 1e4):
                 raise ParameterError(f'flow {q} L/min must lie in [0, 10000]')
-        if not (math.isfinite(self.duration) and 0 < self.duration <= 60):
-            raise ParameterError(f'duration = {self.duration} s must lie in (0, 60]')
+        if not (math.isfinite(self.duration) and 1e-3 <= self.duration <= 60):
+            raise ParameterError(f'duration = {self.duration} s must lie in [0.001, 60]')
         if not 1e-12 <= self.rtol <= 1e-3:
             raise ParameterError(f'rtol = {self.rtol} must lie in [1e-12, 1e-3]')
         for name, values in self.grid.items():
@@ -144,6 +146,6 @@ def code_version() -> str:
     digest = hashlib.sha256()
     for pattern in CODE_FILES:
         for path in sorted(PACKAGE.glob(pattern)):
-            digest.update(path.name.encode())
+            digest.update(str(path.relative_to(PACKAGE)).encode())
             digest.update(path.read_bytes())
     return f'{__version__}+{digest.hexdigest()[:12]}'
