@@ -63,7 +63,13 @@ def _spin(node: Node, events: bool) -> None:
     for sig in (signal.SIGINT, signal.SIGTERM):   # from now on a signal ends the loop
         signal.signal(sig, _shut_down)            # between callbacks, never inside one
     while rclpy.ok():
-        executor.spin_once(timeout_sec=0.1)
+        try:
+            executor.spin_once(timeout_sec=0.1)
+        except _rclpy.InvalidHandle:
+            if rclpy.ok():
+                raise
+            break     # the signal landed between two callbacks of one spin_once: the next
+            #           one (a timer) met an entity already being destroyed: a clean stop
 
 
 def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: str,
