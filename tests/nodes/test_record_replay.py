@@ -9,6 +9,7 @@ import resource
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -33,6 +34,31 @@ def _domain(offset: int) -> int:
 def _start(args: list[str], domain: int, **kwargs) -> subprocess.Popen:
     return subprocess.Popen(VALVE_TWIN + args, cwd=REPO, env=_env(domain),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs)
+
+
+class _Stderr:
+    """The child's stderr, read line by line on a thread (so a test can wait for a line)."""
+
+    def __init__(self, proc: subprocess.Popen) -> None:
+        self.lines: list[str] = []
+        self._thread = threading.Thread(target=self._read, args=(proc.stderr,), daemon=True)
+        self._thread.start()
+
+    def _read(self, stream) -> None:
+        for line in stream:
+            self.lines.append(line)
+
+    def wait_for(self, text: str, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        while not any(text in line for line in self.lines):
+            if time.monotonic() > deadline:
+                raise AssertionError(f'no {text!r} from the child within {timeout} s:\n'
+                                     + ''.join(self.lines))
+            time.sleep(0.05)
+
+    def text(self) -> str:
+        self._thread.join(timeout=30)
+        return ''.join(self.lines)
 
 
 def _telemetry(path) -> np.ndarray:
@@ -223,9 +249,12 @@ def test_replay_start_offset_and_loop():
     assert proc.returncode == 2 and 'past the end' in proc.stderr
     looping = _start(['replay', str(SAMPLE), '--loop', '--rate', '4', '--delay', '0'],
                      _domain(8))
-    time.sleep(5)                                 # imports + 3 plays of 0.15 s each at least
+    stderr = _Stderr(looping)
+    stderr.wait_for('playing', timeout=60)        # built (a loaded machine may take seconds)
+    time.sleep(2)                                 # then 3 plays of 0.15 s each at least
     looping.send_signal(signal.SIGINT)
-    _, err = looping.communicate(timeout=30)
+    looping.wait(timeout=30)
+    err = stderr.text()
     assert looping.returncode == 0, err
     plays = int(err.split(' play(s)')[0].rsplit(' in ', 1)[1])
     assert plays >= 3, err
