@@ -103,43 +103,41 @@ def plot_orbits(study: Parametric, trajs: dict, path: Path) -> Path:
     return path
 
 
-def plot_timeseries(study: Parametric, trajs: dict, path: Path) -> Path:
+def _plot_per_flow(study: Parametric, trajs: dict, path: Path, curve, *, xlabel: str,
+                   ylabel: str, log_y: bool = False, xlim=None) -> Path:
+    """One panel per flow, one curve per value: curve(trajectory) -> (abscissa, ordinate)."""
     plt, fig, axes = _figure(figsize=(11, 7), sharex=True)
     for ax, q in zip(axes.flat, FLOWS_LPM, strict=True):
         for v in study.values:
-            tr = trajs[v, q]
-            ax.plot(tr.t * 1e3, tr.x * 1e3, lw=0.7, label=f'{v * study.scale:g}')
+            a, b = curve(trajs[v, q])
+            (ax.semilogy if log_y else ax.plot)(a, b, lw=0.7, label=f'{v * study.scale:g}')
+        if xlim is not None:
+            ax.set_xlim(*xlim)
         ax.set_title(f'Q = {q:g} L/min')
-        ax.set_ylabel('x [mm]')
+        ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
     for ax in axes[-1]:
-        ax.set_xlabel('t [ms]')
+        ax.set_xlabel(xlabel)
     axes.flat[0].legend(title=study.label, fontsize=7)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_timeseries(study: Parametric, trajs: dict, path: Path) -> Path:
+    return _plot_per_flow(study, trajs, path, lambda tr: (tr.t * 1e3, tr.x * 1e3),
+                          xlabel='t [ms]', ylabel='x [mm]')
 
 
 def plot_spectra(study: Parametric, trajs: dict, path: Path) -> Path:
     from valve_twin.chaos.spectra import welch_psd
-    plt, fig, axes = _figure(figsize=(11, 7), sharex=True)
-    for ax, q in zip(axes.flat, FLOWS_LPM, strict=True):
-        for v in study.values:
-            tr = trajs[v, q]
-            half = tr.t >= tr.t[-1] / 2
-            rate = 1.0 / (tr.t[1] - tr.t[0])
-            f, psd = welch_psd(tr.x[half] * 1e3, rate)
-            ax.semilogy(f, np.maximum(psd, 1e-30), lw=0.7, label=f'{v * study.scale:g}')
-        ax.set_xlim(0, 8000)
-        ax.set_title(f'Q = {q:g} L/min')
-        ax.set_ylabel('PSD of x [mm^2/Hz]')
-        ax.grid(alpha=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel('f [Hz]')
-    axes.flat[0].legend(title=study.label, fontsize=7)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+
+    def spectrum(tr):
+        half = tr.t >= tr.t[-1] / 2
+        f, psd = welch_psd(tr.x[half] * 1e3, 1.0 / (tr.t[1] - tr.t[0]))
+        return f, np.maximum(psd, 1e-30)
+    return _plot_per_flow(study, trajs, path, spectrum, xlabel='f [Hz]',
+                          ylabel='PSD of x [mm^2/Hz]', log_y=True, xlim=(0, 8000))
 
 
 def plot_map(study: Parametric, rows: list[dict[str, Any]], path: Path,
