@@ -30,8 +30,7 @@ def log_recording(path: str | Path, logger: DashboardLogger,
     recording's length in samples (overview_hz None: every sample up to a minute of sim
     time at 20 kHz)."""
     reader = RecordingReader(path)
-    factory = DecoderFactory()
-    decoders: dict[str, object] = {}
+    decode = _Decoder(reader)
     monitor = MonitorFigures(logger)
     t_last = 0.0
     counts = {'samples': 0, 'alarms': 0, 'figures': 0}
@@ -42,13 +41,10 @@ def log_recording(path: str | Path, logger: DashboardLogger,
             first = m if first is None else first
             last = m
         elif not has_status:
-            has_status = _is_monitor_status(m, reader, decoders, factory)
-    logger.config = offline_config(_samples_between(first, last, reader, decoders, factory),
-                                   overview_hz)
+            has_status = any(s.name == MONITOR_STATUS for s in decode(m).status)
+    logger.config = offline_config(_samples_between(first, last, decode), overview_hz)
     for msg in reader.messages(TOPICS):
-        if msg.topic not in decoders:
-            decoders[msg.topic] = factory.decoder_for('cdr', reader.schemas[msg.type_name])
-        value = decoders[msg.topic](msg.data)
+        value = decode(msg)
         if msg.topic == '/valve/telemetry':
             data = np.asarray(value.data, dtype=float)
             if data.size % 5:                        # not a telemetry block: skipped
@@ -71,22 +67,28 @@ def log_recording(path: str | Path, logger: DashboardLogger,
             'problems': [p for r in reader.reports for p in r.problems]}
 
 
-def _samples_between(first, last, reader, decoders, factory) -> float | None:
+class _Decoder:
+    """msg -> the decoded ROS message, one CDR decoder per topic, made on first use."""
+
+    def __init__(self, reader: RecordingReader) -> None:
+        self.reader = reader
+        self.factory = DecoderFactory()
+        self.by_topic: dict[str, object] = {}
+
+    def __call__(self, msg):
+        if msg.topic not in self.by_topic:
+            self.by_topic[msg.topic] = self.factory.decoder_for(
+                'cdr', self.reader.schemas[msg.type_name])
+        return self.by_topic[msg.topic](msg.data)
+
+
+def _samples_between(first, last, decode: _Decoder) -> float | None:
     """About how many samples the telemetry holds: its sim-time span over the sample
     interval of its first block (None if that cannot be read)."""
     try:
-        blocks = []
-        for msg in (first, last):
-            if msg.topic not in decoders:
-                decoders[msg.topic] = factory.decoder_for('cdr', reader.schemas[msg.type_name])
-            blocks.append(np.asarray(decoders[msg.topic](msg.data).data, float).reshape(-1, 5))
+        blocks = [np.asarray(decode(msg).data, float).reshape(-1, 5) for msg in (first, last)]
         dt = float(np.median(np.diff(blocks[0][:, 0])))
         return (blocks[1][-1, 0] - blocks[0][0, 0]) / dt + 1
     except (AttributeError, KeyError, ValueError, IndexError, ZeroDivisionError):
         return None
 
-
-def _is_monitor_status(msg, reader, decoders, factory) -> bool:
-    if msg.topic not in decoders:
-        decoders[msg.topic] = factory.decoder_for('cdr', reader.schemas[msg.type_name])
-    return any(s.name == MONITOR_STATUS for s in decoders[msg.topic](msg.data).status)

@@ -219,33 +219,18 @@ class DashboardLogger:
         else:
             self._send_series(block, None)
         self.samples += block.shape[0]
-        keep = max(self.phase_window, self.spectrum_window, self.config.recent_window)
+        cfg = self.config
+        keep = max(cfg.phase_window, cfg.spectrum_window, cfg.recent_window)
         recent = np.concatenate([self._recent, block])
         self._recent = recent[recent[:, 0] >= block[-1, 0] - keep]
         t = float(block[-1, 0])
         if t >= self._next_phase:
             self._phase(t)
-            self._next_phase = t + self.phase_period
+            self._next_phase = t + self.config.phase_period
         if t >= self._next_spectrum:
             self._spectrum(t)
             self._recent_window(t)
-            self._next_spectrum = t + self.spectrum_period
-
-    @property
-    def phase_window(self) -> float:
-        return self.config.phase_window
-
-    @property
-    def phase_period(self) -> float:
-        return self.config.phase_period
-
-    @property
-    def spectrum_window(self) -> float:
-        return self.config.spectrum_window
-
-    @property
-    def spectrum_period(self) -> float:
-        return self.config.spectrum_period
+            self._next_spectrum = t + self.config.spectrum_period
 
     def _send_series(self, rows: np.ndarray, bucket: np.ndarray | None) -> None:
         """The 4 series of rows: every row (bucket None) or each bucket's min and max."""
@@ -290,7 +275,7 @@ class DashboardLogger:
 
     def _phase(self, t: float) -> None:
         import rerun as rr
-        w = self._recent[self._recent[:, 0] >= t - self.phase_window]
+        w = self._recent[self._recent[:, 0] >= t - self.config.phase_window]
         points = np.column_stack([w[:, 1] * 1e3, w[:, 2], w[:, 3] * 1e-6])
         self.stream.set_time(TIMELINE, duration=t)
         self.stream.log('phase', rr.LineStrips3D([points], radii=0.003, colors=[[230, 80, 60]]),
@@ -298,7 +283,7 @@ class DashboardLogger:
 
     def _spectrum(self, t: float) -> None:
         import rerun as rr
-        w = self._recent[self._recent[:, 0] >= t - self.spectrum_window]
+        w = self._recent[self._recent[:, 0] >= t - self.config.spectrum_window]
         if w.shape[0] < 64:
             return
         rate = 1.0 / float(np.median(np.diff(w[:, 0])))
