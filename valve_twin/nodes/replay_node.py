@@ -175,7 +175,8 @@ class ReplayNode(Node):
 
     def destroy_node(self) -> None:
         """Say how far the replay got (after Ctrl-C too)."""
-        if getattr(self, '_next', None) is not None:     # (also for a half-built node)
+        if getattr(self, '_stream', None) is not None:   # playing (not for a half-built
+            #                                              node; between two plays too)
             print(f'valve_twin replay: stopped after {self.published} messages published in '
                   f'{self.plays} play(s)', file=sys.stderr)
         super().destroy_node()
