@@ -8,6 +8,9 @@ as four functions (register_jitable, so that compiled callers can be cached)::
     dfdt(t, y, args, out)     df/dt (explicit time dependence, e.g. a flow profile)
     region(y, args) -> int    which smooth piece of a piecewise RHS y lies in
 
+and the stepper, `rodas4.rodas4_step` or a system's own implementation of that method
+with the same signature (`valve_rodas4.valve_rodas4_step`).
+
 Switch location: after a step that passes the error test, the region is checked at the
 step's end and at interior points of its dense output; if it changed, the crossing is
 bracketed by bisection on the dense output and the step is redone to end just past it,
@@ -49,6 +52,13 @@ NONFINITE_RETRIES = 30
 H_INITIAL_MAX = 1e-6                     # [s] cap of the automatic first step
 
 S_SUCCESS, S_MAX_STEPS, S_STEP_TOO_SMALL, S_NONFINITE, S_OUTPUT_FULL = range(5)
+
+
+@register_jitable(inline='always')
+def _copy(src, dst):
+    """dst[:] = src for 1-D arrays, as a plain loop (slice assignment costs ~25 ns here)."""
+    for i in range(src.size):
+        dst[i] = src[i]
 
 
 @register_jitable
@@ -102,7 +112,7 @@ def _emit(fs, ist, y_old, y, dense, t_target, out_t, out_y, n_out, tmp):
             ist[I_STATUS] = S_OUTPUT_FULL
             return n_out
         if t == t_old:
-            tmp[:] = y
+            _copy(y, tmp)
         else:
             rodas4.dense_eval(y_old, y, dense, (tk - t_old) / (t - t_old), tmp)
         out_t[n_out] = tk
@@ -112,7 +122,7 @@ def _emit(fs, ist, y_old, y, dense, t_target, out_t, out_y, n_out, tmp):
 
 
 @register_jitable
-def advance_loop(rhs, jac, dfdt, region, args, fs, ist, cs, y, y_old, dense, atol, aux,
+def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dense, atol, aux,
                  h_mem, first_entry, t_target, out_t, out_y, max_steps):
     """Integrate until t >= t_target, emitting grid samples; returns the number written.
 
@@ -159,7 +169,7 @@ def advance_loop(rhs, jac, dfdt, region, args, fs, ist, cs, y, y_old, dense, ato
             continue
         use_past = fs[F_JAC_PAST] > 0.0 and region(y_jac, args) != r0
         fs[F_JAC_PAST] = 0.0                     # applies to this attempt only
-        err = rodas4.rodas4_step(rhs, jac, dfdt, args, t, y, y_jac if use_past else y, h,
+        err = step(rhs, jac, dfdt, args, t, y, y_jac if use_past else y, h,
                                  rtol, atol, y1, dense1, ws)
         ist[I_NFEV] += rodas4.N_FEV_PER_STEP
         ist[I_NJEV] += 1
@@ -168,7 +178,7 @@ def advance_loop(rhs, jac, dfdt, region, args, fs, ist, cs, y, y_old, dense, ato
         if bad > NONFINITE_RETRIES:
             ist[I_STATUS] = S_NONFINITE
             break
-        cs_saved[:] = cs
+        _copy(cs, cs_saved)
         accept, h_new = controller.propose(err, h, rodas4.ORDER, cs)
         event_retry = fs[F_EVENT_RETRY] > 0.0
         fs[F_EVENT_RETRY] = 0.0
@@ -191,7 +201,7 @@ def advance_loop(rhs, jac, dfdt, region, args, fs, ist, cs, y, y_old, dense, ato
             if theta > THETA_MIN:
                 rodas4.dense_eval(y, y1, dense1, theta, y_past)
                 fs[F_H] = theta * h              # redo the step to end just past the switch
-                cs[:] = cs_saved
+                _copy(cs_saved, cs)
                 ist[I_EVENTS] += 1
                 fs[F_EVENT_RETRY] = 1.0
                 fs[F_H_CUT] = 1.0
@@ -200,7 +210,7 @@ def advance_loop(rhs, jac, dfdt, region, args, fs, ist, cs, y, y_old, dense, ato
         if use_past and r1 == r0:                # the switch was not crossed after all:
             continue                             # redo with the Jacobian at the start
         if event_retry and r1 == r0:             # landed just short of the switch
-            y_jac[:] = y_past
+            _copy(y_past, y_jac)
             fs[F_JAC_PAST] = 1.0
         if r1 == r0:
             if not (use_past or h_was_cut):
@@ -215,9 +225,10 @@ def advance_loop(rhs, jac, dfdt, region, args, fs, ist, cs, y, y_old, dense, ato
             first_entry[r1] = t + h
         fs[F_T_OLD] = t
         fs[F_T] = t + h
-        y_old[:] = y
-        y[:] = y1
-        dense[:, :] = dense1
+        _copy(y, y_old)
+        _copy(y1, y)
+        _copy(dense1[0], dense[0])
+        _copy(dense1[1], dense[1])
         ist[I_STEPS] += 1
         fs[F_H] = h_new
         n_out = _emit(fs, ist, y_old, y, dense, t_target, out_t, out_y, n_out, tmp)

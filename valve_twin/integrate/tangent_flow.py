@@ -25,6 +25,7 @@ import valve_twin._numba_cache  # noqa: F401  (before any cached njit)
 from valve_twin.errors import IntegrationError
 from valve_twin.integrate import controller
 from valve_twin.integrate import driver as drv
+from valve_twin.integrate.rodas4 import rodas4_step
 from valve_twin.integrate.status import Status
 from valve_twin.integrate.tangent_field import (FD_STEP, make_args, tangent_dfdt, tangent_jac,
                                                 tangent_region, tangent_rhs)
@@ -122,9 +123,9 @@ def run_intervals(fns, p, n, k, eps, d, mode, fs, ist, cs, z, z_old, dense, atol
     done = 0
     for i in range(targets.size):
         n_samples += drv.advance_loop(tangent_rhs, tangent_jac, tangent_dfdt, tangent_region,
-                                      args, fs, ist, cs, z, z_old, dense, atol, aux, h_mem,
-                                      first_entry, targets[i], out_t[n_samples:],
-                                      out_z[n_samples:], max_steps)
+                                      rodas4_step, args, fs, ist, cs, z, z_old, dense, atol,
+                                      aux, h_mem, first_entry, targets[i],
+                                      out_t[n_samples:], out_z[n_samples:], max_steps)
         if ist[drv.I_STATUS] != drv.S_SUCCESS:
             break
         out_sali[i] = renormalise(fs, z, z_old, dense, aux, n, k, d, mode, out_logs[i])

@@ -1,0 +1,78 @@
+"""The valve's scalar RODAS4 against the generic stepper, and its pinned-contact weights."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from valve_twin.core import compiled
+from valve_twin.core.flow_input import constant_flow, sine_flow
+from valve_twin.core.model import lpm_to_si, ValveModel
+from valve_twin.integrate import rodas4
+from valve_twin.integrate.valve_rodas4 import pinned_depth, valve_rodas4_step
+from valve_twin.integrate.valve_system import valve_dfdt, valve_jac, valve_rhs
+
+ATOL = np.array([1e-10, 1e-6, 0.1])
+MODEL = ValveModel()
+X2 = MODEL.params.lift_max          # upper stop [m]; the seat is at lift_min = 0
+
+
+def _both(y, h, spec, rtol=1e-6):
+    """(err, y1, dense) of the generic and of the valve stepper from the same state."""
+    args = (MODEL.pv, spec)
+    out = []
+    for step in (rodas4.rodas4_step, valve_rodas4_step):
+        y1, dense = np.zeros(3), np.zeros((2, 3))
+        err = step(valve_rhs, valve_jac, valve_dfdt, args, 0.013, y, y, h, rtol, ATOL, y1,
+                   dense, rodas4.workspace(3))
+        out.append((err, y1, dense))
+    return out
+
+
+@pytest.mark.parametrize('y', [
+    (8e-4, 1.5, 2.0e6),           # free flight, opening
+    (3e-4, -4.0, 1.2e6),          # free flight, closing fast
+    (-2e-7, -3.0, 1.1e6),         # impact on the seat
+    (X2 + 3e-6, 2.0, 6e5),        # impact on the upper stop
+    (0.0, 0.0, 0.0),              # at rest, no pressure (the regularised root)
+])
+@pytest.mark.parametrize('h', [1e-9, 1e-7, 3e-6, 1e-4, 1e-2])
+@pytest.mark.parametrize('spec', [constant_flow(lpm_to_si(100.0)),
+                                  sine_flow(lpm_to_si(60.0), 8.0, lpm_to_si(10.0))])
+def test_scalar_stepper_is_the_generic_method(y, h, spec):
+    """Same stages and coefficients; only the 3x3 solves differ (closed form vs LU)."""
+    (e_gen, y_gen, d_gen), (e_val, y_val, d_val) = _both(np.array(y), h, spec)
+    # Within 1e-4 of the step's tolerance scale, or of rounding on the stages' size (a
+    # step far beyond the contact period sums stages of +-50 m/s to a velocity of mm/s);
+    # a wrong stage or coefficient would be off by O(scale).
+    scale = ATOL + 1e-6 * np.maximum(np.abs(y), np.abs(y_gen))
+    bound = 1e-4 * scale + 1e-9 * np.abs(d_gen).max(axis=0)
+    assert np.all(np.abs(y_val - y_gen) <= bound), (y_val - y_gen) / bound
+    assert np.all(np.abs(d_val - d_gen) <= bound), (d_val - d_gen) / bound
+    # the error norm decides accept/reject at 1; far below that it is rounding noise
+    assert e_val == pytest.approx(e_gen, rel=1e-5, abs=1e-4)
+
+
+def test_pinned_ringing_is_weighted_by_the_contact_energy():
+    """Pinned on the upper stop with a small ringing: the velocity error counts as lift."""
+    pv = MODEL.pv
+    q = lpm_to_si(500.0)
+    p = 5.4e5
+    f_eq = compiled.rhs(np.array([X2, 0.0, p]), q, pv)[1] * MODEL.params.mass
+    depth = f_eq / MODEL.params.impact_stiffness        # quasi-static penetration [m]
+    assert depth > 1e-9
+    inv_w2 = MODEL.params.mass / MODEL.params.impact_stiffness
+    w = 1.0 / np.sqrt(inv_w2)
+    ringing = 0.05 * depth * w                          # velocity amplitude of the ringing
+    y = np.array([X2 + depth, ringing, p])
+    acc = compiled.rhs(y, q, pv)[1]
+    assert pinned_depth(y[0], y[1], acc, pv, inv_w2) == pytest.approx(depth, rel=1e-3)
+    (e_gen, _, _), (e_val, _, _) = _both(y, 2e-6, constant_flow(q))
+    assert e_val < 0.1 * e_gen, (e_val, e_gen)         # the ringing is not resolved
+    # an impact (ringing amplitude above the depth) is resolved at the mixed scale
+    hit = np.array([X2 + depth, 40.0 * depth * w, p])
+    assert pinned_depth(hit[0], hit[1], compiled.rhs(hit, q, pv)[1], pv, inv_w2) == 0.0
+    (e_gen, _, _), (e_val, _, _) = _both(hit, 2e-8, constant_flow(q))
+    assert e_val == pytest.approx(e_gen, rel=1e-5)
+    # in flight there is no contact mode
+    assert pinned_depth(0.5 * X2, 0.0, 0.0, pv, inv_w2) == 0.0

@@ -1,0 +1,164 @@
+"""RODAS4 specialised to the valve: the method of `rodas4.rodas4_step`, on scalars.
+
+Pure module (numpy + numba's register_jitable). Same coefficients, stages, dense output
+and error estimate as the generic stepper, with two differences:
+
+- Speed. The three states, the six stages and the five non-constant Jacobian entries are
+  scalars, and the stage systems (I / (h gamma) - J) u = r are solved in closed form for
+  the valve's sparsity J = [[0, 1, 0], [j10, j11, j12], [j20, 0, j22]]. The generic
+  stepper passes small arrays between compiled functions, and the reference counting
+  of those arrays was two thirds of its cost (`bench/integrator.py` has the numbers).
+  The closed form eliminates with the pivots g = 1 / (h gamma) > 0 and g - j22 > 0
+  (j22 <= 0: the orifices only drain); where the valve is on a stop every term of the
+  remaining pivot is positive, so it loses no digits however large k_i / m is.
+- Error weights. The mixed scale atol + rtol max(|y|, |y1|), except for the velocity
+  while the poppet is pinned on a stop. There the penalty contact is a linear oscillator
+  of angular frequency w = sqrt(k_i / m) (0.15-0.6 MHz) whose ringing after an impact
+  decays over milliseconds (damping ratio ~1e-3). Its lift amplitude is |v| / w, so a
+  velocity error dv moves the lift by dv / w only, and the velocity is weighted in the
+  energy norm of that mode: w times the lift scale, capped at a tenth of the pinned
+  depth. That lets the L-stable stepper damp ringing far below the lift tolerance
+  instead of resolving it at ~25 steps per period. "Pinned" is decided from the
+  oscillator's energy at both ends of the step: the ringing amplitude must stay below
+  a quarter of the quasi-static depth, so that it cannot lift the poppet off; impacts
+  and bounces are still resolved at the mixed scale.
+
+The signature is the generic stepper's, so that the driver takes either; rhs, jac, dfdt
+and ws are not used (the valve's functions are called directly).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba.extending import register_jitable
+
+from valve_twin.core import kernels as kn
+from valve_twin.core.flow_input import flow_at, flow_slope
+from valve_twin.integrate.rodas4 import (A21, A31, A32, A41, A42, A43, A51, A52, A53, A54,
+                                         C21, C31, C32, C41, C42, C43, C51, C52, C53, C54,
+                                         C61, C62, C63, C64, C65, CT2, CT3, CT4, D1, D2,
+                                         D3, D4, GAMMA, H21, H22, H23, H24, H25, H31, H32,
+                                         H33, H34, H35)
+
+PINNED_AMPLITUDE = 0.25     # ringing amplitude / depth below which a contact is pinned
+DEPTH_FRACTION = 0.1        # cap of the lift error the velocity weight allows, / depth
+
+
+@register_jitable
+def pinned_depth(x, v, acc, pv, inv_w2):
+    """Quasi-static depth [m] of a contact whose ringing cannot lift off, else 0.
+
+    x [m], v [m/s], acc = dv/dt [m/s^2], inv_w2 = m / k_i [s^2]. On a stop the lift obeys
+    acc = -w^2 (x - x_eq) (the spring k << k_i aside), so x_eq = x + acc / w^2 and the
+    ringing amplitude is sqrt((acc / w^2)^2 + v^2 / w^2).
+    """
+    depth = 0.0
+    if x >= pv[kn.P_X2]:
+        depth = (x - pv[kn.P_X2]) + acc * inv_w2
+    elif x <= pv[kn.P_X1]:
+        depth = (pv[kn.P_X1] - x) - acc * inv_w2
+    amplitude2 = (acc * inv_w2) ** 2 + v * v * inv_w2
+    if depth <= 0.0 or amplitude2 >= (PINNED_AMPLITUDE * depth) ** 2:
+        return 0.0
+    return depth
+
+
+@register_jitable(inline='always')
+def _solve(g, q, s, a0, a2, inv_d, j20, r0, r1, r2):
+    """(u0, u1, u2) solving (g I - J) u = r; q = 1/g, s = 1/(g - j22), see valve_rodas4_step."""
+    u1 = (r1 + a0 * r0 + a2 * r2) * inv_d
+    u0 = (r0 + u1) * q
+    return u0, u1, (r2 + j20 * u0) * s
+
+
+@register_jitable(inline='always')
+def _f(t, x, v, p, spec, pv):
+    return kn.derivatives(x, v, p, flow_at(t, spec), pv)
+
+
+@register_jitable
+def valve_rodas4_step(rhs, jac, dfdt, args, t, y, yj, h, rtol, atol, y1, dense, ws):
+    """One RODAS4 step of the valve from (t, y); see rodas4.rodas4_step for the contract."""
+    pv, spec = args
+    x, v, p = y[0], y[1], y[2]
+    j10, j11, j12, j20, j22 = kn.jacobian_entries(yj[0], yj[1], yj[2], pv)
+    ft = flow_slope(t, spec) / pv[kn.P_BETA_V]          # d(p')/dt; x' and v' have none
+    g = 1.0 / (h * GAMMA)
+    q = 1.0 / g
+    s = 1.0 / (g - j22)
+    # Row 0 gives u0 = (r0 + u1) / g and row 2 u2 = (r2 + j20 u0) / (g - j22); row 1 then
+    # leaves d u1 = r1 + a0 r0 + a2 r2.
+    d = (g - j11) - (j10 + j12 * j20 * s) * q
+    if not (np.isfinite(d) and np.isfinite(s)) or d == 0.0:
+        return np.inf
+    inv_d = 1.0 / d
+    a0 = (j10 + j12 * j20 * s) * q
+    a2 = j12 * s
+    inv_h = 1.0 / h
+
+    f0x, f0v, f0p = _f(t, x, v, p, spec, pv)
+    k1x, k1v, k1p = _solve(g, q, s, a0, a2, inv_d, j20, f0x, f0v, f0p + h * D1 * ft)
+
+    fx, fv, fp = _f(t + CT2 * h, x + A21 * k1x, v + A21 * k1v, p + A21 * k1p, spec, pv)
+    c1 = C21 * inv_h
+    k2x, k2v, k2p = _solve(g, q, s, a0, a2, inv_d, j20, fx + c1 * k1x, fv + c1 * k1v,
+                           fp + h * D2 * ft + c1 * k1p)
+
+    fx, fv, fp = _f(t + CT3 * h, x + A31 * k1x + A32 * k2x, v + A31 * k1v + A32 * k2v,
+                    p + A31 * k1p + A32 * k2p, spec, pv)
+    c1, c2 = C31 * inv_h, C32 * inv_h
+    k3x, k3v, k3p = _solve(g, q, s, a0, a2, inv_d, j20, fx + c1 * k1x + c2 * k2x,
+                           fv + c1 * k1v + c2 * k2v, fp + h * D3 * ft + c1 * k1p + c2 * k2p)
+
+    fx, fv, fp = _f(t + CT4 * h, x + A41 * k1x + A42 * k2x + A43 * k3x,
+                    v + A41 * k1v + A42 * k2v + A43 * k3v,
+                    p + A41 * k1p + A42 * k2p + A43 * k3p, spec, pv)
+    c1, c2, c3 = C41 * inv_h, C42 * inv_h, C43 * inv_h
+    k4x, k4v, k4p = _solve(g, q, s, a0, a2, inv_d, j20,
+                           fx + c1 * k1x + c2 * k2x + c3 * k3x,
+                           fv + c1 * k1v + c2 * k2v + c3 * k3v,
+                           fp + h * D4 * ft + c1 * k1p + c2 * k2p + c3 * k3p)
+
+    # stage-5 state: the embedded order-3 solution
+    yx = x + A51 * k1x + A52 * k2x + A53 * k3x + A54 * k4x
+    yv = v + A51 * k1v + A52 * k2v + A53 * k3v + A54 * k4v
+    yp = p + A51 * k1p + A52 * k2p + A53 * k3p + A54 * k4p
+    fx, fv, fp = _f(t + h, yx, yv, yp, spec, pv)
+    c1, c2, c3, c4 = C51 * inv_h, C52 * inv_h, C53 * inv_h, C54 * inv_h
+    k5x, k5v, k5p = _solve(g, q, s, a0, a2, inv_d, j20,
+                           fx + c1 * k1x + c2 * k2x + c3 * k3x + c4 * k4x,
+                           fv + c1 * k1v + c2 * k2v + c3 * k3v + c4 * k4v,
+                           fp + c1 * k1p + c2 * k2p + c3 * k3p + c4 * k4p)
+
+    # stiffly accurate: stage-6 state = stage-5 state + u5
+    yx += k5x
+    yv += k5v
+    yp += k5p
+    fx, fv, fp = _f(t + h, yx, yv, yp, spec, pv)
+    c1, c2, c3, c4, c5 = C61 * inv_h, C62 * inv_h, C63 * inv_h, C64 * inv_h, C65 * inv_h
+    k6x, k6v, k6p = _solve(g, q, s, a0, a2, inv_d, j20,
+                           fx + c1 * k1x + c2 * k2x + c3 * k3x + c4 * k4x + c5 * k5x,
+                           fv + c1 * k1v + c2 * k2v + c3 * k3v + c4 * k4v + c5 * k5v,
+                           fp + c1 * k1p + c2 * k2p + c3 * k3p + c4 * k4p + c5 * k5p)
+    x1, v1, p1 = yx + k6x, yv + k6v, yp + k6p
+
+    sx = atol[0] + rtol * max(abs(x), abs(x1))
+    sv = atol[1] + rtol * max(abs(v), abs(v1))
+    sp = atol[2] + rtol * max(abs(p), abs(p1))
+    inv_w2 = pv[kn.P_MASS] / pv[kn.P_KI]
+    depth = min(pinned_depth(x, v, f0v, pv, inv_w2), pinned_depth(x1, v1, fv, pv, inv_w2))
+    if depth > 0.0:       # fv: v' at the last stage, about the end of the step
+        sv = max(sv, min(sx, DEPTH_FRACTION * depth) / np.sqrt(inv_w2))
+    err = np.sqrt(((k6x / sx) ** 2 + (k6v / sv) ** 2 + (k6p / sp) ** 2) / 3.0)
+    if not np.isfinite(err):
+        return np.inf
+    y1[0] = x1
+    y1[1] = v1
+    y1[2] = p1
+    dense[0, 0] = H21 * k1x + H22 * k2x + H23 * k3x + H24 * k4x + H25 * k5x
+    dense[0, 1] = H21 * k1v + H22 * k2v + H23 * k3v + H24 * k4v + H25 * k5v
+    dense[0, 2] = H21 * k1p + H22 * k2p + H23 * k3p + H24 * k4p + H25 * k5p
+    dense[1, 0] = H31 * k1x + H32 * k2x + H33 * k3x + H34 * k4x + H35 * k5x
+    dense[1, 1] = H31 * k1v + H32 * k2v + H33 * k3v + H34 * k4v + H35 * k5v
+    dense[1, 2] = H31 * k1p + H32 * k2p + H33 * k3p + H34 * k4p + H35 * k5p
+    return err
