@@ -31,7 +31,7 @@ def _root(value, order):
     return value ** (1.0 / order)
 
 
-@register_jitable
+@register_jitable(inline='always')
 def propose(err, h, order, cs):
     """Return (accept, h_new) for a step of size h with error norm err; updates cs."""
     fac = max(1.0 / MAX_GROWTH, min(MAX_SHRINK, _root(err, order) / SAFETY))

@@ -44,7 +44,8 @@ N_F = 12
 I_EMITTED, I_STEPS, I_REJECTED, I_NFEV, I_NJEV, I_NLU, I_EVENTS, I_STATUS, I_RECOVERIES = range(9)
 N_I = 9
 
-PROBE_THETAS = (0.25, 0.5, 0.75, 1.0)   # where a step's dense output is checked for a switch
+N_PROBES = 4                             # a step's dense output is checked for a switch
+                                         # at theta = 1/4, 2/4, 3/4, 1
 BISECTIONS = 48                          # halvings of the crossing bracket (2^-48 of a step)
 THETA_MIN = 1e-3                         # a switch this close to a step's start counts as at it
 PREDICT_MAX = 0.9                        # a predicted switch must cut a failed step by 10 %
@@ -77,51 +78,6 @@ def _initial_step(rhs, args, t, y, rtol, atol, h_max, f):
 
 
 @register_jitable
-def _crossing(region, args, y, y1, dense, r0, tmp):
-    """Fraction theta of the step at which the region first differs from r0 (or -1)."""
-    lo = 0.0
-    hi = -1.0
-    for theta in PROBE_THETAS:
-        rodas4.dense_eval(y, y1, dense, theta, tmp)
-        if region(tmp, args) != r0:
-            hi = theta
-            break
-        lo = theta
-    if hi < 0.0:
-        return -1.0
-    for _ in range(BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        rodas4.dense_eval(y, y1, dense, mid, tmp)
-        if region(tmp, args) != r0:
-            hi = mid
-        else:
-            lo = mid
-    return hi
-
-
-@register_jitable
-def _emit(fs, ist, y_old, y, dense, t_target, out_t, out_y, n_out, tmp):
-    """Write the grid samples inside the last step and <= t_target; returns the new count."""
-    t, t_old, t0, dt = fs[F_T], fs[F_T_OLD], fs[F_T0], fs[F_DT]
-    slack = 1e-9 * dt
-    while True:
-        tk = t0 + ist[I_EMITTED] * dt
-        if tk > t_target + slack or tk > t + slack:
-            return n_out
-        if n_out >= out_t.size:
-            ist[I_STATUS] = S_OUTPUT_FULL
-            return n_out
-        if t == t_old:
-            _copy(y, tmp)
-        else:
-            rodas4.dense_eval(y_old, y, dense, (tk - t_old) / (t - t_old), tmp)
-        out_t[n_out] = tk
-        out_y[n_out, :] = tmp
-        n_out += 1
-        ist[I_EMITTED] += 1
-
-
-@register_jitable
 def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dense, atol, aux,
                  h_mem, first_entry, t_target, out_t, out_y, max_steps):
     """Integrate until t >= t_target, emitting grid samples; returns the number written.
@@ -139,20 +95,44 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
     y_past = aux[1]
     rtol = fs[F_RTOL]
     ist[I_STATUS] = S_SUCCESS
-    n_out = _emit(fs, ist, y_old, y, dense, t_target, out_t, out_y, 0, tmp)
     if fs[F_H] <= 0.0:
         fs[F_H] = _initial_step(rhs, args, fs[F_T], y, rtol, atol, fs[F_H_MAX], tmp)
         ist[I_NFEV] += 1
+    t0, dt = fs[F_T0], fs[F_DT]
+    slack = 1e-9 * dt
+    n_out = 0
     attempts = 0
     bad = 0
-    while fs[F_T] < t_target and ist[I_STATUS] == S_SUCCESS:
+    r0 = region(y, args)                         # the region of y (y changes on acceptance)
+    while True:
+        # Emit the grid samples inside the last accepted step and <= t_target. (The two
+        # blocks of this loop that were functions, this one and the switch search below,
+        # are written out: as calls they cost 17 % of an attempt, and numba's inliner
+        # mis-scopes their loops.)
+        t, t_old = fs[F_T], fs[F_T_OLD]
+        tk = t0 + ist[I_EMITTED] * dt
+        while tk <= t_target + slack and tk <= t + slack:
+            if n_out >= out_t.size:
+                ist[I_STATUS] = S_OUTPUT_FULL
+                break
+            if t == t_old:
+                _copy(y, tmp)
+            else:
+                rodas4.dense_eval(y_old, y, dense, (tk - t_old) / (t - t_old), tmp)
+            out_t[n_out] = tk
+            for i in range(n):
+                out_y[n_out, i] = tmp[i]
+            n_out += 1
+            ist[I_EMITTED] += 1
+            tk = t0 + ist[I_EMITTED] * dt
+        if not (fs[F_T] < t_target and ist[I_STATUS] == S_SUCCESS):
+            break
         if attempts >= max_steps:
             ist[I_STATUS] = S_MAX_STEPS
             break
         attempts += 1
         t = fs[F_T]
         h = min(fs[F_H], fs[F_H_MAX])
-        r0 = region(y, args)
         if h <= 16.0 * np.finfo(np.float64).eps * max(abs(t), 1e-6):
             # A grazing contact can drive the switch handling into ever shorter steps.
             # Recover once per time point: drop the switch bookkeeping and restart from
@@ -169,8 +149,8 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
             continue
         use_past = fs[F_JAC_PAST] > 0.0 and region(y_jac, args) != r0
         fs[F_JAC_PAST] = 0.0                     # applies to this attempt only
-        err = step(rhs, jac, dfdt, args, t, y, y_jac if use_past else y, h,
-                                 rtol, atol, y1, dense1, ws)
+        err = step(rhs, jac, dfdt, args, t, y, y_jac if use_past else y, h, rtol, atol, y1,
+                   dense1, ws)
         ist[I_NFEV] += rodas4.N_FEV_PER_STEP
         ist[I_NJEV] += 1
         ist[I_NLU] += 1
@@ -184,20 +164,39 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
         fs[F_EVENT_RETRY] = 0.0
         h_was_cut = fs[F_H_CUT] > 0.0
         fs[F_H_CUT] = 0.0
+        # theta: the fraction of the step at which the region first differs from r0 on
+        # the dense output (-1: none), to locate a switch after an accepted step and to
+        # predict one after a rejected (finite) step that was not itself a retry.
+        theta = -1.0
+        if (not event_retry) if accept else (err < np.inf and not (event_retry or h_was_cut)):
+            lo = 0.0
+            k = 1
+            while k <= N_PROBES and theta < 0.0:
+                rodas4.dense_eval(y, y1, dense1, k / N_PROBES, tmp)
+                if region(tmp, args) != r0:
+                    theta = k / N_PROBES
+                else:
+                    lo = k / N_PROBES
+                k += 1
+            if theta > 0.0:
+                for _ in range(BISECTIONS):
+                    mid = 0.5 * (lo + theta)
+                    rodas4.dense_eval(y, y1, dense1, mid, tmp)
+                    if region(tmp, args) != r0:
+                        theta = mid
+                    else:
+                        lo = mid
         if not accept:
             ist[I_REJECTED] += 1
             fs[F_H] = h_new
-            if err < np.inf and not (event_retry or h_was_cut):   # predict the switch
-                theta = _crossing(region, args, y, y1, dense1, r0, tmp)
-                if THETA_MIN < theta < PREDICT_MAX:
-                    fs[F_H] = theta * h
-                    fs[F_H_CUT] = 1.0
-                elif theta > 0.0:                  # the switch is at the start
-                    rodas4.dense_eval(y, y1, dense1, theta, y_jac)
-                    fs[F_JAC_PAST] = 1.0
+            if THETA_MIN < theta < PREDICT_MAX:        # predict the switch
+                fs[F_H] = theta * h
+                fs[F_H_CUT] = 1.0
+            elif theta > 0.0:                          # the switch is at the start
+                rodas4.dense_eval(y, y1, dense1, theta, y_jac)
+                fs[F_JAC_PAST] = 1.0
             continue
         if not event_retry:
-            theta = _crossing(region, args, y, y1, dense1, r0, tmp)
             if theta > THETA_MIN:
                 rodas4.dense_eval(y, y1, dense1, theta, y_past)
                 fs[F_H] = theta * h              # redo the step to end just past the switch
@@ -231,5 +230,5 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
         _copy(dense1[1], dense[1])
         ist[I_STEPS] += 1
         fs[F_H] = h_new
-        n_out = _emit(fs, ist, y_old, y, dense, t_target, out_t, out_y, n_out, tmp)
+        r0 = r1
     return n_out
