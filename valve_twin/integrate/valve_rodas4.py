@@ -64,15 +64,49 @@ def pinned_depth(x, v, acc, pv, inv_w2):
 
 
 @register_jitable(inline='always')
-def _solve(g, q, s, a0, a2, inv_d, j20, r0, r1, r2):
-    """(u0, u1, u2) solving (g I - J) u = r; q = 1/g, s = 1/(g - j22), see valve_rodas4_step."""
+def stage_matrix(h_gamma, j10, j11, j12, j20, j22):
+    """Factors of g I - J, g = 1 / (h gamma), for `solve_stage`: (g, q, s, a0, a2, inv_d).
+
+    Row 0 gives u0 = (r0 + u1) / g and row 2 u2 = (r2 + j20 u0) / (g - j22); row 1 then
+    leaves d u1 = r1 + a0 r0 + a2 r2. inv_d is inf or nan when g I - J is singular.
+    """
+    g = 1.0 / h_gamma
+    q = 1.0 / g
+    s = 1.0 / (g - j22)
+    a0 = (j10 + j12 * j20 * s) * q
+    d = (g - j11) - a0
+    inv_d = 1.0 / d if (d != 0.0 and np.isfinite(d) and np.isfinite(s)) else np.inf
+    return g, q, s, a0, j12 * s, inv_d
+
+
+@register_jitable
+def error_norm(x, v, p, x1, v1, p1, ex, ev, ep, acc0, acc1, pv, rtol, atol):
+    """RMS of the error estimate (ex, ev, ep) over the valve's scales (module docstring).
+
+    acc0, acc1: v' at the start and at the last stage (about the end) of the step.
+    """
+    sx = atol[0] + rtol * max(abs(x), abs(x1))
+    sv = atol[1] + rtol * max(abs(v), abs(v1))
+    sp = atol[2] + rtol * max(abs(p), abs(p1))
+    inv_w2 = pv[kn.P_MASS] / pv[kn.P_KI]
+    depth = min(pinned_depth(x, v, acc0, pv, inv_w2), pinned_depth(x1, v1, acc1, pv, inv_w2))
+    if depth > 0.0:
+        sv = max(sv, min(sx, DEPTH_FRACTION * depth) / np.sqrt(inv_w2))
+    return np.sqrt(((ex / sx) ** 2 + (ev / sv) ** 2 + (ep / sp) ** 2) / 3.0)
+
+
+@register_jitable(inline='always')
+def solve_stage(g, q, s, a0, a2, inv_d, j20, r0, r1, r2):
+    """(u0, u1, u2) solving (g I - J) u = r, with the factors of `stage_matrix`."""
     u1 = (r1 + a0 * r0 + a2 * r2) * inv_d
     u0 = (r0 + u1) * q
     return u0, u1, (r2 + j20 * u0) * s
 
 
-@register_jitable(inline='always')
-def _f(t, x, v, p, spec, pv):
+@register_jitable
+def rhs_at(t, x, v, p, spec, pv):
+    """(x', v', p') at t. A call, not inlined: six inlined copies of the kernels took the
+    first compilation from 19 s to 47 s for 7 % of speed."""
     return kn.derivatives(x, v, p, flow_at(t, spec), pv)
 
 
@@ -83,73 +117,58 @@ def valve_rodas4_step(rhs, jac, dfdt, args, t, y, yj, h, rtol, atol, y1, dense, 
     x, v, p = y[0], y[1], y[2]
     j10, j11, j12, j20, j22 = kn.jacobian_entries(yj[0], yj[1], yj[2], pv)
     ft = flow_slope(t, spec) / pv[kn.P_BETA_V]          # d(p')/dt; x' and v' have none
-    g = 1.0 / (h * GAMMA)
-    q = 1.0 / g
-    s = 1.0 / (g - j22)
-    # Row 0 gives u0 = (r0 + u1) / g and row 2 u2 = (r2 + j20 u0) / (g - j22); row 1 then
-    # leaves d u1 = r1 + a0 r0 + a2 r2.
-    d = (g - j11) - (j10 + j12 * j20 * s) * q
-    if not (np.isfinite(d) and np.isfinite(s)) or d == 0.0:
+    g, q, s, a0, a2, inv_d = stage_matrix(h * GAMMA, j10, j11, j12, j20, j22)
+    if not np.isfinite(inv_d):
         return np.inf
-    inv_d = 1.0 / d
-    a0 = (j10 + j12 * j20 * s) * q
-    a2 = j12 * s
     inv_h = 1.0 / h
 
-    f0x, f0v, f0p = _f(t, x, v, p, spec, pv)
-    k1x, k1v, k1p = _solve(g, q, s, a0, a2, inv_d, j20, f0x, f0v, f0p + h * D1 * ft)
+    f0x, f0v, f0p = rhs_at(t, x, v, p, spec, pv)
+    k1x, k1v, k1p = solve_stage(g, q, s, a0, a2, inv_d, j20, f0x, f0v, f0p + h * D1 * ft)
 
-    fx, fv, fp = _f(t + CT2 * h, x + A21 * k1x, v + A21 * k1v, p + A21 * k1p, spec, pv)
+    fx, fv, fp = rhs_at(t + CT2 * h, x + A21 * k1x, v + A21 * k1v, p + A21 * k1p, spec, pv)
     c1 = C21 * inv_h
-    k2x, k2v, k2p = _solve(g, q, s, a0, a2, inv_d, j20, fx + c1 * k1x, fv + c1 * k1v,
-                           fp + h * D2 * ft + c1 * k1p)
+    k2x, k2v, k2p = solve_stage(g, q, s, a0, a2, inv_d, j20, fx + c1 * k1x, fv + c1 * k1v,
+                                fp + h * D2 * ft + c1 * k1p)
 
-    fx, fv, fp = _f(t + CT3 * h, x + A31 * k1x + A32 * k2x, v + A31 * k1v + A32 * k2v,
-                    p + A31 * k1p + A32 * k2p, spec, pv)
+    fx, fv, fp = rhs_at(t + CT3 * h, x + A31 * k1x + A32 * k2x, v + A31 * k1v + A32 * k2v,
+                        p + A31 * k1p + A32 * k2p, spec, pv)
     c1, c2 = C31 * inv_h, C32 * inv_h
-    k3x, k3v, k3p = _solve(g, q, s, a0, a2, inv_d, j20, fx + c1 * k1x + c2 * k2x,
-                           fv + c1 * k1v + c2 * k2v, fp + h * D3 * ft + c1 * k1p + c2 * k2p)
+    k3x, k3v, k3p = solve_stage(g, q, s, a0, a2, inv_d, j20, fx + c1 * k1x + c2 * k2x,
+                                fv + c1 * k1v + c2 * k2v, fp + h * D3 * ft + c1 * k1p + c2 * k2p)
 
-    fx, fv, fp = _f(t + CT4 * h, x + A41 * k1x + A42 * k2x + A43 * k3x,
-                    v + A41 * k1v + A42 * k2v + A43 * k3v,
-                    p + A41 * k1p + A42 * k2p + A43 * k3p, spec, pv)
+    fx, fv, fp = rhs_at(t + CT4 * h, x + A41 * k1x + A42 * k2x + A43 * k3x,
+                        v + A41 * k1v + A42 * k2v + A43 * k3v,
+                        p + A41 * k1p + A42 * k2p + A43 * k3p, spec, pv)
     c1, c2, c3 = C41 * inv_h, C42 * inv_h, C43 * inv_h
-    k4x, k4v, k4p = _solve(g, q, s, a0, a2, inv_d, j20,
-                           fx + c1 * k1x + c2 * k2x + c3 * k3x,
-                           fv + c1 * k1v + c2 * k2v + c3 * k3v,
-                           fp + h * D4 * ft + c1 * k1p + c2 * k2p + c3 * k3p)
+    k4x, k4v, k4p = solve_stage(g, q, s, a0, a2, inv_d, j20,
+                                fx + c1 * k1x + c2 * k2x + c3 * k3x,
+                                fv + c1 * k1v + c2 * k2v + c3 * k3v,
+                                fp + h * D4 * ft + c1 * k1p + c2 * k2p + c3 * k3p)
 
     # stage-5 state: the embedded order-3 solution
     yx = x + A51 * k1x + A52 * k2x + A53 * k3x + A54 * k4x
     yv = v + A51 * k1v + A52 * k2v + A53 * k3v + A54 * k4v
     yp = p + A51 * k1p + A52 * k2p + A53 * k3p + A54 * k4p
-    fx, fv, fp = _f(t + h, yx, yv, yp, spec, pv)
+    fx, fv, fp = rhs_at(t + h, yx, yv, yp, spec, pv)
     c1, c2, c3, c4 = C51 * inv_h, C52 * inv_h, C53 * inv_h, C54 * inv_h
-    k5x, k5v, k5p = _solve(g, q, s, a0, a2, inv_d, j20,
-                           fx + c1 * k1x + c2 * k2x + c3 * k3x + c4 * k4x,
-                           fv + c1 * k1v + c2 * k2v + c3 * k3v + c4 * k4v,
-                           fp + c1 * k1p + c2 * k2p + c3 * k3p + c4 * k4p)
+    k5x, k5v, k5p = solve_stage(g, q, s, a0, a2, inv_d, j20,
+                                fx + c1 * k1x + c2 * k2x + c3 * k3x + c4 * k4x,
+                                fv + c1 * k1v + c2 * k2v + c3 * k3v + c4 * k4v,
+                                fp + c1 * k1p + c2 * k2p + c3 * k3p + c4 * k4p)
 
     # stiffly accurate: stage-6 state = stage-5 state + u5
     yx += k5x
     yv += k5v
     yp += k5p
-    fx, fv, fp = _f(t + h, yx, yv, yp, spec, pv)
+    fx, fv, fp = rhs_at(t + h, yx, yv, yp, spec, pv)
     c1, c2, c3, c4, c5 = C61 * inv_h, C62 * inv_h, C63 * inv_h, C64 * inv_h, C65 * inv_h
-    k6x, k6v, k6p = _solve(g, q, s, a0, a2, inv_d, j20,
-                           fx + c1 * k1x + c2 * k2x + c3 * k3x + c4 * k4x + c5 * k5x,
-                           fv + c1 * k1v + c2 * k2v + c3 * k3v + c4 * k4v + c5 * k5v,
-                           fp + c1 * k1p + c2 * k2p + c3 * k3p + c4 * k4p + c5 * k5p)
+    k6x, k6v, k6p = solve_stage(g, q, s, a0, a2, inv_d, j20,
+                                fx + c1 * k1x + c2 * k2x + c3 * k3x + c4 * k4x + c5 * k5x,
+                                fv + c1 * k1v + c2 * k2v + c3 * k3v + c4 * k4v + c5 * k5v,
+                                fp + c1 * k1p + c2 * k2p + c3 * k3p + c4 * k4p + c5 * k5p)
     x1, v1, p1 = yx + k6x, yv + k6v, yp + k6p
 
-    sx = atol[0] + rtol * max(abs(x), abs(x1))
-    sv = atol[1] + rtol * max(abs(v), abs(v1))
-    sp = atol[2] + rtol * max(abs(p), abs(p1))
-    inv_w2 = pv[kn.P_MASS] / pv[kn.P_KI]
-    depth = min(pinned_depth(x, v, f0v, pv, inv_w2), pinned_depth(x1, v1, fv, pv, inv_w2))
-    if depth > 0.0:       # fv: v' at the last stage, about the end of the step
-        sv = max(sv, min(sx, DEPTH_FRACTION * depth) / np.sqrt(inv_w2))
-    err = np.sqrt(((k6x / sx) ** 2 + (k6v / sv) ** 2 + (k6p / sp) ** 2) / 3.0)
+    err = error_norm(x, v, p, x1, v1, p1, k6x, k6v, k6p, f0v, fv, pv, rtol, atol)
     if not np.isfinite(err):
         return np.inf
     y1[0] = x1
