@@ -190,7 +190,8 @@ def main() -> None:
     result = {'rows': rows, 'rtol': RTOL, 'duration_s': DURATION}
     if not args.quick:
         pv = ValveModel().pv            # compile (or load) the callbacks outside the timing
-        compiled.rhs(np.zeros(3), 0.0, pv), compiled.jacobian(np.zeros(3), pv)
+        compiled.rhs(np.zeros(3), 0.0, pv)
+        compiled.jacobian(np.zeros(3), pv)
         print(f'\nscipy over the first {SCIPY_HORIZON * 1e3:g} ms (same rtol/atol), '
               'speed ratio = RTF(rodas4) / RTF(scipy):')
         ratios = []

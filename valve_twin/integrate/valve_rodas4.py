@@ -7,7 +7,7 @@ and error estimate as the generic stepper, with two differences:
   scalars, and the stage systems (I / (h gamma) - J) u = r are solved in closed form for
   the valve's sparsity J = [[0, 1, 0], [j10, j11, j12], [j20, 0, j22]]. The generic
   stepper passes small arrays between compiled functions, and the reference counting
-  of those arrays was two thirds of its cost (`bench/integrator.py` has the numbers).
+  of those arrays was two thirds of its cost (`docs/integrator.md` has the numbers).
   The closed form eliminates with the pivots g = 1 / (h gamma) > 0 and g - j22 > 0
   (j22 <= 0: the orifices only drain); where the valve is on a stop every term of the
   remaining pivot is positive, so it loses no digits however large k_i / m is.
