@@ -106,7 +106,7 @@ def solve_stage(g, q, s, a0, a2, inv_d, j20, r0, r1, r2):
 @register_jitable
 def rhs_at(t, x, v, p, spec, pv):
     """(x', v', p') at t. A call, not inlined: six inlined copies of the kernels took the
-    first compilation from 19 s to 47 s for 7 % of speed."""
+    first compilation from 19 s to 47 s for 4-7 % of speed."""
     return kn.derivatives(x, v, p, flow_at(t, spec), pv)
 
 
