@@ -40,7 +40,7 @@ def _fixed_step_error(n_steps: int, t_end: float = 2.0) -> tuple[float, float]:
     atol = np.ones(3)
     dense_err = 0.0
     for i in range(n_steps):
-        rodas4.rodas4_step(fun_linear, jac_linear, dfdt_linear, (), i * h, y, y, h, 1e-6,
+        rodas4.rodas4_step(fun_linear, jac_linear, dfdt_linear, (), i * h, y, h, 1e-6,
                            atol, y1, dense, ws)
         rodas4.dense_eval(y, y1, dense, 0.5, mid)
         exact_mid = expm((i + 0.5) * h * A_LINEAR) @ Y0_LINEAR
@@ -70,7 +70,7 @@ def test_l_stability_damps_the_stiff_mode_at_large_steps():
     def j(t, y, args, out):
         out[:, :] = a
 
-    rodas4.rodas4_step(f, j, dfdt_linear, (), 0.0, np.ones(3), np.ones(3), 1.0, 1e-6,
+    rodas4.rodas4_step(f, j, dfdt_linear, (), 0.0, np.ones(3), 1.0, 1e-6,
                        np.ones(3), y1, dense, ws)
     assert abs(y1[0]) < 1e-6
     assert y1[1] == pytest.approx(np.exp(-1.0), rel=0.05)

@@ -5,25 +5,46 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from numba.extending import register_jitable
+
 from valve_twin.core import compiled
-from valve_twin.core.flow_input import constant_flow, sine_flow
+from valve_twin.core import kernels as kn
+from valve_twin.core.flow_input import constant_flow, flow_at, flow_slope, sine_flow
 from valve_twin.core.model import lpm_to_si, ValveModel
 from valve_twin.integrate import rodas4
 from valve_twin.integrate.valve_rodas4 import pinned_depth, valve_rodas4_step
-from valve_twin.integrate.valve_system import valve_dfdt, valve_jac, valve_rhs
+from valve_twin.integrate.valve_system import valve_jac
 
 ATOL = np.array([1e-10, 1e-6, 0.1])
 MODEL = ValveModel()
 X2 = MODEL.params.lift_max          # upper stop [m]; the seat is at lift_min = 0
 
 
+@register_jitable
+def _rhs_on_piece(t, y, args, out):
+    """The valve's RHS on the smooth piece args[2] (what the valve stepper integrates)."""
+    pv, spec, piece = args
+    dx, dv, dp = kn.derivatives_on(y[0], y[1], y[2], flow_at(t, spec), pv, piece)
+    out[0] = dx
+    out[1] = dv
+    out[2] = dp
+
+
+@register_jitable
+def _dfdt(t, y, args, out):
+    out[0] = 0.0
+    out[1] = 0.0
+    out[2] = flow_slope(t, args[1]) / args[0][kn.P_BETA_V]
+
+
 def _both(y, h, spec, rtol=1e-6):
-    """(err, y1, dense) of the generic and of the valve stepper from the same state."""
-    args = (MODEL.pv, spec)
+    """(err, y1, dense) of the generic and of the valve stepper from the same state; the
+    generic one integrates the smooth piece of y, as the valve stepper does."""
     out = []
-    for step in (rodas4.rodas4_step, valve_rodas4_step):
+    for step, args in ((rodas4.rodas4_step, (MODEL.pv, spec, kn.piece_of(y[0], MODEL.pv))),
+                       (valve_rodas4_step, (MODEL.pv, spec))):
         y1, dense = np.zeros(3), np.zeros((2, 3))
-        err = step(valve_rhs, valve_jac, valve_dfdt, args, 0.013, y, y, h, rtol, ATOL, y1,
+        err = step(_rhs_on_piece, valve_jac, _dfdt, args, 0.013, y, h, rtol, ATOL, y1,
                    dense, rodas4.workspace(3))
         out.append((err, y1, dense))
     return out

@@ -29,6 +29,9 @@ P_RHO, P_BETA_V, P_NU, P_X1, P_X2, P_S, P_LAW, P_LCRIT, P_PREG, P_DHB = range(10
 P_UREG, P_INV_RHO, P_INV_PREG, P_INV_MASS, P_INV_BETA_V, P_GAIN_FM = range(20, 26)
 N_PACKED = 26
 
+# The smooth pieces of the RHS (the stops switch the contact force and the opening).
+PIECE_SEAT, PIECE_FREE, PIECE_UPPER = 0, 1, 2
+
 
 @register_jitable(inline='always')
 def orifice_velocity(p, pv):
@@ -77,10 +80,14 @@ def fluid_terms(x, p, pv):
 
     Returns (q_v, q_b, f_m, dqv_dx, dqv_dp, dqb_dp, dfm_dx, dfm_dp).
     """
-    u, du = orifice_velocity(p, pv)
     opening = x - pv[P_X1]
-    h = np.maximum(opening, 0.0)
-    is_open = 1.0 * (opening > 0.0)
+    return fluid_terms_at_opening(np.maximum(opening, 0.0), 1.0 * (opening > 0.0), p, pv)
+
+
+@register_jitable(inline='always')
+def fluid_terms_at_opening(h, is_open, p, pv):
+    """`fluid_terms` for an opening h [m] with slope dh/dx = is_open (0 or 1)."""
+    u, du = orifice_velocity(p, pv)
     s = pv[P_S]
     cv, dcv_dx, dcv_dp = discharge_coefficient(pv[P_CDV], 2.0 * h, 2.0 * is_open, u, du, p, pv)
     cb, _, dcb_dp = discharge_coefficient(pv[P_CDB], pv[P_DHB], 0.0, u, du, p, pv)
@@ -123,6 +130,38 @@ def derivatives(x, v, p, q, pv):
     f_i = impact_force(x, pv)[0]
     force = -pv[P_C] * v - pv[P_K] * x + pv[P_AP] * p + f_m + f_i - pv[P_F0]
     return v + 0.0 * x, force * pv[P_INV_MASS], (q - q_v - q_b) * pv[P_INV_BETA_V]
+
+
+@register_jitable(inline='always')
+def piece_of(x, pv):
+    """The smooth piece of the RHS that lift x [m] lies in: PIECE_SEAT (x <= x_1),
+    PIECE_UPPER (x >= x_2) or PIECE_FREE, the comparisons the kernels switch on."""
+    if x <= pv[P_X1]:
+        return PIECE_SEAT
+    if x >= pv[P_X2]:
+        return PIECE_UPPER
+    return PIECE_FREE
+
+
+@register_jitable(inline='always')
+def derivatives_on(x, v, p, q, pv, piece):
+    """`derivatives` of one smooth piece, continued past its bounds.
+
+    Equal to `derivatives` wherever `piece_of(x) == piece`. Beyond, the piece's own
+    formulas go on: on the seat the valve stays closed (h = 0) and F_i = -k_i (x - x_1);
+    in flight F_i = 0 and h = x - x_1; on the upper stop F_i = -k_i (x - x_2). A step
+    that integrates one piece then sees a smooth RHS even where its stage states stray
+    across a stop, and the switch is located on its dense output instead.
+    """
+    opening = x - pv[P_X1]
+    if piece == PIECE_SEAT:
+        q_v, q_b, f_m = fluid_terms_at_opening(0.0, 0.0, p, pv)[:3]
+        f_i = -pv[P_KI] * opening
+    else:
+        q_v, q_b, f_m = fluid_terms_at_opening(opening, 1.0, p, pv)[:3]
+        f_i = -pv[P_KI] * (x - pv[P_X2]) if piece == PIECE_UPPER else 0.0
+    force = -pv[P_C] * v - pv[P_K] * x + pv[P_AP] * p + f_m + f_i - pv[P_F0]
+    return v, force * pv[P_INV_MASS], (q - q_v - q_b) * pv[P_INV_BETA_V]
 
 
 @register_jitable(inline='always')

@@ -9,26 +9,31 @@ as four functions (register_jitable, so that compiled callers can be cached)::
     region(y, args) -> int    which smooth piece of a piecewise RHS y lies in
 
 and the stepper, `rodas4.rodas4_step` or a system's own implementation of that method
-with the same signature (`valve_rodas4.valve_rodas4_step`).
+with the same signature (`valve_rodas4.valve_rodas4_step`). A stepper integrates the
+smooth piece its start state lies in: the valve's stepper continues that piece's formulas
+past the stop (`kernels.derivatives_on`), so that no stage of a step that strays across a
+stop sees a kink; a stepper whose RHS switches inside the step works too, less cheaply.
 
 Switch location: after a step that passes the error test, the region is checked at the
 step's end and at interior points of its dense output; if it changed, the crossing is
 bracketed by bisection on the dense output and the step is redone to end just past it,
-so no accepted step straddles a switch of the piecewise force. The step sequence never
-depends on where `advance` is asked to stop (steps may overshoot t_target; the samples
-beyond it are emitted by the next call), so chunked and one-shot runs are identical.
+so no accepted step straddles a switch of the piecewise force. Where the redo lands just
+short of the switch, or a step leaves its piece at its very start, the step is kept up to
+the switch only, by restricting its dense output (a cubic) to the part before it (or
+continuing it by at most 1 % past its end), so every step starts in the piece it
+integrates. The step sequence never depends on where `advance` is asked to stop (steps
+may overshoot t_target; the samples beyond it are emitted by the next call), so chunked
+and one-shot runs are identical.
 
-Two measures keep switches cheap. A rejected step whose dense output crosses a switch is
-retried with the step that reaches the switch (one retry instead of a cascade of
-step-size cuts); a switch found at the very start of a step makes the next attempt use
-the Jacobian of the piece beyond it. The first step in a region starts from the largest
-step the controller chose on the previous visit of that region (h_mem), since the pieces
-differ in time scale by orders of magnitude (free flight against the stiff contact).
+A rejected step whose dense output crosses a switch is retried with the step that
+reaches the switch (one retry instead of a cascade of step-size cuts). The first step in
+a region starts from the largest step the controller chose on the previous visit of that
+region (h_mem), since the pieces differ in time scale by orders of magnitude (free flight
+against the stiff contact).
 
 Session state (all arrays, owned by the caller and updated in place): fs[F_*] floats,
 ist[I_*] counters, cs controller state, y / y_old / dense of the last step, aux (row 0:
-a state just past the last switch for the Jacobian, row 1: the same for a pending
-redo), h_mem (last step size per region).
+the state just past the switch for a pending redo), h_mem (last step size per region).
 """
 
 from __future__ import annotations
@@ -38,9 +43,9 @@ from numba.extending import register_jitable
 
 from valve_twin.integrate import controller, rodas4
 
-(F_T, F_T_OLD, F_H, F_T0, F_DT, F_RTOL, F_H_MAX, F_JAC_PAST, F_EVENT_RETRY, F_H_CUT,
- F_VISIT_MAX, F_RECOVERED_AT) = range(12)
-N_F = 12
+(F_T, F_T_OLD, F_H, F_T0, F_DT, F_RTOL, F_H_MAX, F_EVENT_RETRY, F_H_CUT, F_VISIT_MAX,
+ F_RECOVERED_AT) = range(11)
+N_F = 11
 I_EMITTED, I_STEPS, I_REJECTED, I_NFEV, I_NJEV, I_NLU, I_EVENTS, I_STATUS, I_RECOVERIES = range(9)
 N_I = 9
 
@@ -49,6 +54,8 @@ N_PROBES = 4                             # a step's dense output is checked for 
 BISECTIONS = 48                          # halvings of the crossing bracket (2^-48 of a step)
 THETA_MIN = 1e-3                         # a switch this close to a step's start counts as at it
 PREDICT_MAX = 0.9                        # a predicted switch must cut a failed step by 10 %
+CONTINUE_MAX = 1e-2                      # a redo that lands short of its switch is continued
+                                         # across it on its dense output, by <= 1 % of it
 NONFINITE_RETRIES = 30
 H_INITIAL_MAX = 1e-6                     # [s] cap of the automatic first step
 
@@ -91,8 +98,7 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
     y1 = np.empty(n)
     dense1 = np.empty((2, n))
     tmp = np.empty(n)
-    y_jac = aux[0]
-    y_past = aux[1]
+    y_past = aux[0]
     rtol = fs[F_RTOL]
     ist[I_STATUS] = S_SUCCESS
     if fs[F_H] <= 0.0:
@@ -141,16 +147,12 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
                 ist[I_STATUS] = S_STEP_TOO_SMALL
                 break
             fs[F_RECOVERED_AT] = t
-            fs[F_JAC_PAST] = 0.0
             fs[F_EVENT_RETRY] = 0.0
             fs[F_H_CUT] = 0.0
             fs[F_H] = max(h_mem[r0], 1e3 * h)
             ist[I_RECOVERIES] += 1
             continue
-        use_past = fs[F_JAC_PAST] > 0.0 and region(y_jac, args) != r0
-        fs[F_JAC_PAST] = 0.0                     # applies to this attempt only
-        err = step(rhs, jac, dfdt, args, t, y, y_jac if use_past else y, h, rtol, atol, y1,
-                   dense1, ws)
+        err = step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense1, ws)
         ist[I_NFEV] += rodas4.N_FEV_PER_STEP
         ist[I_NJEV] += 1
         ist[I_NLU] += 1
@@ -192,27 +194,49 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
             if THETA_MIN < theta < PREDICT_MAX:        # predict the switch
                 fs[F_H] = theta * h
                 fs[F_H_CUT] = 1.0
-            elif theta > 0.0:                          # the switch is at the start
-                rodas4.dense_eval(y, y1, dense1, theta, y_jac)
-                fs[F_JAC_PAST] = 1.0
             continue
-        if not event_retry:
-            if theta > THETA_MIN:
-                rodas4.dense_eval(y, y1, dense1, theta, y_past)
-                fs[F_H] = theta * h              # redo the step to end just past the switch
-                _copy(cs_saved, cs)
-                ist[I_EVENTS] += 1
-                fs[F_EVENT_RETRY] = 1.0
-                fs[F_H_CUT] = 1.0
-                continue
+        if theta > THETA_MIN:
+            rodas4.dense_eval(y, y1, dense1, theta, y_past)
+            fs[F_H] = theta * h                  # redo the step to end just past the switch
+            _copy(cs_saved, cs)
+            ist[I_EVENTS] += 1
+            fs[F_EVENT_RETRY] = 1.0
+            fs[F_H_CUT] = 1.0
+            continue
+        # The part of this step that is kept, as a fraction of it: all of it, or, where
+        # the step left its piece at the very start, up to the switch; where a redo
+        # landed just short of the switch, its dense output continued across it.
+        keep = 1.0
+        if theta > 0.0:
+            keep = theta
+        elif event_retry and region(y1, args) == r0:
+            lo = 1.0
+            hi = -1.0
+            reach = 1e-6
+            while reach <= CONTINUE_MAX and hi < 0.0:
+                rodas4.dense_eval(y, y1, dense1, 1.0 + reach, tmp)
+                if region(tmp, args) != r0:
+                    hi = 1.0 + reach
+                else:
+                    lo = 1.0 + reach
+                reach *= 10.0
+            if hi > 0.0:
+                for _ in range(BISECTIONS):
+                    mid = 0.5 * (lo + hi)
+                    rodas4.dense_eval(y, y1, dense1, mid, tmp)
+                    if region(tmp, args) != r0:
+                        hi = mid
+                    else:
+                        lo = mid
+                keep = hi
+        if keep != 1.0:
+            rodas4.dense_eval(y, y1, dense1, keep, tmp)   # the state the search found
+            rodas4.dense_restrict(y, y1, dense1, keep)
+            _copy(tmp, y1)
+            h = keep * h
         r1 = region(y1, args)
-        if use_past and r1 == r0:                # the switch was not crossed after all:
-            continue                             # redo with the Jacobian at the start
-        if event_retry and r1 == r0:             # landed just short of the switch
-            _copy(y_past, y_jac)
-            fs[F_JAC_PAST] = 1.0
         if r1 == r0:
-            if not (use_past or h_was_cut):
+            if not (keep != 1.0 or h_was_cut):
                 fs[F_VISIT_MAX] = max(fs[F_VISIT_MAX], h)
         else:
             if fs[F_VISIT_MAX] > 0.0:

@@ -53,12 +53,10 @@ N_FEV_PER_STEP = 6
 
 
 @register_jitable
-def rodas4_step(rhs, jac, dfdt, args, t, y, yj, h, rtol, atol, y1, dense, ws):
-    """One RODAS4 step from (t, y) with step h; the Jacobian is evaluated at yj.
+def rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
+    """One RODAS4 step from (t, y) with step h and the Jacobian at (t, y).
 
-    yj is y except right after a switch of a piecewise RHS, where the driver passes a
-    state just past the switch so that the step uses the Jacobian of the piece it
-    integrates. Writes the new state into y1 and the dense-output coefficients (K1, K2)
+    Writes the new state into y1 and the dense-output coefficients (K1, K2)
     into the rows of dense (shape (2, n)); `ws` is a workspace from `workspace(n)`.
     Returns the RMS error norm of the embedded estimate, scaled by
     atol + rtol max(|y|, |y1|), or inf when the step produced a non-finite value or a
@@ -67,7 +65,7 @@ def rodas4_step(rhs, jac, dfdt, args, t, y, yj, h, rtol, atol, y1, dense, ws):
     k, mat, piv, ytmp, f, ft, b, _ = ws
     k1, k2, k3, k4, k5, k6 = k[0], k[1], k[2], k[3], k[4], k[5]
     n = y.size
-    jac(t, yj, args, mat)
+    jac(t, y, args, mat)
     dfdt(t, y, args, ft)
     inv_hg = 1.0 / (h * GAMMA)
     for i in range(n):
@@ -143,6 +141,23 @@ def dense_eval(y0, y1, dense, theta, out):
     th1 = 1.0 - theta
     for i in range(y0.size):
         out[i] = th1 * y0[i] + theta * (y1[i] + th1 * (dense[0, i] + theta * dense[1, i]))
+
+
+@register_jitable
+def dense_restrict(y0, y1, dense, theta):
+    """Make the last step's y1 and dense output those of its part t0 -> t0 + theta h.
+
+    The dense output is a cubic in theta, so the part (or, for theta > 1, its
+    continuation) is exactly the same cubic on the new interval.
+    """
+    t2 = theta * theta
+    for i in range(y0.size):
+        b1 = (y1[i] - y0[i] + dense[0, i]) * theta
+        b2 = (dense[1, i] - dense[0, i]) * t2
+        b3 = -dense[1, i] * t2 * theta
+        y1[i] = y0[i] + b1 + b2 + b3
+        dense[0, i] = -b3 - b2
+        dense[1, i] = -b3
 
 
 @register_jitable

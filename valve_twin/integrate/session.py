@@ -82,7 +82,7 @@ class ValveSession:
         self.y = y0.copy()
         self.y_old = y0.copy()
         self.dense = np.zeros((2, 3))
-        self.aux = np.tile(y0, (2, 1))
+        self.aux = np.tile(y0, (1, 1))
         self.h_mem = np.zeros(N_REGIONS)
         self.first_entry = np.full(N_REGIONS, -1.0)
         self._last_sample: tuple[float, np.ndarray] | None = None
@@ -136,7 +136,7 @@ class ValveSession:
             return
         t_last, y_last = self._last_sample
         self.fs[[drv.F_T, drv.F_T_OLD]] = t_last
-        self.fs[[drv.F_JAC_PAST, drv.F_EVENT_RETRY, drv.F_H_CUT]] = 0.0
+        self.fs[[drv.F_EVENT_RETRY, drv.F_H_CUT]] = 0.0
         self.fs[drv.F_RECOVERED_AT] = np.nan
         self.y[:] = y_last
         self.y_old[:] = y_last

@@ -92,12 +92,10 @@ def renormalise(fs, z, z_old, dense, aux, n, k, d, mode, logs):
     _right_multiply(z_old, n, k, m)
     _right_multiply(dense[0], n, k, m)
     _right_multiply(dense[1], n, k, m)
-    if fs[drv.F_JAC_PAST] > 0.0 or fs[drv.F_EVENT_RETRY] > 0.0:
-        _right_multiply(aux[0], n, k, m)         # switch states the next step uses
-        _right_multiply(aux[1], n, k, m)
+    if fs[drv.F_EVENT_RETRY] > 0.0:
+        _right_multiply(aux[0], n, k, m)         # the switch state of the pending redo
     else:
-        aux[0, :] = z                            # stale: keep them finite
-        aux[1, :] = z
+        aux[0, :] = z                            # stale: keep it finite
     if k < 2:
         return np.nan
     plus = 0.0
@@ -197,7 +195,7 @@ class TangentFlow:
         self.z[n:n + n * self.k] = w0.T.ravel()
         self.z_old = self.z.copy()
         self.dense = np.zeros((2, size))
-        self.aux = np.tile(self.z, (2, 1))
+        self.aux = np.tile(self.z, (1, 1))
         # a deviation vector of unit scaled norm has components of the size of `scale`,
         # so it gets the state's absolute tolerances
         self.atol = np.concatenate([system.atol, np.tile(system.atol, self.k), [1e-6]])

@@ -1,7 +1,7 @@
 """RODAS4 specialised to the valve: the method of `rodas4.rodas4_step`, on scalars.
 
 Pure module (numpy + numba's register_jitable). Same coefficients, stages, dense output
-and error estimate as the generic stepper, with two differences:
+and error estimate as the generic stepper, with three differences:
 
 - Speed. The three states, the six stages and the five non-constant Jacobian entries are
   scalars, and the stage systems (I / (h gamma) - J) u = r are solved in closed form for
@@ -22,6 +22,13 @@ and error estimate as the generic stepper, with two differences:
   oscillator's energy at both ends of the step: the ringing amplitude must stay below
   a quarter of the quasi-static depth, so that it cannot lift the poppet off; impacts
   and bounces are still resolved at the mixed scale.
+- One smooth piece per step. Every stage evaluates the RHS of the piece the start state
+  lies in (`kernels.derivatives_on`: seat, flight or upper stop), continued past the
+  stop where a stage state strays across it. The driver locates the switch on the dense
+  output and redoes the step up to it. With the switching RHS, a step that approached a
+  stop saw the contact force in its last stages, was rejected or polluted by it, and
+  crept up to the switch in ever shorter steps (about half the attempts of the
+  bouncing cells).
 
 The signature is the generic stepper's, so that the driver takes either; rhs, jac, dfdt
 and ws are not used (the valve's functions are called directly).
@@ -104,41 +111,42 @@ def solve_stage(g, q, s, a0, a2, inv_d, j20, r0, r1, r2):
 
 
 @register_jitable
-def rhs_at(t, x, v, p, spec, pv):
-    """(x', v', p') at t. A call, not inlined: six inlined copies of the kernels took the
-    first compilation from 19 s to 47 s for 4-7 % of speed."""
-    return kn.derivatives(x, v, p, flow_at(t, spec), pv)
+def rhs_at(t, x, v, p, spec, pv, piece):
+    """(x', v', p') at t on the smooth piece `piece`. A call, not inlined: six inlined
+    copies of the kernels took the first compilation from 19 s to 47 s for 4-7 % of speed."""
+    return kn.derivatives_on(x, v, p, flow_at(t, spec), pv, piece)
 
 
 @register_jitable
-def valve_rodas4_step(rhs, jac, dfdt, args, t, y, yj, h, rtol, atol, y1, dense, ws):
+def valve_rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
     """One RODAS4 step of the valve from (t, y); see rodas4.rodas4_step for the contract."""
     pv, spec = args
     x, v, p = y[0], y[1], y[2]
-    j10, j11, j12, j20, j22 = kn.jacobian_entries(yj[0], yj[1], yj[2], pv)
+    j10, j11, j12, j20, j22 = kn.jacobian_entries(x, v, p, pv)
+    piece = kn.piece_of(x, pv)                # every stage integrates the piece of y
     ft = flow_slope(t, spec) / pv[kn.P_BETA_V]          # d(p')/dt; x' and v' have none
     g, q, s, a0, a2, inv_d = stage_matrix(h * GAMMA, j10, j11, j12, j20, j22)
     if not np.isfinite(inv_d):
         return np.inf
     inv_h = 1.0 / h
 
-    f0x, f0v, f0p = rhs_at(t, x, v, p, spec, pv)
+    f0x, f0v, f0p = rhs_at(t, x, v, p, spec, pv, piece)
     k1x, k1v, k1p = solve_stage(g, q, s, a0, a2, inv_d, j20, f0x, f0v, f0p + h * D1 * ft)
 
-    fx, fv, fp = rhs_at(t + CT2 * h, x + A21 * k1x, v + A21 * k1v, p + A21 * k1p, spec, pv)
+    fx, fv, fp = rhs_at(t + CT2 * h, x + A21 * k1x, v + A21 * k1v, p + A21 * k1p, spec, pv, piece)
     c1 = C21 * inv_h
     k2x, k2v, k2p = solve_stage(g, q, s, a0, a2, inv_d, j20, fx + c1 * k1x, fv + c1 * k1v,
                                 fp + h * D2 * ft + c1 * k1p)
 
     fx, fv, fp = rhs_at(t + CT3 * h, x + A31 * k1x + A32 * k2x, v + A31 * k1v + A32 * k2v,
-                        p + A31 * k1p + A32 * k2p, spec, pv)
+                        p + A31 * k1p + A32 * k2p, spec, pv, piece)
     c1, c2 = C31 * inv_h, C32 * inv_h
     k3x, k3v, k3p = solve_stage(g, q, s, a0, a2, inv_d, j20, fx + c1 * k1x + c2 * k2x,
                                 fv + c1 * k1v + c2 * k2v, fp + h * D3 * ft + c1 * k1p + c2 * k2p)
 
     fx, fv, fp = rhs_at(t + CT4 * h, x + A41 * k1x + A42 * k2x + A43 * k3x,
                         v + A41 * k1v + A42 * k2v + A43 * k3v,
-                        p + A41 * k1p + A42 * k2p + A43 * k3p, spec, pv)
+                        p + A41 * k1p + A42 * k2p + A43 * k3p, spec, pv, piece)
     c1, c2, c3 = C41 * inv_h, C42 * inv_h, C43 * inv_h
     k4x, k4v, k4p = solve_stage(g, q, s, a0, a2, inv_d, j20,
                                 fx + c1 * k1x + c2 * k2x + c3 * k3x,
@@ -149,7 +157,7 @@ def valve_rodas4_step(rhs, jac, dfdt, args, t, y, yj, h, rtol, atol, y1, dense, 
     yx = x + A51 * k1x + A52 * k2x + A53 * k3x + A54 * k4x
     yv = v + A51 * k1v + A52 * k2v + A53 * k3v + A54 * k4v
     yp = p + A51 * k1p + A52 * k2p + A53 * k3p + A54 * k4p
-    fx, fv, fp = rhs_at(t + h, yx, yv, yp, spec, pv)
+    fx, fv, fp = rhs_at(t + h, yx, yv, yp, spec, pv, piece)
     c1, c2, c3, c4 = C51 * inv_h, C52 * inv_h, C53 * inv_h, C54 * inv_h
     k5x, k5v, k5p = solve_stage(g, q, s, a0, a2, inv_d, j20,
                                 fx + c1 * k1x + c2 * k2x + c3 * k3x + c4 * k4x,
@@ -160,7 +168,7 @@ def valve_rodas4_step(rhs, jac, dfdt, args, t, y, yj, h, rtol, atol, y1, dense, 
     yx += k5x
     yv += k5v
     yp += k5p
-    fx, fv, fp = rhs_at(t + h, yx, yv, yp, spec, pv)
+    fx, fv, fp = rhs_at(t + h, yx, yv, yp, spec, pv, piece)
     c1, c2, c3, c4, c5 = C61 * inv_h, C62 * inv_h, C63 * inv_h, C64 * inv_h, C65 * inv_h
     k6x, k6v, k6p = solve_stage(g, q, s, a0, a2, inv_d, j20,
                                 fx + c1 * k1x + c2 * k2x + c3 * k3x + c4 * k4x + c5 * k5x,
