@@ -113,16 +113,20 @@ def test_stop_crossings_are_located_on_the_trajectory():
     assert ours.t_first_stop == pytest.approx(ref.t_first_stop, abs=1e-7)
 
 
-@pytest.mark.parametrize('overrides, q_lpm, max_nfev', [
-    ({}, 8.0, 3_000),                    # stable, smooth
-    ({}, 500.0, 300_000),                # pinned after a bouncing opening
-    ({'mass': 0.0105}, 50.0, 300_000),   # heavy poppet: micro-bounce sequence at the stop
+@pytest.mark.parametrize('overrides, q_lpm, max_nfev, max_rejected', [
+    ({}, 8.0, 3_000, 50),                       # stable, smooth
+    ({}, 500.0, 300_000, 1_400),                # pinned after a bouncing opening
+    ({'mass': 0.0105}, 50.0, 300_000, 3_000),   # heavy poppet: micro-bounces at the stop
 ])
-def test_evaluation_counts_stay_capped(overrides, q_lpm, max_nfev):
-    """Caps 3-10x above the measured cost: a broken stiff path needs orders more."""
+def test_evaluation_counts_stay_capped(overrides, q_lpm, max_nfev, max_rejected):
+    """Caps 3-10x above the measured cost: a broken stiff path needs orders more. The
+    rejections are capped at about 2x the measured (664 and 1 395 in the two bouncing
+    cells): steps whose stages saw the switching contact force (before one smooth piece
+    per step) took 1 757 and 4 961."""
     model = ValveModel(ValveParams(**overrides))
     traj = simulate_rodas(model, constant_flow(lpm_to_si(q_lpm)), 0.2)
     assert traj.stats.nfev < max_nfev, traj.stats
+    assert traj.stats.rejected < max_rejected, traj.stats
 
 
 def test_chunked_integration_equals_one_call():

@@ -70,6 +70,21 @@ def _copy(src, dst):
 
 
 @register_jitable
+def _locate(region, args, r0, y, y1, dense1, lo, hi, tmp):
+    """The switch on the last attempt's dense output, bracketed by theta in [lo, hi]
+    (region r0 at lo, not at hi): returns the upper end of the bracket after BISECTIONS
+    halvings. A call, not written out in the loop: it runs once per switch only."""
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        rodas4.dense_eval(y, y1, dense1, mid, tmp)
+        if region(tmp, args) != r0:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+@register_jitable
 def _initial_step(rhs, args, t, y, rtol, atol, h_max, f):
     rhs(t, y, args, f)
     d0 = 0.0
@@ -112,9 +127,9 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
     r0 = region(y, args)                         # the region of y (y changes on acceptance)
     while True:
         # Emit the grid samples inside the last accepted step and <= t_target. (The two
-        # blocks of this loop that were functions, this one and the switch search below,
-        # are written out: as calls they cost 17 % of an attempt, and numba's inliner
-        # mis-scopes their loops.)
+        # blocks of this loop that run after every attempt, this one and the probes of the
+        # switch search below, are written out: as calls they cost 17 % of an attempt, and
+        # numba's inliner mis-scopes their loops.)
         t, t_old = fs[F_T], fs[F_T_OLD]
         tk = t0 + ist[I_EMITTED] * dt
         while tk <= t_target + slack and tk <= t + slack:
@@ -181,13 +196,7 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
                     lo = k / N_PROBES
                 k += 1
             if theta > 0.0:
-                for _ in range(BISECTIONS):
-                    mid = 0.5 * (lo + theta)
-                    rodas4.dense_eval(y, y1, dense1, mid, tmp)
-                    if region(tmp, args) != r0:
-                        theta = mid
-                    else:
-                        lo = mid
+                theta = _locate(region, args, r0, y, y1, dense1, lo, theta, tmp)
         if not accept:
             ist[I_REJECTED] += 1
             fs[F_H] = h_new
@@ -221,14 +230,7 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
                     lo = 1.0 + reach
                 reach *= 10.0
             if hi > 0.0:
-                for _ in range(BISECTIONS):
-                    mid = 0.5 * (lo + hi)
-                    rodas4.dense_eval(y, y1, dense1, mid, tmp)
-                    if region(tmp, args) != r0:
-                        hi = mid
-                    else:
-                        lo = mid
-                keep = hi
+                keep = _locate(region, args, r0, y, y1, dense1, lo, hi, tmp)
         if keep != 1.0:
             rodas4.dense_eval(y, y1, dense1, keep, tmp)   # the state the search found
             rodas4.dense_restrict(y, y1, dense1, keep)
