@@ -112,6 +112,20 @@ def test_ctrl_c_stops_every_child_cleanly():
     assert 'Traceback' not in err
 
 
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_a_child_stopped_while_importing_exits_cleanly(sig):
+    """A Ctrl-C that reaches the graph while a node is still importing (2-5 s) is a clean
+    stop, as it is once the node runs: status 0, no traceback."""
+    proc = subprocess.Popen([sys.executable, '-m', 'valve_twin.nodes._child', 'monitor_node',
+                             '--ros-args', '-p', 'use_sim_time:=false'], cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(0.3)                         # numba and rclpy take seconds to import
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    assert 'Traceback' not in err
+
+
 def test_up_refuses_bad_options_before_starting_anything():
     for args, fragment in [(['--duration', '-1'], '--duration'),
                            (['--set', 'mass=-1'], 'mass'),

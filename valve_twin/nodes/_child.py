@@ -1,10 +1,12 @@
 """Entry of a node process started by `valve-twin up`: `python -m valve_twin.nodes._child
 MODULE --ros-args ...`.
 
-A node stopped while it is still importing (numba, rclpy: a few seconds) would print a
-KeyboardInterrupt traceback; until the node's own signal handling takes over, SIGINT and
-SIGTERM end the process at once, quietly, with the shell's exit status for the signal
-(128 + n). `os._exit`, not `sys.exit`: a SystemExit raised inside an extension module's
+A node stopped while it is still importing (numba, rclpy: a few seconds, more on a slow
+or busy machine) would print a KeyboardInterrupt traceback; until the node's own signal
+handling takes over, SIGINT and SIGTERM end the process at once, quietly, with status 0:
+the clean stop it is, the status `run_node` gives a node stopped once it runs (a Ctrl-C
+that reached the graph while one node was still importing made `up` report it as a
+crash, 128 + 2). `os._exit`, not `sys.exit`: a SystemExit raised inside an extension module's
 initialisation turns into an ImportError, which a library's `try: import ... except
 ImportError` fallback can swallow, leaving a node running whose launcher is gone (seen on
 CI). Nothing needs cleaning up before the node has started.
@@ -18,8 +20,8 @@ import signal
 import sys
 
 
-def _quiet_exit(signum, _frame) -> None:
-    os._exit(128 + signum)
+def _quiet_exit(_signum, _frame) -> None:
+    os._exit(0)
 
 
 def main() -> int:
