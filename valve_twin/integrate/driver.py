@@ -32,8 +32,8 @@ region (h_mem), since the pieces differ in time scale by orders of magnitude (fr
 against the stiff contact).
 
 Session state (all arrays, owned by the caller and updated in place): fs[F_*] floats,
-ist[I_*] counters, cs controller state, y / y_old / dense of the last step, aux (row 0:
-the state just past the switch for a pending redo), h_mem (last step size per region).
+ist[I_*] counters, cs controller state, y / y_old / dense of the last step, h_mem (last
+step size per region).
 """
 
 from __future__ import annotations
@@ -100,7 +100,7 @@ def _initial_step(rhs, args, t, y, rtol, atol, h_max, f):
 
 
 @register_jitable
-def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dense, atol, aux,
+def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dense, atol,
                  h_mem, first_entry, t_target, out_t, out_y, max_steps):
     """Integrate until t >= t_target, emitting grid samples; returns the number written.
 
@@ -113,7 +113,6 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
     y1 = np.empty(n)
     dense1 = np.empty((2, n))
     tmp = np.empty(n)
-    y_past = aux[0]
     rtol = fs[F_RTOL]
     ist[I_STATUS] = S_SUCCESS
     if fs[F_H] <= 0.0:
@@ -205,7 +204,6 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
                 fs[F_H_CUT] = 1.0
             continue
         if theta > THETA_MIN:
-            rodas4.dense_eval(y, y1, dense1, theta, y_past)
             fs[F_H] = theta * h                  # redo the step to end just past the switch
             _copy(cs_saved, cs)
             ist[I_EVENTS] += 1

@@ -82,7 +82,6 @@ class ValveSession:
         self.y = y0.copy()
         self.y_old = y0.copy()
         self.dense = np.zeros((2, 3))
-        self.aux = np.tile(y0, (1, 1))
         self.h_mem = np.zeros(N_REGIONS)
         self.first_entry = np.full(N_REGIONS, -1.0)
         self._last_sample: tuple[float, np.ndarray] | None = None
@@ -171,7 +170,7 @@ def advance(session: ValveSession, t_target: float, *, max_steps: int = 50_000_0
     before = ist.copy()
     wall0 = time.perf_counter()
     n = advance_valve(session.model.pv, session.flow_spec, fs, ist, session.cs, session.y,
-                      session.y_old, session.dense, session.atol, session.aux,
+                      session.y_old, session.dense, session.atol,
                       session.h_mem, session.first_entry,
                       float(t_target), out_t, out_y, out_q, int(max_steps))
     wall = time.perf_counter() - wall0

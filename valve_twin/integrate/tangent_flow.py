@@ -54,7 +54,7 @@ def _right_multiply(arr, n, k, m):
 
 
 @register_jitable
-def renormalise(fs, z, z_old, dense, aux, n, k, d, mode, logs):
+def renormalise(z, z_old, dense, n, k, d, mode, logs):
     """Orthonormalise (MODE_QR) or normalise (MODE_NORMALISE) W in the norm |d * w|.
 
     Writes ln R_jj (the stretching of each direction) into logs and applies the same
@@ -92,10 +92,6 @@ def renormalise(fs, z, z_old, dense, aux, n, k, d, mode, logs):
     _right_multiply(z_old, n, k, m)
     _right_multiply(dense[0], n, k, m)
     _right_multiply(dense[1], n, k, m)
-    if fs[drv.F_EVENT_RETRY] > 0.0:
-        _right_multiply(aux[0], n, k, m)         # the switch state of the pending redo
-    else:
-        aux[0, :] = z                            # stale: keep it finite
     if k < 2:
         return np.nan
     plus = 0.0
@@ -107,7 +103,7 @@ def renormalise(fs, z, z_old, dense, aux, n, k, d, mode, logs):
 
 
 @register_jitable
-def run_intervals(fns, p, n, k, eps, d, mode, fs, ist, cs, z, z_old, dense, atol, aux,
+def run_intervals(fns, p, n, k, eps, d, mode, fs, ist, cs, z, z_old, dense, atol,
                   h_mem, first_entry, targets, out_end, out_logs, out_trace, out_sali,
                   out_t, out_z, max_steps):
     """Advance through each target time, renormalising after each; returns (done, samples).
@@ -122,11 +118,11 @@ def run_intervals(fns, p, n, k, eps, d, mode, fs, ist, cs, z, z_old, dense, atol
     for i in range(targets.size):
         n_samples += drv.advance_loop(tangent_rhs, tangent_jac, tangent_dfdt, tangent_region,
                                       rodas4_step, args, fs, ist, cs, z, z_old, dense, atol,
-                                      aux, h_mem, first_entry, targets[i],
+                                      h_mem, first_entry, targets[i],
                                       out_t[n_samples:], out_z[n_samples:], max_steps)
         if ist[drv.I_STATUS] != drv.S_SUCCESS:
             break
-        out_sali[i] = renormalise(fs, z, z_old, dense, aux, n, k, d, mode, out_logs[i])
+        out_sali[i] = renormalise(z, z_old, dense, n, k, d, mode, out_logs[i])
         out_end[i] = fs[drv.F_T]
         out_trace[i] = z[n + k * n]
         done += 1
@@ -141,13 +137,13 @@ _A2 = types.float64[:, ::1]
 
 @numba.njit(types.Tuple((types.int64, types.int64))(
     SYSTEM_TYPE, _A1, types.int64, types.int64, _A1, _A1, types.int64, _A1,
-    types.int64[::1], _A1, _A1, _A1, _A2, _A1, _A2, _A1, _A1, _A1, _A1, _A2, _A1, _A1, _A1,
-    _A2, types.int64), cache=True)
+    types.int64[::1], _A1, _A1, _A1, _A2, _A1, _A1, _A1, _A1, _A1, _A2, _A1, _A1, _A1, _A2,
+    types.int64), cache=True)
 def run_intervals_compiled(fns, p, n, k, eps, d, mode, fs, ist, cs, z, z_old, dense, atol,
-                           aux, h_mem, first_entry, targets, out_end, out_logs, out_trace,
+                           h_mem, first_entry, targets, out_end, out_logs, out_trace,
                            out_sali, out_t, out_z, max_steps):
     """Compiled `run_intervals` (one compilation for every system, cached)."""
-    return run_intervals(fns, p, n, k, eps, d, mode, fs, ist, cs, z, z_old, dense, atol, aux,
+    return run_intervals(fns, p, n, k, eps, d, mode, fs, ist, cs, z, z_old, dense, atol,
                          h_mem, first_entry, targets, out_end, out_logs, out_trace, out_sali,
                          out_t, out_z, max_steps)
 
@@ -195,7 +191,6 @@ class TangentFlow:
         self.z[n:n + n * self.k] = w0.T.ravel()
         self.z_old = self.z.copy()
         self.dense = np.zeros((2, size))
-        self.aux = np.tile(self.z, (1, 1))
         # a deviation vector of unit scaled norm has components of the size of `scale`,
         # so it gets the state's absolute tolerances
         self.atol = np.concatenate([system.atol, np.tile(system.atol, self.k), [1e-6]])
@@ -252,7 +247,7 @@ class TangentFlow:
         call = run_intervals_compiled if sysm.compiled else run_intervals
         done, count = call(sysm.functions, sysm.params, self.n, k, self.eps,
                            1.0 / sysm.scale, mode, fs, ist, self.cs, self.z, self.z_old,
-                           self.dense, self.atol, self.aux, self.h_mem, self.first_entry,
+                           self.dense, self.atol, self.h_mem, self.first_entry,
                            targets, end, logs, trace, sal, out_t, out_z, self.max_steps)
         status = Status(int(ist[drv.I_STATUS]))
         if status != Status.SUCCESS:

@@ -65,11 +65,11 @@ def valve_region(y, args):
 
 
 @numba.njit(cache=True)
-def advance_valve(pv, spec, fs, ist, cs, y, y_old, dense, atol, aux, h_mem, first_entry,
+def advance_valve(pv, spec, fs, ist, cs, y, y_old, dense, atol, h_mem, first_entry,
                   t_target, out_t, out_y, out_q, max_steps):
     """Compiled advance of the valve: see driver.advance_loop; also samples q [m^3/s]."""
     n = advance_loop(valve_rhs, valve_jac, valve_dfdt, valve_region, valve_rodas4_step,
-                     (pv, spec), fs, ist, cs, y, y_old, dense, atol, aux, h_mem, first_entry,
+                     (pv, spec), fs, ist, cs, y, y_old, dense, atol, h_mem, first_entry,
                      t_target, out_t, out_y, max_steps)
     for i in range(n):
         out_q[i] = flow_at(out_t[i], spec)

@@ -184,7 +184,7 @@ class SimNode(Node):
         if dump and self.failures <= 3:
             ss = self.session
             np.savez(f'{dump}_{os.getpid()}_{self.failures}.npz', fs=ss.fs, ist=ss.ist, cs=ss.cs,
-                     y=ss.y, y_old=ss.y_old, dense=ss.dense, aux=ss.aux, h_mem=ss.h_mem,
+                     y=ss.y, y_old=ss.y_old, dense=ss.dense, h_mem=ss.h_mem,
                      spec=ss.flow_spec, pv=ss.model.pv, last=np.append(ss.last_sample[0],
                                                                       ss.last_sample[1]))
         self.get_logger().error(f'integrator stopped ({self.failures} so far): {status.message}',
