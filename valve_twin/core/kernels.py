@@ -116,26 +116,31 @@ def impact_force(x, pv):
 
 
 @register_jitable(inline='always')
+def force_sum(x, v, p, f_m, f_i, pv):
+    """Sum of the forces on the poppet [N], -c v - k x + A_p p + F_m + F_i - F_0, given the
+    momentum force F_m and the impact force F_i [N]."""
+    return -pv[P_C] * v - pv[P_K] * x + pv[P_AP] * p + f_m + f_i - pv[P_F0]
+
+
+@register_jitable(inline='always')
 def net_force(x, v, p, pv):
     """Sum of the forces on the poppet [N]: -c v - k x + A_p p + F_m + F_i - F_0."""
-    f_m = fluid_terms(x, p, pv)[2]
-    f_i = impact_force(x, pv)[0]
-    return (-pv[P_C] * v - pv[P_K] * x + pv[P_AP] * p + f_m + f_i - pv[P_F0])
+    return force_sum(x, v, p, fluid_terms(x, p, pv)[2], impact_force(x, pv)[0], pv)
 
 
 @register_jitable(inline='always')
 def derivatives(x, v, p, q, pv):
     """Time derivatives (x', v', p') in (m/s, m/s^2, Pa/s)."""
     q_v, q_b, f_m, _, _, _, _, _ = fluid_terms(x, p, pv)
-    f_i = impact_force(x, pv)[0]
-    force = -pv[P_C] * v - pv[P_K] * x + pv[P_AP] * p + f_m + f_i - pv[P_F0]
+    force = force_sum(x, v, p, f_m, impact_force(x, pv)[0], pv)
     return v + 0.0 * x, force * pv[P_INV_MASS], (q - q_v - q_b) * pv[P_INV_BETA_V]
 
 
 @register_jitable(inline='always')
 def piece_of(x, pv):
     """The smooth piece of the RHS that lift x [m] lies in: PIECE_SEAT (x <= x_1),
-    PIECE_UPPER (x >= x_2) or PIECE_FREE, the comparisons the kernels switch on."""
+    PIECE_UPPER (x >= x_2) or PIECE_FREE, the comparisons the kernels switch on.
+    Scalars only (it branches), as does `derivatives_on`."""
     if x <= pv[P_X1]:
         return PIECE_SEAT
     if x >= pv[P_X2]:
@@ -160,8 +165,7 @@ def derivatives_on(x, v, p, q, pv, piece):
     else:
         q_v, q_b, f_m = fluid_terms_at_opening(opening, 1.0, p, pv)[:3]
         f_i = -pv[P_KI] * (x - pv[P_X2]) if piece == PIECE_UPPER else 0.0
-    force = -pv[P_C] * v - pv[P_K] * x + pv[P_AP] * p + f_m + f_i - pv[P_F0]
-    return v, force * pv[P_INV_MASS], (q - q_v - q_b) * pv[P_INV_BETA_V]
+    return v, force_sum(x, v, p, f_m, f_i, pv) * pv[P_INV_MASS], (q - q_v - q_b) * pv[P_INV_BETA_V]
 
 
 @register_jitable(inline='always')
