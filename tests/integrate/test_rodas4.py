@@ -11,6 +11,7 @@ from valve_twin.core.model import lpm_to_si, ValveModel
 from valve_twin.core.params import ValveParams
 from valve_twin.errors import IntegrationError
 from valve_twin.integrate import rodas4
+from valve_twin.integrate.dense import dense_eval, N_ROWS
 from valve_twin.integrate.reference import simulate_radau
 from valve_twin.integrate.session import advance, simulate_rodas, ValveSession
 from valve_twin.integrate.status import Status
@@ -36,13 +37,13 @@ def _fixed_step_error(n_steps: int, t_end: float = 2.0) -> tuple[float, float]:
     h = t_end / n_steps
     ws = rodas4.workspace(3)
     y = Y0_LINEAR.copy()
-    y1, dense, mid = np.empty(3), np.empty((2, 3)), np.empty(3)
+    y1, dense, mid = np.empty(3), np.empty((N_ROWS, 3)), np.empty(3)
     atol = np.ones(3)
     dense_err = 0.0
     for i in range(n_steps):
         rodas4.rodas4_step(fun_linear, jac_linear, dfdt_linear, (), i * h, y, h, 1e-6,
                            atol, y1, dense, ws)
-        rodas4.dense_eval(y, y1, dense, 0.5, mid)
+        dense_eval(y, y1, dense, 0.5, mid)
         exact_mid = expm((i + 0.5) * h * A_LINEAR) @ Y0_LINEAR
         dense_err = max(dense_err, float(np.max(np.abs(mid - exact_mid))))
         y = y1.copy()
@@ -62,7 +63,7 @@ def test_l_stability_damps_the_stiff_mode_at_large_steps():
     """One step with h lambda = -1e8 must not amplify the stiff component (L-stable)."""
     a = np.diag([-1e8, -1.0, -1.0])
     ws = rodas4.workspace(3)
-    y1, dense = np.empty(3), np.empty((2, 3))
+    y1, dense = np.empty(3), np.empty((N_ROWS, 3))
 
     def f(t, y, args, out):
         out[:] = a @ y

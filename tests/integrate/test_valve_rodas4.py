@@ -12,6 +12,7 @@ from valve_twin.core import kernels as kn
 from valve_twin.core.flow_input import constant_flow, flow_at, flow_slope, sine_flow
 from valve_twin.core.model import lpm_to_si, ValveModel
 from valve_twin.integrate import rodas4
+from valve_twin.integrate.dense import N_ROWS
 from valve_twin.integrate.valve_rodas4 import pinned_depth, valve_rodas4_step
 from valve_twin.integrate.valve_system import valve_jac
 
@@ -43,9 +44,10 @@ def _both(y, h, spec, rtol=1e-6):
     out = []
     for step, args in ((rodas4.rodas4_step, (MODEL.pv, spec, kn.piece_of(y[0], MODEL.pv))),
                        (valve_rodas4_step, (MODEL.pv, spec))):
-        y1, dense = np.zeros(3), np.zeros((2, 3))
-        err = step(_rhs_on_piece, valve_jac, _dfdt, args, 0.013, y, h, rtol, ATOL, y1,
-                   dense, rodas4.workspace(3))
+        y1, dense = np.zeros(3), np.zeros((N_ROWS, 3))
+        err, order, _, _ = step(_rhs_on_piece, valve_jac, _dfdt, args, 0.013, y, h, rtol,
+                                ATOL, y1, dense, rodas4.workspace(3))
+        assert order == rodas4.ORDER
         out.append((err, y1, dense))
     return out
 

@@ -30,7 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='output sample rate [Hz] (default 20000)')
     parser.add_argument('--rtol', type=float, default=1e-6, help='relative tolerance')
     parser.add_argument('--solver', choices=SOLVERS, default=SOLVERS[0],
-                        help='integrator: rodas4 (default, compiled) or scipy-radau (reference)')
+                        help='integrator: rodas4 (default, compiled; RODAS4 where the valve is '
+                        'stiff, DOPRI5 where it is not) or scipy-radau (reference)')
     parser.add_argument('--out', metavar='PATH', help='write the trajectory (.parquet or .csv)')
     parser.add_argument('--plot', metavar='PATH', help='write a figure (.png)')
     parser.add_argument('--rerun', metavar='SINK', default='none',

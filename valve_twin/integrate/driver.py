@@ -8,18 +8,21 @@ as four functions (register_jitable, so that compiled callers can be cached)::
     dfdt(t, y, args, out)     df/dt (explicit time dependence, e.g. a flow profile)
     region(y, args) -> int    which smooth piece of a piecewise RHS y lies in
 
-and the stepper, `rodas4.rodas4_step` or a system's own implementation of that method
-with the same signature (`valve_rodas4.valve_rodas4_step`). A stepper integrates the
-smooth piece its start state lies in: the valve's stepper continues that piece's formulas
-past the stop (`kernels.derivatives_on`), so that no stage of a step that strays across a
-stop sees a kink; a stepper whose RHS switches inside the step works too, less cheaply.
+and the stepper, `rodas4.rodas4_step` or a system's own with the same signature
+(`valve_stepper.valve_step`, which takes DOPRI5 or RODAS4 steps). A stepper returns
+(error norm, order of the method it used, evaluations of f, LU factorisations) and
+writes the step's dense output in the power form of `dense.py`; the controller takes
+the order from it. A stepper integrates the smooth piece its start state lies in: the
+valve's stepper continues that piece's formulas past the stop
+(`kernels.derivatives_on`), so that no stage of a step that strays across a stop sees a
+kink; a stepper whose RHS switches inside the step works too, less cheaply.
 
 Switch location: after a step that passes the error test, the region is checked at the
 step's end and at interior points of its dense output; if it changed, the crossing is
 bracketed by bisection on the dense output and the step is redone to end just past it,
 so no accepted step straddles a switch of the piecewise force. Where the redo lands just
 short of the switch, or a step leaves its piece at its very start, the step is kept up to
-the switch only, by restricting its dense output (a cubic) to the part before it (or
+the switch only, by restricting its dense output (a polynomial) to the part before it (or
 continuing it by at most 1 % past its end), so every step starts in the piece it
 integrates. The step sequence never depends on where `advance` is asked to stop (steps
 may overshoot t_target; the samples beyond it are emitted by the next call), so chunked
@@ -42,6 +45,7 @@ import numpy as np
 from numba.extending import register_jitable
 
 from valve_twin.integrate import controller, rodas4
+from valve_twin.integrate.dense import N_ROWS, dense_eval, dense_restrict
 
 (F_T, F_T_OLD, F_H, F_T0, F_DT, F_RTOL, F_H_MAX, F_EVENT_RETRY, F_H_CUT, F_VISIT_MAX,
  F_RECOVERED_AT) = range(11)
@@ -76,7 +80,7 @@ def _locate(region, args, r0, y, y1, dense1, lo, hi, tmp):
     halvings. A call, not written out in the loop: it runs once per switch only."""
     for _ in range(BISECTIONS):
         mid = 0.5 * (lo + hi)
-        rodas4.dense_eval(y, y1, dense1, mid, tmp)
+        dense_eval(y, y1, dense1, mid, tmp)
         if region(tmp, args) != r0:
             hi = mid
         else:
@@ -111,7 +115,7 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
     cs_saved = np.empty(cs.size)
     ws = rodas4.workspace(n)
     y1 = np.empty(n)
-    dense1 = np.empty((2, n))
+    dense1 = np.empty((N_ROWS, n))
     tmp = np.empty(n)
     rtol = fs[F_RTOL]
     ist[I_STATUS] = S_SUCCESS
@@ -138,7 +142,7 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
             if t == t_old:
                 _copy(y, tmp)
             else:
-                rodas4.dense_eval(y_old, y, dense, (tk - t_old) / (t - t_old), tmp)
+                dense_eval(y_old, y, dense, (tk - t_old) / (t - t_old), tmp)
             out_t[n_out] = tk
             for i in range(n):
                 out_y[n_out, i] = tmp[i]
@@ -166,16 +170,17 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
             fs[F_H] = max(h_mem[r0], 1e3 * h)
             ist[I_RECOVERIES] += 1
             continue
-        err = step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense1, ws)
-        ist[I_NFEV] += rodas4.N_FEV_PER_STEP
+        err, order, n_fev, n_lu = step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense1,
+                                       ws)
+        ist[I_NFEV] += n_fev
         ist[I_NJEV] += 1
-        ist[I_NLU] += 1
+        ist[I_NLU] += n_lu
         bad = bad + 1 if err == np.inf else 0
         if bad > NONFINITE_RETRIES:
             ist[I_STATUS] = S_NONFINITE
             break
         _copy(cs, cs_saved)
-        accept, h_new = controller.propose(err, h, rodas4.ORDER, cs)
+        accept, h_new = controller.propose(err, h, order, cs)
         event_retry = fs[F_EVENT_RETRY] > 0.0
         fs[F_EVENT_RETRY] = 0.0
         h_was_cut = fs[F_H_CUT] > 0.0
@@ -188,7 +193,7 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
             lo = 0.0
             k = 1
             while k <= N_PROBES and theta < 0.0:
-                rodas4.dense_eval(y, y1, dense1, k / N_PROBES, tmp)
+                dense_eval(y, y1, dense1, k / N_PROBES, tmp)
                 if region(tmp, args) != r0:
                     theta = k / N_PROBES
                 else:
@@ -221,7 +226,7 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
             hi = -1.0
             reach = 1e-6
             while reach <= CONTINUE_MAX and hi < 0.0:
-                rodas4.dense_eval(y, y1, dense1, 1.0 + reach, tmp)
+                dense_eval(y, y1, dense1, 1.0 + reach, tmp)
                 if region(tmp, args) != r0:
                     hi = 1.0 + reach
                 else:
@@ -230,8 +235,8 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
             if hi > 0.0:
                 keep = _locate(region, args, r0, y, y1, dense1, lo, hi, tmp)
         if keep != 1.0:
-            rodas4.dense_eval(y, y1, dense1, keep, tmp)   # the state the search found
-            rodas4.dense_restrict(y, y1, dense1, keep)
+            dense_eval(y, y1, dense1, keep, tmp)   # the state the search found
+            dense_restrict(y, y1, dense1, keep)
             _copy(tmp, y1)
             h = keep * h
         r1 = region(y1, args)
@@ -250,8 +255,8 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
         fs[F_T] = t + h
         _copy(y, y_old)
         _copy(y1, y)
-        _copy(dense1[0], dense[0])
-        _copy(dense1[1], dense[1])
+        for row in range(N_ROWS):
+            _copy(dense1[row], dense[row])
         ist[I_STEPS] += 1
         fs[F_H] = h_new
         r0 = r1

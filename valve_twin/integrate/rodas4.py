@@ -17,7 +17,7 @@ Stages, in Hairer & Wanner's transformed variables u_i (Solving ODEs II, Sec. IV
     y1 = y + a_5j u_j + u_5 + u_6,   error estimate u_6
 
 Dense output (order 3): y(theta) = (1 - theta) y0 + theta (y1 + (1 - theta)(K1 + theta K2)),
-with K1, K2 fixed combinations of u_1..u_5.
+with K1, K2 fixed combinations of u_1..u_5, stored as power coefficients (`dense.py`).
 
 Coefficients: Hairer & Wanner's RODAS (gamma = 1/4), as published with their code.
 """
@@ -56,11 +56,11 @@ N_FEV_PER_STEP = 6
 def rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
     """One RODAS4 step from (t, y) with step h and the Jacobian at (t, y).
 
-    Writes the new state into y1 and the dense-output coefficients (K1, K2)
-    into the rows of dense (shape (2, n)); `ws` is a workspace from `workspace(n)`.
-    Returns the RMS error norm of the embedded estimate, scaled by
-    atol + rtol max(|y|, |y1|), or inf when the step produced a non-finite value or a
-    singular iteration matrix.
+    Writes the new state into y1 and the power coefficients of the dense output into
+    the rows of dense (shape (dense.N_ROWS, n), `dense.py`); `ws` is a workspace from
+    `workspace(n)`. Returns (err, order, evaluations of f, LU factorisations): err is
+    the RMS error norm of the embedded estimate, scaled by atol + rtol max(|y|, |y1|),
+    or inf when the step produced a non-finite value or a singular iteration matrix.
     """
     k, mat, piv, ytmp, f, ft, b, _ = ws
     k1, k2, k3, k4, k5, k6 = k[0], k[1], k[2], k[3], k[4], k[5]
@@ -73,7 +73,7 @@ def rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
             mat[i, j] = -mat[i, j]
         mat[i, i] += inv_hg
     if not lu_factor(mat, piv):
-        return np.inf
+        return np.inf, ORDER, 0, 1
     inv_h = 1.0 / h
     c21, c31, c32 = C21 * inv_h, C31 * inv_h, C32 * inv_h
     c41, c42, c43 = C41 * inv_h, C42 * inv_h, C43 * inv_h
@@ -127,37 +127,17 @@ def rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
         y1[i] = ytmp[i] + k6[i]
         scale = atol[i] + rtol * max(abs(y[i]), abs(y1[i]))
         err += (k6[i] / scale) ** 2
-        dense[0, i] = H21 * k1[i] + H22 * k2[i] + H23 * k3[i] + H24 * k4[i] + H25 * k5[i]
-        dense[1, i] = H31 * k1[i] + H32 * k2[i] + H33 * k3[i] + H34 * k4[i] + H35 * k5[i]
+        dk1 = H21 * k1[i] + H22 * k2[i] + H23 * k3[i] + H24 * k4[i] + H25 * k5[i]
+        dk2 = H31 * k1[i] + H32 * k2[i] + H33 * k3[i] + H34 * k4[i] + H35 * k5[i]
+        dense[0, i] = y1[i] - y[i] + dk1          # power coefficients (`dense.py`)
+        dense[1, i] = dk2 - dk1
+        dense[2, i] = -dk2
+        for row in range(3, dense.shape[0]):
+            dense[row, i] = 0.0
     err = np.sqrt(err / n)
     if not np.isfinite(err):
-        return np.inf
-    return err
-
-
-@register_jitable(inline='always')    # in the driver's loops: a call costs ~8 % there
-def dense_eval(y0, y1, dense, theta, out):
-    """State at t0 + theta h from the last step's dense output (0 <= theta <= 1)."""
-    th1 = 1.0 - theta
-    for i in range(y0.size):
-        out[i] = th1 * y0[i] + theta * (y1[i] + th1 * (dense[0, i] + theta * dense[1, i]))
-
-
-@register_jitable
-def dense_restrict(y0, y1, dense, theta):
-    """Make the last step's y1 and dense output those of its part t0 -> t0 + theta h.
-
-    The dense output is a cubic in theta, so the part (or, for theta > 1, its
-    continuation) is exactly the same cubic on the new interval.
-    """
-    t2 = theta * theta
-    for i in range(y0.size):
-        b1 = (y1[i] - y0[i] + dense[0, i]) * theta
-        b2 = (dense[1, i] - dense[0, i]) * t2
-        b3 = -dense[1, i] * t2 * theta
-        y1[i] = y0[i] + b1 + b2 + b3
-        dense[0, i] = -b3 - b2
-        dense[1, i] = -b3
+        err = np.inf
+    return err, ORDER, N_FEV_PER_STEP, 1
 
 
 @register_jitable

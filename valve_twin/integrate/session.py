@@ -21,6 +21,7 @@ from valve_twin.core.model import ValveModel
 from valve_twin.errors import IntegrationError
 from valve_twin.integrate import controller
 from valve_twin.integrate import driver as drv
+from valve_twin.integrate.dense import N_ROWS
 from valve_twin.integrate.status import Status
 from valve_twin.integrate.trajectory import SolverStats, Trajectory
 from valve_twin.integrate.valve_system import advance_valve, N_REGIONS, REGION_UPPER
@@ -81,7 +82,7 @@ class ValveSession:
         self.cs = np.zeros(controller.N_STATE)
         self.y = y0.copy()
         self.y_old = y0.copy()
-        self.dense = np.zeros((2, 3))
+        self.dense = np.zeros((N_ROWS, 3))
         self.h_mem = np.zeros(N_REGIONS)
         self.first_entry = np.full(N_REGIONS, -1.0)
         self._last_sample: tuple[float, np.ndarray] | None = None

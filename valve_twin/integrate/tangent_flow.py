@@ -1,9 +1,10 @@
 """The state and its deviation vectors, integrated together by the stiff integrator.
 
 Pure module (numpy + numba). The augmented system of `tangent_field` is integrated by
-the same RODAS4 driver as the valve. It is linear in the deviation vectors, and so is
-one RODAS4 step, so a renormalisation w -> w M can be applied to the current state, the
-previous step and its dense output alike (`renormalise`) without restarting.
+the same driver as the valve, with the generic RODAS4 stepper. It is linear in the
+deviation vectors, and so is one RODAS4 step, so a renormalisation w -> w M can be
+applied to the current state, the previous step and its dense output alike
+(`renormalise`) without restarting.
 
 `run_intervals` integrates through a list of times and renormalises after each, in one
 compiled call (a call from Python costs ~0.4 ms to unbox the function arguments, more
@@ -25,6 +26,7 @@ import valve_twin._numba_cache  # noqa: F401  (before any cached njit)
 from valve_twin.errors import IntegrationError
 from valve_twin.integrate import controller
 from valve_twin.integrate import driver as drv
+from valve_twin.integrate.dense import N_ROWS
 from valve_twin.integrate.rodas4 import rodas4_step
 from valve_twin.integrate.status import Status
 from valve_twin.integrate.tangent_field import (FD_STEP, make_args, tangent_dfdt, tangent_jac,
@@ -90,8 +92,8 @@ def renormalise(z, z_old, dense, n, k, d, mode, logs):
     m = np.linalg.inv(r) if np.all(np.diag(r) > 0.0) else np.eye(k)
     _right_multiply(z, n, k, m)
     _right_multiply(z_old, n, k, m)
-    _right_multiply(dense[0], n, k, m)
-    _right_multiply(dense[1], n, k, m)
+    for row in range(N_ROWS):
+        _right_multiply(dense[row], n, k, m)
     if k < 2:
         return np.nan
     plus = 0.0
@@ -190,7 +192,7 @@ class TangentFlow:
         self.z[:n] = y0
         self.z[n:n + n * self.k] = w0.T.ravel()
         self.z_old = self.z.copy()
-        self.dense = np.zeros((2, size))
+        self.dense = np.zeros((N_ROWS, size))
         # a deviation vector of unit scaled norm has components of the size of `scale`,
         # so it gets the state's absolute tolerances
         self.atol = np.concatenate([system.atol, np.tile(system.atol, self.k), [1e-6]])

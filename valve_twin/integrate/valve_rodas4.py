@@ -45,25 +45,35 @@ from valve_twin.integrate.rodas4 import (A21, A31, A32, A41, A42, A43, A51, A52,
                                          C21, C31, C32, C41, C42, C43, C51, C52, C53, C54,
                                          C61, C62, C63, C64, C65, CT2, CT3, CT4, D1, D2,
                                          D3, D4, GAMMA, H21, H22, H23, H24, H25, H31, H32,
-                                         H33, H34, H35)
+                                         H33, H34, H35, N_FEV_PER_STEP, ORDER)
 
 PINNED_AMPLITUDE = 0.25     # ringing amplitude / depth below which a contact is pinned
 DEPTH_FRACTION = 0.1        # cap of the lift error the velocity weight allows, / depth
+
+
+@register_jitable(inline='always')
+def contact_depth(x, acc, pv, inv_w2):
+    """Quasi-static depth [m] of the contact's equilibrium inside the stop x is on (<= 0:
+    the net force pulls the poppet off it; 0 between the stops).
+
+    x [m], acc = dv/dt [m/s^2], inv_w2 = m / k_i [s^2]. On a stop the lift obeys
+    acc = -w^2 (x - x_eq) (the spring k << k_i aside), so x_eq = x + acc / w^2.
+    """
+    if x >= pv[kn.P_X2]:
+        return (x - pv[kn.P_X2]) + acc * inv_w2
+    if x <= pv[kn.P_X1]:
+        return (pv[kn.P_X1] - x) - acc * inv_w2
+    return 0.0
 
 
 @register_jitable
 def pinned_depth(x, v, acc, pv, inv_w2):
     """Quasi-static depth [m] of a contact whose ringing cannot lift off, else 0.
 
-    x [m], v [m/s], acc = dv/dt [m/s^2], inv_w2 = m / k_i [s^2]. On a stop the lift obeys
-    acc = -w^2 (x - x_eq) (the spring k << k_i aside), so x_eq = x + acc / w^2 and the
-    ringing amplitude is sqrt((acc / w^2)^2 + v^2 / w^2).
+    x [m], v [m/s], acc = dv/dt [m/s^2], inv_w2 = m / k_i [s^2]; the ringing amplitude
+    about the equilibrium (`contact_depth`) is sqrt((acc / w^2)^2 + v^2 / w^2).
     """
-    depth = 0.0
-    if x >= pv[kn.P_X2]:
-        depth = (x - pv[kn.P_X2]) + acc * inv_w2
-    elif x <= pv[kn.P_X1]:
-        depth = (pv[kn.P_X1] - x) - acc * inv_w2
+    depth = contact_depth(x, acc, pv, inv_w2)
     amplitude2 = (acc * inv_w2) ** 2 + v * v * inv_w2
     if depth <= 0.0 or amplitude2 >= (PINNED_AMPLITUDE * depth) ** 2:
         return 0.0
@@ -87,8 +97,8 @@ def stage_matrix(h_gamma, j10, j11, j12, j20, j22):
 
 
 @register_jitable
-def error_norm(x, v, p, x1, v1, p1, ex, ev, ep, acc0, acc1, pv, rtol, atol):
-    """RMS of the error estimate (ex, ev, ep) over the valve's scales (module docstring).
+def error_scales(x, v, p, x1, v1, p1, acc0, acc1, pv, rtol, atol):
+    """The valve's error scales (sx [m], sv [m/s], sp [Pa]) of a step (module docstring).
 
     acc0, acc1: v' at the start and at the last stage (about the end) of the step.
     """
@@ -99,6 +109,13 @@ def error_norm(x, v, p, x1, v1, p1, ex, ev, ep, acc0, acc1, pv, rtol, atol):
     depth = min(pinned_depth(x, v, acc0, pv, inv_w2), pinned_depth(x1, v1, acc1, pv, inv_w2))
     if depth > 0.0:
         sv = max(sv, min(sx, DEPTH_FRACTION * depth) / np.sqrt(inv_w2))
+    return sx, sv, sp
+
+
+@register_jitable
+def error_norm(x, v, p, x1, v1, p1, ex, ev, ep, acc0, acc1, pv, rtol, atol):
+    """RMS of the error estimate (ex, ev, ep) over the valve's scales (`error_scales`)."""
+    sx, sv, sp = error_scales(x, v, p, x1, v1, p1, acc0, acc1, pv, rtol, atol)
     return np.sqrt(((ex / sx) ** 2 + (ev / sv) ** 2 + (ep / sp) ** 2) / 3.0)
 
 
@@ -117,20 +134,43 @@ def rhs_at(t, x, v, p, spec, pv, piece):
     return kn.derivatives_on(x, v, p, flow_at(t, spec), pv, piece)
 
 
+@register_jitable(inline='always')
+def _cubic(dense, i, dy, k1, k2):
+    """Power coefficients (`dense.py`) of component i of RODAS4's dense output
+    dy theta + theta (1 - theta)(K1 + theta K2): dy + K1, K2 - K1, -K2, 0."""
+    dense[0, i] = dy + k1
+    dense[1, i] = k2 - k1
+    dense[2, i] = -k2
+    for row in range(3, dense.shape[0]):
+        dense[row, i] = 0.0
+
+
 @register_jitable
 def valve_rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
     """One RODAS4 step of the valve from (t, y); see rodas4.rodas4_step for the contract."""
     pv, spec = args
     x, v, p = y[0], y[1], y[2]
     j10, j11, j12, j20, j22 = kn.jacobian_entries(x, v, p, pv)
-    piece = kn.piece_of(x, pv)                # every stage integrates the piece of y
+    piece = kn.piece_of(x, pv)
+    f0x, f0v, f0p = rhs_at(t, x, v, p, spec, pv, piece)
+    err = valve_rodas4_on(t, x, v, p, h, rtol, atol, pv, spec, piece, f0x, f0v, f0p,
+                          j10, j11, j12, j20, j22, y1, dense)
+    return err, ORDER, N_FEV_PER_STEP, 1
+
+
+@register_jitable
+def valve_rodas4_on(t, x, v, p, h, rtol, atol, pv, spec, piece, f0x, f0v, f0p,
+                    j10, j11, j12, j20, j22, y1, dense):
+    """One RODAS4 step of size h [s] from (t, (x, v, p)) on `piece` (every stage
+    integrates it), given f and the Jacobian entries at the start: writes y1 and the
+    dense rows (`dense.py`); returns the error norm, or inf (non-finite step or singular
+    matrix)."""
     ft = flow_slope(t, spec) / pv[kn.P_BETA_V]          # d(p')/dt; x' and v' have none
     g, q, s, a0, a2, inv_d = stage_matrix(h * GAMMA, j10, j11, j12, j20, j22)
     if not np.isfinite(inv_d):
         return np.inf
     inv_h = 1.0 / h
 
-    f0x, f0v, f0p = rhs_at(t, x, v, p, spec, pv, piece)
     k1x, k1v, k1p = solve_stage(g, q, s, a0, a2, inv_d, j20, f0x, f0v, f0p + h * D1 * ft)
 
     fx, fv, fp = rhs_at(t + CT2 * h, x + A21 * k1x, v + A21 * k1v, p + A21 * k1p, spec, pv, piece)
@@ -182,10 +222,10 @@ def valve_rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
     y1[0] = x1
     y1[1] = v1
     y1[2] = p1
-    dense[0, 0] = H21 * k1x + H22 * k2x + H23 * k3x + H24 * k4x + H25 * k5x
-    dense[0, 1] = H21 * k1v + H22 * k2v + H23 * k3v + H24 * k4v + H25 * k5v
-    dense[0, 2] = H21 * k1p + H22 * k2p + H23 * k3p + H24 * k4p + H25 * k5p
-    dense[1, 0] = H31 * k1x + H32 * k2x + H33 * k3x + H34 * k4x + H35 * k5x
-    dense[1, 1] = H31 * k1v + H32 * k2v + H33 * k3v + H34 * k4v + H35 * k5v
-    dense[1, 2] = H31 * k1p + H32 * k2p + H33 * k3p + H34 * k4p + H35 * k5p
+    _cubic(dense, 0, x1 - x, H21 * k1x + H22 * k2x + H23 * k3x + H24 * k4x + H25 * k5x,
+           H31 * k1x + H32 * k2x + H33 * k3x + H34 * k4x + H35 * k5x)
+    _cubic(dense, 1, v1 - v, H21 * k1v + H22 * k2v + H23 * k3v + H24 * k4v + H25 * k5v,
+           H31 * k1v + H32 * k2v + H33 * k3v + H34 * k4v + H35 * k5v)
+    _cubic(dense, 2, p1 - p, H21 * k1p + H22 * k2p + H23 * k3p + H24 * k4p + H25 * k5p,
+           H31 * k1p + H32 * k2p + H33 * k3p + H34 * k4p + H35 * k5p)
     return err

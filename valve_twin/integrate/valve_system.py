@@ -3,8 +3,8 @@
 Pure module (numpy + numba). args = (pv, flow_spec): the packed parameters
 (`core.model.pack`) and a flow-rate spec (`core.flow_input`). Regions: 0 on the seat
 (x <= x_1), 1 between the stops, 2 on the upper stop (x >= x_2), the same comparisons the
-kernels use to switch the contact force. Stepper: `valve_rodas4`, the RODAS4 method on
-the valve's three scalars.
+kernels use to switch the contact force. Stepper: `valve_stepper`, DOPRI5 where the
+valve is not stiff at the step size and RODAS4 where it is, on the valve's three scalars.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import valve_twin._numba_cache  # noqa: F401  (before any cached njit)
 from valve_twin.core import kernels as kn
 from valve_twin.core.flow_input import flow_at, flow_slope
 from valve_twin.integrate.driver import advance_loop
-from valve_twin.integrate.valve_rodas4 import valve_rodas4_step
+from valve_twin.integrate.valve_stepper import valve_step
 
 REGION_SEAT, REGION_FREE, REGION_UPPER = 0, 1, 2
 N_REGIONS = 3
@@ -68,7 +68,7 @@ def valve_region(y, args):
 def advance_valve(pv, spec, fs, ist, cs, y, y_old, dense, atol, h_mem, first_entry,
                   t_target, out_t, out_y, out_q, max_steps):
     """Compiled advance of the valve: see driver.advance_loop; also samples q [m^3/s]."""
-    n = advance_loop(valve_rhs, valve_jac, valve_dfdt, valve_region, valve_rodas4_step,
+    n = advance_loop(valve_rhs, valve_jac, valve_dfdt, valve_region, valve_step,
                      (pv, spec), fs, ist, cs, y, y_old, dense, atol, h_mem, first_entry,
                      t_target, out_t, out_y, max_steps)
     for i in range(n):
