@@ -10,12 +10,13 @@ as four functions (register_jitable, so that compiled callers can be cached)::
 
 and the stepper, `rodas4.rodas4_step` or a system's own with the same signature
 (`valve_stepper.valve_step`, which takes DOPRI5 or RODAS4 steps). A stepper returns
-(error norm, order of the method it used, evaluations of f, LU factorisations) and
-writes the step's dense output in the power form of `dense.py`; the controller takes
-the order from it. A stepper integrates the smooth piece its start state lies in: the
-valve's stepper continues that piece's formulas past the stop
-(`kernels.derivatives_on`), so that no stage of a step that strays across a stop sees a
-kink; a stepper whose RHS switches inside the step works too, less cheaply.
+(error norm, order of the method it used, evaluations of f, LU factorisations, the
+step size it took: the one asked for or shorter) and writes the step's dense output in
+the power form of `dense.py`; the controller takes the order from it. A stepper
+integrates the smooth piece its start state lies in: the valve's stepper continues that
+piece's formulas past the stop (`kernels.derivatives_on`), so that no stage of a step
+that strays across a stop sees a kink; a stepper whose RHS switches inside the step
+works too, less cheaply.
 
 Switch location: after a step that passes the error test, the region is checked at the
 step's end and at interior points of its dense output; if it changed, the crossing is
@@ -170,8 +171,8 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
             fs[F_H] = max(h_mem[r0], 1e3 * h)
             ist[I_RECOVERIES] += 1
             continue
-        err, order, n_fev, n_lu = step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense1,
-                                       ws)
+        err, order, n_fev, n_lu, h = step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1,
+                                          dense1, ws)
         ist[I_NFEV] += n_fev
         ist[I_NJEV] += 1
         ist[I_NLU] += n_lu

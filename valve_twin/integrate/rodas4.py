@@ -58,7 +58,7 @@ def rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
 
     Writes the new state into y1 and the power coefficients of the dense output into
     the rows of dense (shape (dense.N_ROWS, n), `dense.py`); `ws` is a workspace from
-    `workspace(n)`. Returns (err, order, evaluations of f, LU factorisations): err is
+    `workspace(n)`. Returns (err, order, evaluations of f, LU factorisations, h): err is
     the RMS error norm of the embedded estimate, scaled by atol + rtol max(|y|, |y1|),
     or inf when the step produced a non-finite value or a singular iteration matrix.
     """
@@ -73,7 +73,7 @@ def rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
             mat[i, j] = -mat[i, j]
         mat[i, i] += inv_hg
     if not lu_factor(mat, piv):
-        return np.inf, ORDER, 0, 1
+        return np.inf, ORDER, 0, 1, h
     inv_h = 1.0 / h
     c21, c31, c32 = C21 * inv_h, C31 * inv_h, C32 * inv_h
     c41, c42, c43 = C41 * inv_h, C42 * inv_h, C43 * inv_h
@@ -137,7 +137,7 @@ def rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
     err = np.sqrt(err / n)
     if not np.isfinite(err):
         err = np.inf
-    return err, ORDER, N_FEV_PER_STEP, 1
+    return err, ORDER, N_FEV_PER_STEP, 1, h
 
 
 @register_jitable

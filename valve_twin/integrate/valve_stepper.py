@@ -21,9 +21,13 @@ h the controller proposes:
   1.0-3.7x the true radius over the valve's states, median 1.6x). Within |h lambda| <= 1.5
   DOPRI5 is stable on the negative real axis (its limit there is 3.3) and amplifies an
   undamped oscillation by at most 1.003 per step (|R(1.5i)|; 1.03 at 2i, 1.44 at 3i),
-  so a contact mode the step cannot see does not grow through it. A step size that
-  outgrows the limit hands over to RODAS4, one that shrinks below it hands back; the
-  controller's state carries over.
+  so a contact mode the step cannot see does not grow through it. A step asked for
+  beyond the limit by less than SWITCH_BAND (2x) is shortened to the limit and taken
+  explicitly: where DOPRI5 runs at its limit with err ~ 0.05, the controller asks for
+  ~1.6x, and RODAS4 with its lower-order estimate rejected those steps (every third
+  attempt of T2_F060_Q100, 2 629 rejections; with the band, 541 in all). A step size
+  that outgrows the band hands over to RODAS4, one that shrinks below the limit hands
+  back; the controller's state carries over.
 - On a stop, DOPRI5 only where the net force pulls the poppet off it (the contact's
   quasi-static equilibrium lies outside the stop, `valve_rodas4.contact_depth` <= 0):
   a rebound that must end in lift-off. Where the equilibrium lies inside the stop the
@@ -34,6 +38,7 @@ h the controller proposes:
 
 from __future__ import annotations
 
+import numpy as np
 from numba.extending import register_jitable
 
 from valve_twin.core import kernels as kn
@@ -42,6 +47,7 @@ from valve_twin.integrate.valve_dopri5 import valve_dopri5_on
 from valve_twin.integrate.valve_rodas4 import contact_depth, rhs_at, valve_rodas4_on
 
 STABILITY = 1.5     # the explicit step's limit of h rho (see the module docstring)
+SWITCH_BAND = 2.0   # a stiff step is taken only if it is this much longer than that limit
 
 
 @register_jitable(inline='always')
@@ -58,21 +64,34 @@ def within_explicit_limit(h, j10, j11, j12, j20, j22):
             and 0.5 * abs(j10 * j22 - j12 * j20) <= limit * limit * limit)
 
 
+@register_jitable(inline='always')
+def spectral_radius_bound(j10, j11, j12, j20, j22):
+    """Fujiwara's bound rho [1/s] of `within_explicit_limit` itself."""
+    return 2.0 * max(abs(j11 + j22), np.sqrt(abs(j11 * j22 - j10)),
+                     np.cbrt(0.5 * abs(j10 * j22 - j12 * j20)))
+
+
 @register_jitable
 def valve_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
-    """One step of the valve from (t, y); see rodas4.rodas4_step for the contract."""
+    """One step of the valve from (t, y); see rodas4.rodas4_step for the contract. A step
+    asked for just beyond the explicit limit (by less than SWITCH_BAND) is shortened to
+    it and taken explicitly."""
     pv, spec = args
     x, v, p = y[0], y[1], y[2]
     j10, j11, j12, j20, j22 = kn.jacobian_entries(x, v, p, pv)
     piece = kn.piece_of(x, pv)                # every stage integrates the piece of y
     fx, fv, fp = rhs_at(t, x, v, p, spec, pv, piece)
-    explicit = within_explicit_limit(h, j10, j11, j12, j20, j22)
-    if explicit and piece != kn.PIECE_FREE:
-        explicit = contact_depth(x, fv, pv, pv[kn.P_MASS] / pv[kn.P_KI]) <= 0.0
+    allowed = (piece == kn.PIECE_FREE
+               or contact_depth(x, fv, pv, pv[kn.P_MASS] / pv[kn.P_KI]) <= 0.0)
+    explicit = allowed and within_explicit_limit(h, j10, j11, j12, j20, j22)
+    if allowed and not explicit and within_explicit_limit(h / SWITCH_BAND, j10, j11, j12,
+                                                          j20, j22):
+        h = STABILITY / spectral_radius_bound(j10, j11, j12, j20, j22)
+        explicit = True
     if explicit:
         err = valve_dopri5_on(t, x, v, p, h, rtol, atol, pv, spec, piece, fx, fv, fp, y1,
                               dense)
-        return err, dopri5.ORDER, dopri5.N_FEV_PER_STEP, 0
+        return err, dopri5.ORDER, dopri5.N_FEV_PER_STEP, 0, h
     err = valve_rodas4_on(t, x, v, p, h, rtol, atol, pv, spec, piece, fx, fv, fp,
                           j10, j11, j12, j20, j22, y1, dense)
-    return err, rodas4.ORDER, rodas4.N_FEV_PER_STEP, 1
+    return err, rodas4.ORDER, rodas4.N_FEV_PER_STEP, 1, h
