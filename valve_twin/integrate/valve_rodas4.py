@@ -51,7 +51,7 @@ PINNED_AMPLITUDE = 0.25     # ringing amplitude / depth below which a contact is
 DEPTH_FRACTION = 0.1        # cap of the lift error the velocity weight allows, / depth
 
 
-@register_jitable(inline='always')
+@register_jitable
 def contact_depth(x, acc, pv, inv_w2):
     """Quasi-static depth [m] of the contact's equilibrium inside the stop x is on (<= 0:
     the net force pulls the poppet off it; 0 between the stops).

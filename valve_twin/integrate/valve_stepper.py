@@ -50,7 +50,7 @@ STABILITY = 1.5     # the explicit step's limit of h rho (see the module docstri
 SWITCH_BAND = 2.0   # a stiff step is taken only if it is this much longer than that limit
 
 
-@register_jitable(inline='always')
+@register_jitable
 def within_explicit_limit(h, j10, j11, j12, j20, j22):
     """Whether h rho <= STABILITY for rho Fujiwara's bound of |lambda| of the valve's
     J = [[0, 1, 0], [j10, j11, j12], [j20, 0, j22]], h [s].
@@ -64,7 +64,7 @@ def within_explicit_limit(h, j10, j11, j12, j20, j22):
             and 0.5 * abs(j10 * j22 - j12 * j20) <= limit * limit * limit)
 
 
-@register_jitable(inline='always')
+@register_jitable
 def spectral_radius_bound(j10, j11, j12, j20, j22):
     """Fujiwara's bound rho [1/s] of `within_explicit_limit` itself."""
     return 2.0 * max(abs(j11 + j22), np.sqrt(abs(j11 * j22 - j10)),
