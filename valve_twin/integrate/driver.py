@@ -256,8 +256,9 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
         fs[F_T] = t + h
         _copy(y, y_old)
         _copy(y1, y)
-        for row in range(N_ROWS):
-            _copy(dense1[row], dense[row])
+        for row in range(N_ROWS):               # element-wise: a row view costs a refcount
+            for i in range(n):
+                dense[row, i] = dense1[row, i]
         ist[I_STEPS] += 1
         fs[F_H] = h_new
         r0 = r1

@@ -35,7 +35,7 @@ def _quartic(dense, i, dy, hf0, hf1, d2):
         dense[row, i] = 0.0
 
 
-@register_jitable
+@register_jitable(inline='always')
 def valve_dopri5_on(t, x, v, p, h, rtol, atol, pv, spec, piece, k1x, k1v, k1p, y1, dense):
     """One DOPRI5 step of size h [s] from (t, (x, v, p)) on `piece`, given f there
     (k1x, k1v, k1p): writes y1 and the dense rows (`dense.py`); returns the error norm,

@@ -51,7 +51,7 @@ PINNED_AMPLITUDE = 0.25     # ringing amplitude / depth below which a contact is
 DEPTH_FRACTION = 0.1        # cap of the lift error the velocity weight allows, / depth
 
 
-@register_jitable
+@register_jitable(inline='always')
 def contact_depth(x, acc, pv, inv_w2):
     """Quasi-static depth [m] of the contact's equilibrium inside the stop x is on (<= 0:
     the net force pulls the poppet off it; 0 between the stops).
@@ -158,7 +158,7 @@ def valve_rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
     return err, ORDER, N_FEV_PER_STEP, 1, h
 
 
-@register_jitable
+@register_jitable(inline='always')
 def valve_rodas4_on(t, x, v, p, h, rtol, atol, pv, spec, piece, f0x, f0v, f0p,
                     j10, j11, j12, j20, j22, y1, dense):
     """One RODAS4 step of size h [s] from (t, (x, v, p)) on `piece` (every stage
