@@ -5,7 +5,8 @@ cell (from rest, 0.2 s, rtol 1e-6, the project's default parameters and toleranc
 RTF (median of 3), steps, f-evaluations, the error max|x - x_ref| / x2 against a
 tight-tolerance reference (the same integrator at rtol 1e-10 with 1e-4 times tighter
 absolute tolerances, itself cross-checked against scipy Radau at rtol 1e-10 on three
-cells), and for cells that chatter the dominant frequency against the reference's.
+cells), and for cells that chatter the dominant frequency against the reference's
+(irregular chatter: the spectral centroid, averaged over 0.1-1.0 s of both runs).
 scipy Radau and LSODA run the same cells over the first 0.05 s at the
 same tolerances, and the speed ratio is measured there, in the same run.
 
@@ -37,6 +38,8 @@ from valve_twin.integrate.session import default_atol, simulate_rodas, warm_up
 from valve_twin.studies.cases import stability_table_cells
 
 DURATION = 0.2        # s, from rest
+LONG_DURATION = 1.0   # s: irregular chatter, its centroid averaged over 0.1 s windows
+WINDOW = 0.1          # s
 RATE = 20000.0        # Hz output grid
 RTOL = 1e-6
 REF_RTOL = 1e-10
@@ -91,18 +94,36 @@ def run_cell(cell, repeats: int) -> dict:
         'chatters': chatters(ref.t, ref.x, stroke),
     }
     if row['chatters']:
-        # Periodic chatter: the spectral peak. Irregular chatter (the trajectories of the
-        # two tolerances part by more than 1 % of the stroke, as chaotic motion does):
-        # a broadband spectrum whose peak location is not a stable statistic, so the
-        # power-weighted centroid is compared instead.
+        # Periodic chatter: the spectral peak over 0.1-0.2 s. Irregular chatter (the
+        # trajectories of the two tolerances part by more than 1 % of the stroke, as
+        # chaotic motion does): a broadband spectrum whose peak location is not a stable
+        # statistic, so the power-weighted centroid is compared instead, averaged over
+        # the 0.1 s windows of 0.1-1.0 s: one window's centroid scatters by +-1.6 % along
+        # a single chaotic trajectory (T2_F090_Q50), more than the 1 % compared.
         half = ref.t >= DURATION / 2
         irregular = row['error'] > 0.01
-        measure = spectral_centroid if irregular else dominant_frequency
-        f_ref = measure(ref.t[half], ref.x[half])
-        f_fast = measure(fast.t[half], fast.x[half])
+        if irregular:
+            f_ref, scatter = mean_window_centroid(model, spec, REF_RTOL,
+                                                  default_atol(1e-6) * 1e-4)
+            f_fast, _ = mean_window_centroid(model, spec, RTOL, None)
+            row.update(centroid_window_scatter=scatter)
+        else:
+            f_ref = dominant_frequency(ref.t[half], ref.x[half])
+            f_fast = dominant_frequency(fast.t[half], fast.x[half])
         row.update(irregular=irregular, f_ref_hz=f_ref, f_hz=f_fast,
                    f_rel_error=abs(f_fast - f_ref) / f_ref)
     return row
+
+
+def mean_window_centroid(model, spec, rtol, atol) -> tuple[float, float]:
+    """Mean spectral centroid [Hz] of x over the 0.1 s windows of 0.1-1.0 s from rest, and
+    the windows' relative scatter (standard deviation / mean)."""
+    traj = simulate_rodas(model, spec, LONG_DURATION, rate_hz=RATE, rtol=rtol, atol=atol)
+    starts = np.arange(DURATION / 2, LONG_DURATION - 1e-9, WINDOW)
+    values = [spectral_centroid(traj.t[(traj.t >= a) & (traj.t < a + WINDOW)],
+                                traj.x[(traj.t >= a) & (traj.t < a + WINDOW)])
+              for a in starts]
+    return float(np.mean(values)), float(np.std(values) / np.mean(values))
 
 
 def scipy_ratio(cell) -> dict:
@@ -177,7 +198,7 @@ def main() -> None:
         row = run_cell(cell, repeats)
         rows.append(row)
         freq = (f'{row["f_ref_hz"]:9.1f} {row["f_rel_error"]:8.1e}'
-                f'{" (centroid)" if row["irregular"] else ""}' if row['chatters']
+                f'{" (centroid, 0.1-1 s)" if row["irregular"] else ""}' if row['chatters']
                 else f'{"-":>9} {"-":>8}')
         print(f'{row["cell"]:22} {row["rtf"]:8.3g} {row["steps"]:8d} {row["rejected"]:6d} '
               f'{row["nfev"]:9d} {row["error"]:9.1e} {freq}', flush=True)
