@@ -18,7 +18,7 @@ from valve_twin.integrate.dopri5 import (A21, A31, A32, A41, A42, A43, A51, A52,
                                          A61, A62, A63, A64, A65, B1, B3, B4, B5, B6, C2,
                                          C3, C4, C5, DD1, DD3, DD4, DD5, DD6, DD7, E1, E3,
                                          E4, E5, E6, E7)
-from valve_twin.integrate.valve_rodas4 import error_norm, rhs_at
+from valve_twin.integrate.valve_rodas4 import finish_step, rhs_at
 
 
 @register_jitable(inline='always')
@@ -65,12 +65,9 @@ def valve_dopri5_on(t, x, v, p, h, rtol, atol, pv, spec, piece, k1x, k1v, k1p, y
     ex = h * (E1 * k1x + E3 * k3x + E4 * k4x + E5 * k5x + E6 * k6x + E7 * k7x)
     ev = h * (E1 * k1v + E3 * k3v + E4 * k4v + E5 * k5v + E6 * k6v + E7 * k7v)
     ep = h * (E1 * k1p + E3 * k3p + E4 * k4p + E5 * k5p + E6 * k6p + E7 * k7p)
-    err = error_norm(x, v, p, x1, v1, p1, ex, ev, ep, k1v, k7v, pv, rtol, atol)
-    if not np.isfinite(err):
-        return np.inf
-    y1[0] = x1
-    y1[1] = v1
-    y1[2] = p1
+    err = finish_step(x, v, p, x1, v1, p1, ex, ev, ep, k1v, k7v, pv, rtol, atol, y1)
+    if err == np.inf:
+        return err
     # Shampine's quartic (Hairer's d0 = h k1 - dy, d1 = dy - h k7 - d0, d2 = h sum dd_i k_i)
     # in the power basis of `dense.py`: c1 = h k1, c2 = d1 + d2 - d0, c3 = -d1 - 2 d2, c4 = d2
     _quartic(dense, 0, x1 - x, h * k1x, h * k7x,

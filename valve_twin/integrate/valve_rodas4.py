@@ -120,6 +120,19 @@ def error_norm(x, v, p, x1, v1, p1, ex, ev, ep, acc0, acc1, pv, rtol, atol):
 
 
 @register_jitable(inline='always')
+def finish_step(x, v, p, x1, v1, p1, ex, ev, ep, acc0, acc1, pv, rtol, atol, y1):
+    """A step's error norm (`error_norm`) with its end state written into y1, or inf
+    (y1 untouched) for a non-finite step. Shared by the valve's steppers."""
+    err = error_norm(x, v, p, x1, v1, p1, ex, ev, ep, acc0, acc1, pv, rtol, atol)
+    if not np.isfinite(err):
+        return np.inf
+    y1[0] = x1
+    y1[1] = v1
+    y1[2] = p1
+    return err
+
+
+@register_jitable(inline='always')
 def solve_stage(g, q, s, a0, a2, inv_d, j20, r0, r1, r2):
     """(u0, u1, u2) solving (g I - J) u = r, with the factors of `stage_matrix`."""
     u1 = (r1 + a0 * r0 + a2 * r2) * inv_d
@@ -216,12 +229,9 @@ def valve_rodas4_on(t, x, v, p, h, rtol, atol, pv, spec, piece, f0x, f0v, f0p,
                                 fp + c1 * k1p + c2 * k2p + c3 * k3p + c4 * k4p + c5 * k5p)
     x1, v1, p1 = yx + k6x, yv + k6v, yp + k6p
 
-    err = error_norm(x, v, p, x1, v1, p1, k6x, k6v, k6p, f0v, fv, pv, rtol, atol)
-    if not np.isfinite(err):
-        return np.inf
-    y1[0] = x1
-    y1[1] = v1
-    y1[2] = p1
+    err = finish_step(x, v, p, x1, v1, p1, k6x, k6v, k6p, f0v, fv, pv, rtol, atol, y1)
+    if err == np.inf:
+        return err
     _cubic(dense, 0, x1 - x, H21 * k1x + H22 * k2x + H23 * k3x + H24 * k4x + H25 * k5x,
            H31 * k1x + H32 * k2x + H33 * k3x + H34 * k4x + H35 * k5x)
     _cubic(dense, 1, v1 - v, H21 * k1v + H22 * k2v + H23 * k3v + H24 * k4v + H25 * k5v,
