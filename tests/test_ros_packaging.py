@@ -13,6 +13,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -114,7 +115,15 @@ def test_installed_sim_runs_with_a_params_file_and_stops_cleanly_on_sigint(works
     except subprocess.TimeoutExpired:
         pass
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=30)
+    try:
+        _, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:                 # say where it hangs, then fail
+        proc.send_signal(signal.SIGUSR1)
+        time.sleep(2.0)
+        proc.kill()
+        _, err = proc.communicate()
+        raise AssertionError(f'sim still running 30 s after SIGINT; its threads:\n{err}') \
+            from None
     assert proc.returncode == 0, err
     assert 'Traceback' not in err
 

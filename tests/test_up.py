@@ -126,6 +126,22 @@ def test_a_child_stopped_while_importing_exits_cleanly(sig):
     assert 'Traceback' not in err
 
 
+def test_a_node_stopped_while_compiling_on_a_cold_cache_exits_promptly(tmp_path):
+    """A Ctrl-C during the first compile (about 40 s with an empty numba cache) stops the
+    sim within seconds, not when the compile ends (measured 0.4 s at 3-30 s into it)."""
+    env = {**os.environ, 'NUMBA_CACHE_DIR': str(tmp_path), 'ROS_DOMAIN_ID': str(_domain(5))}
+    proc = subprocess.Popen([sys.executable, '-m', 'valve_twin.nodes._child', 'sim_node',
+                             '--ros-args', '--log-level', 'error'], cwd=REPO, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(12.0)                        # imports (2-5 s), then well into the compile
+    assert proc.poll() is None, proc.communicate()
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=90)
+    assert proc.returncode == 0, err
+    assert time.monotonic() - sent < 10.0, 'the Ctrl-C waited for the compile'
+
+
 def test_up_refuses_bad_options_before_starting_anything():
     for args, fragment in [(['--duration', '-1'], '--duration'),
                            (['--set', 'mass=-1'], 'mass'),

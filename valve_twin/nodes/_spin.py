@@ -89,6 +89,7 @@ def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: st
               '--params-file FILE]')
         return 0
     signal.signal(signal.SIGTERM, _stop_like_ctrl_c)  # rclpy.init chains to it
+    faulthandler.register(signal.SIGUSR1, all_threads=True)   # `kill -USR1`: where it is
     rclpy.init(args=argv)
     node = None
     sys.unraisablehook = _interrupt_while_building
