@@ -25,8 +25,8 @@ def test_restriction_is_the_same_polynomial_on_the_shorter_interval(theta):
     np.testing.assert_allclose(part_y1, _poly(y0, dense, theta), rtol=1e-13, atol=1e-13)
     out_whole, out_part = np.empty(3), np.empty(3)
     for s in (0.0, 0.25, 0.5, 0.9, 1.0):
-        dense_eval(y0, y1, dense, theta * s, out_whole)
-        dense_eval(y0, part_y1, part, s, out_part)
+        dense_eval(y0, dense, theta * s, out_whole)
+        dense_eval(y0, part, s, out_part)
         np.testing.assert_allclose(out_part, out_whole, rtol=1e-13, atol=1e-13)
         np.testing.assert_allclose(out_whole, _poly(y0, dense, theta * s), rtol=1e-13,
                                    atol=1e-13)

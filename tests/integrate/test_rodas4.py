@@ -43,7 +43,7 @@ def _fixed_step_error(n_steps: int, t_end: float = 2.0) -> tuple[float, float]:
     for i in range(n_steps):
         rodas4.rodas4_step(fun_linear, jac_linear, dfdt_linear, (), i * h, y, h, 1e-6,
                            atol, y1, dense, ws)
-        dense_eval(y, y1, dense, 0.5, mid)
+        dense_eval(y, dense, 0.5, mid)
         exact_mid = expm((i + 0.5) * h * A_LINEAR) @ Y0_LINEAR
         dense_err = max(dense_err, float(np.max(np.abs(mid - exact_mid))))
         y = y1.copy()

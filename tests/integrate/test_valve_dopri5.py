@@ -43,7 +43,7 @@ def _fixed_steps(n):
         err = valve_dopri5_on(i * h, y[0], y[1], y[2], h, 1e-6, ATOL, MODEL.pv, SPEC,
                               kn.PIECE_FREE, *f0, y1, dense)
         err_max = max(err_max, err)
-        dense_eval(y, y1, dense, 0.5, mid)
+        dense_eval(y, dense, 0.5, mid)
         dense_err = max(dense_err, float(np.max(np.abs(mid - _reference((i + 0.5) * h))
                                                 / scale)))
         y = y1.copy()

@@ -21,11 +21,10 @@ N_ROWS = 4
 
 
 @register_jitable(inline='always')    # in the driver's loops: a call costs ~8 % there
-def dense_eval(y0, y1, dense, theta, out):
-    """State at t0 + theta h from the step's dense output (0 <= theta <= 1, or a little
-    beyond 1 to continue it); y1 is not needed (it is y(1)), only kept for the signature.
-    Horner's scheme, written out for the N_ROWS = 4 rows (a loop over them cost ~5 % of
-    an attempt)."""
+def dense_eval(y0, dense, theta, out):
+    """State at t0 + theta h from the step's start y0 and dense output (0 <= theta <= 1,
+    or a little beyond 1 to continue it). Horner's scheme, written out for the N_ROWS = 4
+    rows (a loop over them cost ~5 % of an attempt)."""
     for i in range(y0.size):
         out[i] = y0[i] + theta * (dense[0, i] + theta * (dense[1, i] + theta * (
             dense[2, i] + theta * dense[3, i])))

@@ -75,13 +75,13 @@ def _copy(src, dst):
 
 
 @register_jitable
-def _locate(region, args, r0, y, y1, dense1, lo, hi, tmp):
+def _locate(region, args, r0, y, dense1, lo, hi, tmp):
     """The switch on the last attempt's dense output, bracketed by theta in [lo, hi]
     (region r0 at lo, not at hi): returns the upper end of the bracket after BISECTIONS
     halvings. A call, not written out in the loop: it runs once per switch only."""
     for _ in range(BISECTIONS):
         mid = 0.5 * (lo + hi)
-        dense_eval(y, y1, dense1, mid, tmp)
+        dense_eval(y, dense1, mid, tmp)
         if region(tmp, args) != r0:
             hi = mid
         else:
@@ -143,7 +143,7 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
             if t == t_old:
                 _copy(y, tmp)
             else:
-                dense_eval(y_old, y, dense, (tk - t_old) / (t - t_old), tmp)
+                dense_eval(y_old, dense, (tk - t_old) / (t - t_old), tmp)
             out_t[n_out] = tk
             for i in range(n):
                 out_y[n_out, i] = tmp[i]
@@ -194,14 +194,14 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
             lo = 0.0
             k = 1
             while k <= N_PROBES and theta < 0.0:
-                dense_eval(y, y1, dense1, k / N_PROBES, tmp)
+                dense_eval(y, dense1, k / N_PROBES, tmp)
                 if region(tmp, args) != r0:
                     theta = k / N_PROBES
                 else:
                     lo = k / N_PROBES
                 k += 1
             if theta > 0.0:
-                theta = _locate(region, args, r0, y, y1, dense1, lo, theta, tmp)
+                theta = _locate(region, args, r0, y, dense1, lo, theta, tmp)
         if not accept:
             ist[I_REJECTED] += 1
             fs[F_H] = h_new
@@ -227,16 +227,16 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
             hi = -1.0
             reach = 1e-6
             while reach <= CONTINUE_MAX and hi < 0.0:
-                dense_eval(y, y1, dense1, 1.0 + reach, tmp)
+                dense_eval(y, dense1, 1.0 + reach, tmp)
                 if region(tmp, args) != r0:
                     hi = 1.0 + reach
                 else:
                     lo = 1.0 + reach
                 reach *= 10.0
             if hi > 0.0:
-                keep = _locate(region, args, r0, y, y1, dense1, lo, hi, tmp)
+                keep = _locate(region, args, r0, y, dense1, lo, hi, tmp)
         if keep != 1.0:
-            dense_eval(y, y1, dense1, keep, tmp)   # the state the search found
+            dense_eval(y, dense1, keep, tmp)   # the state the search found
             dense_restrict(y, y1, dense1, keep)
             _copy(tmp, y1)
             h = keep * h

@@ -97,8 +97,8 @@ def stage_matrix(h_gamma, j10, j11, j12, j20, j22):
 
 
 @register_jitable
-def error_scales(x, v, p, x1, v1, p1, acc0, acc1, pv, rtol, atol):
-    """The valve's error scales (sx [m], sv [m/s], sp [Pa]) of a step (module docstring).
+def error_norm(x, v, p, x1, v1, p1, ex, ev, ep, acc0, acc1, pv, rtol, atol):
+    """RMS of the error estimate (ex, ev, ep) over the valve's scales (module docstring).
 
     acc0, acc1: v' at the start and at the last stage (about the end) of the step.
     """
@@ -109,13 +109,6 @@ def error_scales(x, v, p, x1, v1, p1, acc0, acc1, pv, rtol, atol):
     depth = min(pinned_depth(x, v, acc0, pv, inv_w2), pinned_depth(x1, v1, acc1, pv, inv_w2))
     if depth > 0.0:
         sv = max(sv, min(sx, DEPTH_FRACTION * depth) / np.sqrt(inv_w2))
-    return sx, sv, sp
-
-
-@register_jitable
-def error_norm(x, v, p, x1, v1, p1, ex, ev, ep, acc0, acc1, pv, rtol, atol):
-    """RMS of the error estimate (ex, ev, ep) over the valve's scales (`error_scales`)."""
-    sx, sv, sp = error_scales(x, v, p, x1, v1, p1, acc0, acc1, pv, rtol, atol)
     return np.sqrt(((ex / sx) ** 2 + (ev / sv) ** 2 + (ep / sp) ** 2) / 3.0)
 
 
