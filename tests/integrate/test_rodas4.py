@@ -212,6 +212,8 @@ def test_a_collapsed_step_size_is_recovered_once_then_reported():
     advance(session, 0.01)
     session.fs[drv.F_H] = 1e-20
     session.fs[drv.F_EVENT_RETRY] = 1.0
-    chunk = advance(session, 0.02)
+    # past the end of the last step, which may overshoot 0.01 by far once pinned
+    t_end = session.fs[drv.F_T] + 0.01
+    chunk = advance(session, t_end)
     assert chunk.status == Status.SUCCESS and session.stats['recoveries'] == 1
-    assert chunk.t[-1] == pytest.approx(0.02)
+    assert t_end - 5e-5 < chunk.t[-1] <= t_end          # up to the last 20 kHz sample

@@ -1,4 +1,4 @@
-"""The valve's scalar RODAS4 against the generic stepper, and its pinned-contact weights."""
+"""The valve's scalar RODAS4 against the generic stepper, and its contact error weights."""
 
 from __future__ import annotations
 
@@ -13,7 +13,8 @@ from valve_twin.core.flow_input import constant_flow, flow_at, flow_slope, sine_
 from valve_twin.core.model import lpm_to_si, ValveModel
 from valve_twin.integrate import rodas4
 from valve_twin.integrate.dense import N_ROWS
-from valve_twin.integrate.valve_rodas4 import pinned_depth, valve_rodas4_step
+from valve_twin.integrate.valve_rodas4 import (error_norm, pinned_depth, ringing_amplitude2,
+                                              valve_rodas4_step)
 from valve_twin.integrate.valve_system import valve_jac
 
 ATOL = np.array([1e-10, 1e-6, 0.1])
@@ -99,3 +100,35 @@ def test_pinned_ringing_is_weighted_by_the_contact_energy():
     assert e_val == pytest.approx(e_gen, rel=1e-5)
     # in flight there is no contact mode
     assert pinned_depth(0.5 * X2, 0.0, 0.0, pv, inv_w2) == 0.0
+
+
+def test_a_grazing_contact_is_weighted_by_the_contact_energy():
+    """On the upper stop with the net force about zero (the poppet rests on it, neither
+    pressed in nor pulled off): the velocity error of a ringing well below the lift scale
+    counts as the lift error it makes, that of a ringing the lift tolerance can see (or
+    of any state in flight) at the mixed scale."""
+    pv = MODEL.pv
+    q = lpm_to_si(50.0)
+    inv_w2 = MODEL.params.mass / MODEL.params.impact_stiffness
+    w = 1.0 / np.sqrt(inv_w2)
+    # the pressure at which A_p p balances the other forces at the stop (bisection)
+    lo, hi = 0.0, 1e7
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if compiled.rhs(np.array([X2, 0.0, mid]), q, pv)[1] < 0 else (lo, mid)
+    p = 0.5 * (lo + hi)
+    sx = ATOL[0] + 1e-6 * X2                            # the lift's error scale [m]
+    ev = 1e-5                                           # a velocity error [m/s]
+    for x, amplitude, grazing in ((X2, 0.05 * sx, True), (X2, 4.0 * sx, False),
+                                  (0.5 * X2, 0.05 * sx, False)):
+        v = amplitude * w                               # crossing x at full speed
+        acc = compiled.rhs(np.array([x, v, p]), q, pv)[1]
+        assert pinned_depth(x, v, acc, pv, inv_w2) == 0.0          # not pinned
+        sv = ATOL[1] + 1e-6 * abs(v)                    # the mixed scale
+        err = error_norm(x, v, p, x, v, p, 0.0, ev, 0.0, acc, acc, pv, 1e-6, ATOL)
+        if grazing:
+            assert err == pytest.approx(ev / (sx * w) / np.sqrt(3.0), rel=1e-9)
+            assert err < 1e-3 * ev / sv
+        else:
+            assert err == pytest.approx(ev / sv / np.sqrt(3.0), rel=1e-9)
+    assert ringing_amplitude2(0.5 * X2, 0.0, 0.0, pv, inv_w2) == np.inf   # no contact mode

@@ -20,8 +20,13 @@ and error estimate as the generic stepper, with three differences:
   depth. That lets the L-stable stepper damp ringing far below the lift tolerance
   instead of resolving it at ~25 steps per period. "Pinned" is decided from the
   oscillator's energy at both ends of the step: the ringing amplitude must stay below
-  a quarter of the quasi-static depth, so that it cannot lift the poppet off; impacts
-  and bounces are still resolved at the mixed scale.
+  a quarter of the quasi-static depth, so that it cannot lift the poppet off. The same
+  weight, without the depth's cap, applies where the whole ringing on a stop (pinned or
+  not) stays below half the lift scale (GRAZING): a poppet that rests on a stop with a
+  net force near zero, or whose bounces have died down to well below the lift
+  tolerance, grazes it in sub-nanometre bounces that the mixed scale resolved at ~10
+  attempts each (T1_m0.0105_Q50: 3 400 of its 7 000 steps). Impacts and bounces whose
+  amplitude the lift tolerance can see are still resolved at the mixed scale.
 - One smooth piece per step. Every stage evaluates the RHS of the piece the start state
   lies in (`kernels.derivatives_on`: seat, flight or upper stop), continued past the
   stop where a stage state strays across it. The driver locates the switch on the dense
@@ -49,6 +54,7 @@ from valve_twin.integrate.rodas4 import (A21, A31, A32, A41, A42, A43, A51, A52,
 
 PINNED_AMPLITUDE = 0.25     # ringing amplitude / depth below which a contact is pinned
 DEPTH_FRACTION = 0.1        # cap of the lift error the velocity weight allows, / depth
+GRAZING = 0.5               # ringing amplitude / lift scale below which a contact grazes
 
 
 @register_jitable(inline='always')
@@ -66,16 +72,27 @@ def contact_depth(x, acc, pv, inv_w2):
     return 0.0
 
 
+@register_jitable(inline='always')
+def ringing_amplitude2(x, v, acc, pv, inv_w2):
+    """Squared amplitude [m^2] of the contact oscillator's ringing about its quasi-static
+    equilibrium (`contact_depth`), (acc / w^2)^2 + (v / w)^2; inf between the stops.
+
+    x [m], v [m/s], acc = dv/dt [m/s^2], inv_w2 = m / k_i [s^2].
+    """
+    if pv[kn.P_X1] < x < pv[kn.P_X2]:
+        return np.inf
+    return (acc * inv_w2) ** 2 + v * v * inv_w2
+
+
 @register_jitable
 def pinned_depth(x, v, acc, pv, inv_w2):
     """Quasi-static depth [m] of a contact whose ringing cannot lift off, else 0.
 
     x [m], v [m/s], acc = dv/dt [m/s^2], inv_w2 = m / k_i [s^2]; the ringing amplitude
-    about the equilibrium (`contact_depth`) is sqrt((acc / w^2)^2 + v^2 / w^2).
+    (`ringing_amplitude2`) must stay below PINNED_AMPLITUDE times the depth.
     """
     depth = contact_depth(x, acc, pv, inv_w2)
-    amplitude2 = (acc * inv_w2) ** 2 + v * v * inv_w2
-    if depth <= 0.0 or amplitude2 >= (PINNED_AMPLITUDE * depth) ** 2:
+    if depth <= 0.0 or ringing_amplitude2(x, v, acc, pv, inv_w2) >= (PINNED_AMPLITUDE * depth) ** 2:
         return 0.0
     return depth
 
@@ -109,6 +126,9 @@ def error_norm(x, v, p, x1, v1, p1, ex, ev, ep, acc0, acc1, pv, rtol, atol):
     depth = min(pinned_depth(x, v, acc0, pv, inv_w2), pinned_depth(x1, v1, acc1, pv, inv_w2))
     if depth > 0.0:
         sv = max(sv, min(sx, DEPTH_FRACTION * depth) / np.sqrt(inv_w2))
+    elif max(ringing_amplitude2(x, v, acc0, pv, inv_w2),
+             ringing_amplitude2(x1, v1, acc1, pv, inv_w2)) < (GRAZING * sx) ** 2:
+        sv = max(sv, sx / np.sqrt(inv_w2))          # a grazing contact
     return np.sqrt(((ex / sx) ** 2 + (ev / sv) ** 2 + (ep / sp) ** 2) / 3.0)
 
 
