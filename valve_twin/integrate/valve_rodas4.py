@@ -92,9 +92,21 @@ def pinned_depth(x, v, acc, pv, inv_w2):
     (`ringing_amplitude2`) must stay below PINNED_AMPLITUDE times the depth.
     """
     depth = contact_depth(x, acc, pv, inv_w2)
-    if depth <= 0.0 or ringing_amplitude2(x, v, acc, pv, inv_w2) >= (PINNED_AMPLITUDE * depth) ** 2:
+    if depth <= 0.0:
+        return 0.0
+    if ringing_amplitude2(x, v, acc, pv, inv_w2) >= (PINNED_AMPLITUDE * depth) ** 2:
         return 0.0
     return depth
+
+
+@register_jitable
+def velocity_in_energy_norm(x, v, acc, pv, rtol, atol):
+    """Whether `error_norm` weights the velocity in the contact's energy norm at this end
+    of a step: the contact is pinned or grazing there. x [m], v [m/s], acc = dv/dt."""
+    inv_w2 = pv[kn.P_MASS] / pv[kn.P_KI]
+    sx = atol[0] + rtol * abs(x)
+    return (pinned_depth(x, v, acc, pv, inv_w2) > 0.0
+            or ringing_amplitude2(x, v, acc, pv, inv_w2) < (GRAZING * sx) ** 2)
 
 
 @register_jitable(inline='always')

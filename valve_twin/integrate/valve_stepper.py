@@ -1,4 +1,5 @@
-"""The valve's stepper: DOPRI5 where the step is not stiff, RODAS4 where it is.
+"""The valve's stepper: exponential on the stops, DOPRI5 where the valve is not stiff,
+RODAS4 where it is.
 
 Pure module (numpy + numba's register_jitable). Signature of the generic stepper
 (`rodas4.rodas4_step`), so that the driver takes it as it is; rhs, jac, dfdt and ws are
@@ -6,16 +7,21 @@ not used.
 
 Most of a chattering trajectory is not stiff at the step size its accuracy needs. In
 free flight the fastest mode is the pressure's relaxation (|lambda| <~ 1e5 1/s against
-steps of ~3-10 us); in a rebound off a stop the poppet spends half a period of the
-contact oscillator (0.15-0.6 MHz) in the stop, and that half period must be resolved
-anyway. There the explicit DOPRI5 step (seven evaluations of f, no Jacobian solve) takes
-2-3x longer steps than RODAS4 at the same tolerance (`docs/integrator.md`). Where the
-poppet stays on a stop, or settles, RODAS4's L-stable damping lets the step grow far
-beyond the explicit stability limit.
+steps of ~3-10 us); there the explicit DOPRI5 step (seven evaluations of f, no Jacobian
+solve) takes 2-3x longer steps than RODAS4 at the same tolerance (`docs/integrator.md`).
+On a stop the poppet rings in the penalty contact at 0.15-0.6 MHz: while that ringing
+is visible at the lift tolerance (impacts, rebounds, micro-bounces), an exponential
+Rosenbrock step (`valve_exprb`, exact for the linearised contact) takes it in steps of
+up to half a period; where the poppet stays on a stop, or settles, RODAS4's L-stable
+damping lets the step grow far beyond any period.
 
 The method is chosen per attempt, from the state at the step's start and the step size
 h the controller proposes:
 
+- On a stop, exprb43 (`valve_exprb`) unless the contact is pinned or grazing
+  (`valve_rodas4.velocity_in_energy_norm`: its ringing is weighted in the contact's
+  energy norm, and RODAS4 damps it instead of following it). Where the contact has no
+  oscillator mode (a soft impact_stiffness), the rules below apply.
 - RODAS4 unless h rho <= 1.5 (STABILITY), with rho a bound of the Jacobian's spectral
   radius (`within_explicit_limit`: Fujiwara's, invariant to the states' units, and
   1.0-3.7x the true radius over the valve's states, median 1.6x). Within |h lambda| <= 1.5
@@ -42,9 +48,11 @@ import numpy as np
 from numba.extending import register_jitable
 
 from valve_twin.core import kernels as kn
-from valve_twin.integrate import dopri5, rodas4
+from valve_twin.integrate import dopri5, rodas4, valve_exprb
 from valve_twin.integrate.valve_dopri5 import valve_dopri5_on
-from valve_twin.integrate.valve_rodas4 import contact_depth, rhs_at, valve_rodas4_on
+from valve_twin.integrate.valve_exprb import valve_exprb_on
+from valve_twin.integrate.valve_rodas4 import (contact_depth, rhs_at, valve_rodas4_on,
+                                               velocity_in_energy_norm)
 
 STABILITY = 1.5     # the explicit step's limit of h rho (see the module docstring)
 SWITCH_BAND = 2.0   # a stiff step is taken only if it is this much longer than that limit
@@ -81,6 +89,11 @@ def valve_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
     j10, j11, j12, j20, j22 = kn.jacobian_entries(x, v, p, pv)
     piece = kn.piece_of(x, pv)                # every stage integrates the piece of y
     fx, fv, fp = rhs_at(t, x, v, p, spec, pv, piece)
+    if piece != kn.PIECE_FREE and not velocity_in_energy_norm(x, v, fv, pv, rtol, atol):
+        err, h_taken = valve_exprb_on(t, x, v, p, h, rtol, atol, pv, spec, piece, fx, fv, fp,
+                                      j10, j11, j12, j20, j22, y1, dense)
+        if err >= 0.0:
+            return err, valve_exprb.ORDER, valve_exprb.N_FEV_PER_STEP, 0, h_taken
     allowed = (piece == kn.PIECE_FREE
                or contact_depth(x, fv, pv, pv[kn.P_MASS] / pv[kn.P_KI]) <= 0.0)
     explicit = allowed and within_explicit_limit(h, j10, j11, j12, j20, j22)
