@@ -47,6 +47,8 @@ OMEGA_H_MAX of the oscillator, where a quartic cannot follow it.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba.extending import register_jitable
 
@@ -59,6 +61,7 @@ N_FEV_PER_STEP = 3      # f at the start (the caller's), at U2 and at U3
 OMEGA_H_MAX = 3.0       # cap of |lam| h, about half a period of the contact oscillator
 SERIES_RADIUS = 1.0     # |z| below which phi_k(z) is summed from its series
 SERIES_TERMS = 17       # terms of the series of phi4 (|z|^17 / 21! < 2e-20 at |z| = 1)
+PHI4_SERIES = 1.0 / np.array([math.factorial(j + 4) for j in range(SERIES_TERMS)], dtype=float)
 NEWTON_STEPS = 30       # for the real eigenvalue
 NEWTON_RTOL = 1e-14
 DEPENDENCE = 1e-10      # |det| / (scale of its terms) of the eigenvectors below which
@@ -77,13 +80,9 @@ def phi1234(z):
     phi4 inside SERIES_RADIUS, else from exp(z) by phi_k = (phi_{k-1} - 1/(k-1)!) / z.
     A call, not inlined (numba's inliner mis-scopes its loop)."""
     if abs(z) < SERIES_RADIUS:
-        fact = 1.0
-        for k in range(1, SERIES_TERMS + 4):
-            fact *= k                              # (SERIES_TERMS + 3)!
-        s = z * 0.0 + 1.0 / fact
-        for k in range(SERIES_TERMS + 2, 3, -1):  # Horner: s = sum_j z^j / (j + 4)!
-            fact /= k + 1
-            s = s * z + 1.0 / fact
+        s = z * 0.0 + PHI4_SERIES[SERIES_TERMS - 1]
+        for j in range(SERIES_TERMS - 2, -1, -1):   # Horner: sum_j z^j / (j + 4)!
+            s = s * z + PHI4_SERIES[j]
         p3 = 1.0 / 6.0 + z * s
         p2 = 0.5 + z * p3
         return 1.0 + z * p2, p2, p3, s
