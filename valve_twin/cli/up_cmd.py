@@ -91,7 +91,11 @@ def run(args: argparse.Namespace) -> int:
         summary['files'] = [str(p) for p in _recorded(args.record)]
     if args.rerun.startswith('save:'):
         summary['files'].append(args.rerun[len('save:'):])
-    failed = bool(summary['crashed']) or any(rc != 0 for rc in summary['exit_codes'].values())
+    # a node that stopped when asked and then hung in Fast DDS's teardown (ended by its
+    # watchdog, `_spin.run_node`) did its work: reported, not a failure
+    failed = bool(summary['crashed']) or any(
+        rc != 0 and name not in summary['cleanup_timeouts']
+        for name, rc in summary['exit_codes'].items())
     if args.json:
         emit_json(summary)
     else:
@@ -100,7 +104,9 @@ def run(args: argparse.Namespace) -> int:
               f'{summary["samples_received"]} samples received, {summary["samples_lost"]} '
               f'lost, {summary["telemetry_gaps"]} gaps; rejected commands '
               f'{summary["rejected_commands"]}; chatter alarms {len(summary["alarms"])}; '
-              f'exit codes {summary["exit_codes"]}')
+              f'exit codes {summary["exit_codes"]}'
+              + (f' (clean-up timed out: {", ".join(summary["cleanup_timeouts"])})'
+                 if summary['cleanup_timeouts'] else ''))
     return 1 if failed else 0
 
 

@@ -19,6 +19,8 @@ from valve_twin.errors import ParameterError
 
 
 CLEANUP_TIMEOUT_S = 5.0
+CLEANUP_TIMEOUT_SIGNAL = signal.SIGALRM   # ends a process whose clean-up hangs: its exit
+                                          # status is -SIGALRM, not a crash's
 
 
 class NodeStopRequest(Exception):  # noqa: N818 (a request, not an error)
@@ -111,13 +113,24 @@ def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: st
         return exc.exit_code
     finally:
         # Fast DDS can spin forever in destroy_participant (DomainParticipant::set_listener)
-        # when a peer vanished a moment before (a SIGKILLed launcher): a C-level watchdog,
-        # which needs no GIL, ends the process if the clean-up hangs.
-        faulthandler.dump_traceback_later(CLEANUP_TIMEOUT_S, exit=True)
+        # when a peer vanished a moment before (a SIGKILLed launcher, or at random at the
+        # end of a run): watchdogs that need no GIL print where it hangs (faulthandler's
+        # thread) and then end the process (SIGALRM's default action, in the kernel), with
+        # an exit status that says so (`cleanup_timed_out`).
+        signal.signal(CLEANUP_TIMEOUT_SIGNAL, signal.SIG_DFL)
+        faulthandler.dump_traceback_later(CLEANUP_TIMEOUT_S, exit=False)
+        signal.setitimer(signal.ITIMER_REAL, CLEANUP_TIMEOUT_S + 0.5)
         try:
             if node is not None:
                 node.destroy_node()
             rclpy.try_shutdown()
         finally:
+            signal.setitimer(signal.ITIMER_REAL, 0.0)
             faulthandler.cancel_dump_traceback_later()
     return 0
+
+
+def cleanup_timed_out(returncode: int | None) -> bool:
+    """Whether a node process's exit status is that of its clean-up watchdog: it stopped
+    when asked, and then hung in the middleware's teardown (`run_node`)."""
+    return returncode == -CLEANUP_TIMEOUT_SIGNAL

@@ -28,6 +28,7 @@ from std_msgs.msg import Bool, Float64MultiArray
 from valve_twin.io.rerun_views import MONITOR_STATUS
 from valve_twin.io.telemetry import latencies, TelemetryCounter
 from valve_twin.nodes._convert import telemetry_array
+from valve_twin.nodes._spin import cleanup_timed_out
 from valve_twin.nodes.graph_topics import ALARM_QOS, TELEMETRY_QOS
 
 STOP_GRACE_S = 10.0
@@ -220,6 +221,7 @@ def launch_graph(options: GraphOptions) -> dict:
         'viz': last_diag.get('valve_viz: status', {}),
         'files': [],
         'exit_codes': codes,
+        'cleanup_timeouts': sorted(n for n, rc in codes.items() if cleanup_timed_out(rc)),
         'crashed': crashed,
         'stopped_by': (signal.Signals(stop['signal']).name if stop['signal'] else
                        'end of replay' if finished_replay else 'duration'),

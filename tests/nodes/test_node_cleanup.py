@@ -1,0 +1,41 @@
+"""A node whose clean-up hangs (Fast DDS's teardown, at random) is ended by its watchdog
+with an exit status that says so, after printing where it hung."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+from conftest import REPO
+from valve_twin.nodes._spin import CLEANUP_TIMEOUT_S, cleanup_timed_out
+
+HANGING_NODE = '''
+import time
+from rclpy.node import Node
+from valve_twin.nodes._spin import NodeStopRequest, run_node
+
+class HangsInCleanUp(Node):
+    def __init__(self):
+        super().__init__('hangs_in_clean_up')
+        self.create_timer(0.2, self.stop)
+
+    def stop(self):
+        raise NodeStopRequest('done', exit_code=0)      # the node's work is over
+
+    def destroy_node(self):
+        time.sleep(120.0)                               # the teardown that never returns
+
+raise SystemExit(run_node(HangsInCleanUp, ['x'], doc='', name='hangs'))
+'''
+
+
+def test_a_node_hung_in_its_clean_up_is_ended_by_its_watchdog():
+    started = time.monotonic()
+    proc = subprocess.run([sys.executable, '-c', HANGING_NODE], cwd=REPO, capture_output=True,
+                          text=True, timeout=60)
+    elapsed = time.monotonic() - started
+    assert cleanup_timed_out(proc.returncode), (proc.returncode, proc.stderr)
+    assert CLEANUP_TIMEOUT_S < elapsed < CLEANUP_TIMEOUT_S + 20.0
+    assert 'destroy_node' in proc.stderr               # faulthandler's dump: where it hung
+    assert not cleanup_timed_out(0) and not cleanup_timed_out(1) and not cleanup_timed_out(-9)
