@@ -10,7 +10,7 @@ import time
 from conftest import REPO
 from valve_twin.nodes._spin import CLEANUP_TIMEOUT_S, cleanup_timed_out
 
-HANGING_NODE = '''
+HANGING_NODE = """
 import time
 from rclpy.node import Node
 from valve_twin.nodes._spin import NodeStopRequest, run_node
@@ -27,7 +27,7 @@ class HangsInCleanUp(Node):
         time.sleep(120.0)                               # the teardown that never returns
 
 raise SystemExit(run_node(HangsInCleanUp, ['x'], doc='', name='hangs'))
-'''
+"""
 
 
 def test_a_node_hung_in_its_clean_up_is_ended_by_its_watchdog():
