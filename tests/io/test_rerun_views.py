@@ -15,8 +15,8 @@ from valve_twin.core.flow_input import constant_flow
 from valve_twin.core.model import LPM, ValveModel
 from valve_twin.core.params import ValveParams
 from valve_twin.io.log_config import VizConfig
-from valve_twin.io.rerun_views import (DashboardLogger, open_stream, parse_sink, SIGNALS,
-                                       SinkError)
+from valve_twin.io.rerun_sinks import parse_sink, SinkError
+from valve_twin.io.rerun_views import DashboardLogger, open_stream, SIGNALS
 
 FULL_RATE = VizConfig(sink='none', overview_hz=0.0)
 

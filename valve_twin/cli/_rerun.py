@@ -10,7 +10,7 @@ from valve_twin.errors import ParameterError
 
 def sink_kind(spec: str) -> tuple[str, str]:
     """The parsed sink, or ParameterError naming the option."""
-    from valve_twin.io.rerun_views import parse_sink, SinkError
+    from valve_twin.io.rerun_sinks import parse_sink, SinkError
     try:
         return parse_sink(spec)
     except SinkError as exc:

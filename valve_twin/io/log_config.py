@@ -11,6 +11,7 @@ import dataclasses
 
 from valve_twin.core.params import CheckedFields, param_field
 from valve_twin.errors import ParameterError
+from valve_twin.io.rerun_sinks import parse_sink, SinkError
 
 LOGS = 'choice: docs/recording.md'
 VIEWS = 'choice: docs/views.md'
@@ -111,7 +112,6 @@ class VizConfig(CheckedFields):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        from valve_twin.io.rerun_views import parse_sink, SinkError
         try:
             parse_sink(self.sink)
         except SinkError as exc:

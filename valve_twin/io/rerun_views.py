@@ -8,9 +8,10 @@ trailing window; the spectrum of x as a bar chart; the finite-time exponent and 
 the alarms as a text log. Units are in the series names; the axes are scaled for reading
 (x in mm, p in MPa, Q in L/min).
 
-Sinks (`--rerun` / the viz node's `sink` parameter): `none`, `save:PATH.rrd`, `spawn` (a
-local viewer), `connect[:URL]` (a running viewer; default rerun+http://127.0.0.1:9876/proxy),
-`serve[:PORT]` (a gRPC server bound to 127.0.0.1, default port 9876).
+Sinks (`--rerun` / the viz node's `sink` parameter; their forms are checked by
+`rerun_sinks`): `none`, `save:PATH.rrd`, `spawn` (a local viewer), `connect[:URL]` (a
+running viewer; default rerun+http://127.0.0.1:9876/proxy), `serve[:PORT]` (a gRPC server
+bound to 127.0.0.1, default port 9876).
 """
 
 from __future__ import annotations
@@ -27,9 +28,9 @@ import numpy as np
 from valve_twin.chaos.spectra import welch_psd
 from valve_twin.core.model import LPM
 from valve_twin.io.log_config import VizConfig
+from valve_twin.io.rerun_sinks import DEFAULT_PORT, parse_sink
 
 TIMELINE = 'sim_time'
-DEFAULT_PORT = 9876
 DEFAULT_MEMORY_LIMIT = '1GiB'
 SPECTRUM_MAX_HZ = 5000.0     # the paper's chatter bands lie below 3 kHz
 MONITOR_STATUS = 'valve_monitor: chatter'   # the monitor's DiagnosticStatus name
@@ -55,31 +56,6 @@ SIGNALS = (Signal('signals/x', 1, 1e3, 'lift x [mm]', (230, 80, 60)),
            Signal('signals/v', 2, 1.0, 'velocity v [m/s]', (60, 140, 230)),
            Signal('signals/p', 3, 1e-6, 'pressure p [MPa]', (90, 180, 90)),
            Signal('signals/q', 4, 1.0 / LPM, 'flow Q [L/min]', (200, 160, 40)))
-
-
-class SinkError(ValueError):
-    """A --rerun / sink value that is not one of the documented forms."""
-
-
-def parse_sink(spec: str) -> tuple[str, str]:
-    """'save:run.rrd' -> ('save', 'run.rrd'); checks the form, opens nothing."""
-    kind, sep, arg = spec.partition(':')
-    if spec in ('none', 'spawn', 'connect', 'serve'):
-        return kind, {'connect': f'rerun+http://127.0.0.1:{DEFAULT_PORT}/proxy',
-                      'serve': str(DEFAULT_PORT)}.get(kind, '')
-    if kind == 'save' and arg:
-        return kind, arg
-    if kind == 'connect' and arg.startswith(('rerun+http://', 'rerun+https://')):
-        return kind, arg
-    if kind == 'connect':
-        raise SinkError(f'connect:{arg}: the URL must look like '
-                        f'rerun+http://HOST:PORT/proxy')
-    if kind == 'serve' and arg.isdigit() and 0 < int(arg) < 65536:
-        return kind, arg
-    if kind == 'serve':
-        raise SinkError(f'serve:{arg}: the port must be a number in 1..65535')
-    raise SinkError(f'unknown Rerun sink {spec!r}: use none, save:PATH.rrd, spawn, '
-                    'connect[:URL] or serve[:PORT]')
 
 
 def dashboard_blueprint(lift_max: float = 1.7e-3):
