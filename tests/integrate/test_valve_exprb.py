@@ -16,7 +16,7 @@ from valve_twin.core.params import ValveParams
 from valve_twin.integrate import rodas4, valve_exprb
 from valve_twin.integrate.dense import N_ROWS
 from valve_twin.integrate.valve_exprb import (contact_modes, NO_MODES, OMEGA_H_MAX, phi1234,
-                                             valve_exprb_on)
+                                             phi1234_at_eighths, valve_exprb_on)
 from valve_twin.integrate.valve_stepper import valve_step
 from valve_twin.integrate.valve_system import valve_dfdt, valve_jac, valve_rhs
 
@@ -78,6 +78,16 @@ def test_phi_functions_match_the_exponential_of_the_augmented_matrix(z):
     assert np.allclose(phi1234(z), expected, rtol=1e-13, atol=0.0)
     if isinstance(z, float):
         assert np.allclose(phi1234(z), expected.real, rtol=1e-13, atol=0.0)
+
+
+@pytest.mark.parametrize('z', [1e-9, 0.4, -2.0, -40.0, -1e3, 0.3 + 0.4j, -0.05 + 3.0j,
+                               -0.5 + 1.6j, -60.0 + 3.0j])
+def test_phi_functions_at_the_eighths_of_a_step_from_one_exponential(z):
+    """The step's phi functions at theta z, theta = 1/8 .. 1, composed from theta = 1/8
+    (`phi1234_of_sum`), match those evaluated at each theta."""
+    thetas = (0.125, 0.25, 0.5, 0.75, 0.875, 1.0)
+    for theta, composed in zip(thetas, phi1234_at_eighths(z), strict=True):
+        assert np.allclose(composed, phi1234(theta * z), rtol=1e-12, atol=0.0), theta
 
 
 @pytest.mark.parametrize('state, steps', [(UPPER_HIT, (0.8e-6, 0.4e-6, 0.2e-6)),
