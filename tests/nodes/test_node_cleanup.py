@@ -39,3 +39,17 @@ def test_a_node_hung_in_its_clean_up_is_ended_by_its_watchdog():
     assert CLEANUP_TIMEOUT_S < elapsed < CLEANUP_TIMEOUT_S + 20.0
     assert 'destroy_node' in proc.stderr               # faulthandler's dump: where it hung
     assert not cleanup_timed_out(0) and not cleanup_timed_out(1) and not cleanup_timed_out(-9)
+
+
+def test_a_stop_swallowed_by_a_callback_while_building_ends_the_process_at_once():
+    """A Ctrl-C that lands in a C callback during the node's build (numba compiling)
+    reaches run_node's unraisable hook only: it must end the process with status 0 then,
+    not let the compile run on for up to a minute."""
+    code = ('import types\n'
+            'from valve_twin.nodes._spin import _interrupt_while_building\n'
+            '_interrupt_while_building(types.SimpleNamespace(exc_value=KeyboardInterrupt()))\n'
+            'print("the build went on")\n')
+    proc = subprocess.run([sys.executable, '-c', code], cwd=REPO, capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert 'the build went on' not in proc.stdout

@@ -33,9 +33,9 @@ e = (1, lam, j20 / (lam - j22)) and e_r = (-j12, -j12 r, j10 + j11 r - r^2) / (i
 entry). A real vector is 2 Re(c e) + c_r e_r, with (Re c, Im c, c_r) from one real 3x3
 solve. The phi functions of each mode at theta h lam, theta = 1/8, 1/4, 1/2, 3/4, 7/8, 1,
 come from one exponential and one evaluation at theta = 1/8, by the addition formula of
-`phi1234_of_sum` (15 % of a step cheaper than six evaluations). Where J has no complex pair (an overdamped contact: only for a soft
-impact_stiffness) or the eigenvectors are nearly dependent, the step says so (-1) and
-the caller takes another method.
+`phi1234_of_sum` (15 % of a step cheaper than six evaluations). Where J has no complex
+pair (an overdamped contact: only for a soft impact_stiffness) or the eigenvectors are
+nearly dependent, the step says so (-1) and the caller takes another method.
 
 Dense output: the quartic (power form of `dense.py`) through the continuous solution at
 theta = 0, 1/4, 1/2, 3/4, 1, the points where the driver probes for a switch. How far it

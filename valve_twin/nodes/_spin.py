@@ -46,11 +46,14 @@ def _shut_down(_signum, _frame) -> None:
 
 def _interrupt_while_building(unraisable) -> None:
     """A Ctrl-C or SIGTERM that lands inside a C callback while the node is being built
-    (numba compiling calls back into Python) cannot propagate and would be printed as a
-    traceback. It is not lost: rclpy has shut the context down, and building the node then
-    fails with an RCLError, which run_node takes for the clean stop it is."""
+    (numba compiling calls back into Python) cannot propagate. rclpy has shut the context
+    down, but the build would go on compiling for up to a minute on a cold cache before
+    it noticed: the process ends here, at once, with the clean stop's status 0 (nothing
+    is built yet that needs closing; stdout and stderr are flushed)."""
     if isinstance(unraisable.exc_value, KeyboardInterrupt):
-        return
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
     sys.__unraisablehook__(unraisable)
 
 
