@@ -191,6 +191,23 @@ def _mode_share(phis, tau, a, b, alpha, beta):
     return tau * (p1 * a + tau * (p2 * b + tau * (2.0 * p3 * alpha + 6.0 * tau * p4 * beta)))
 
 
+@register_jitable
+def _increment(vectors, tau, phis, coefs, phis_r, coefs_r):
+    """y(t0 + tau) - y0 from both modes: their phi functions at tau lam and tau r, and
+    their coefficients (a, b, alpha, beta) of f0, f_t and the remainder (`_mode_share`)."""
+    a, b, alpha, beta = coefs
+    a_r, b_r, alpha_r, beta_r = coefs_r
+    return _from_modes(vectors, _mode_share(phis, tau, a, b, alpha, beta),
+                       _mode_share(phis_r, tau, a_r, b_r, alpha_r, beta_r))
+
+
+@register_jitable
+def _remainder(basis, tau, ft, f0x, f0v, f0p, fx, fv, fp, dx, dv, dp, j10, j11, j12, j20, j22):
+    """The modes of N(t0 + tau, y0 + d) = f - f0 - J d - tau f_t, f the RHS at that stage."""
+    return _in_modes(basis, fx - f0x - dv, fv - f0v - (j10 * dx + j11 * dv + j12 * dp),
+                     fp - f0p - (j20 * dx + j22 * dp) - tau * ft)
+
+
 @register_jitable(inline='always')
 def _fit(dense, i, d1, d2, d3, d4):
     """Power coefficients of component i of the quartic through the increments d1..d4
@@ -243,38 +260,33 @@ def valve_exprb_on(t, x, v, p, h, rtol, atol, pv, spec, piece, f0x, f0v, f0p,
     eighth_r, quarter_r, half_r, three_q_r, seven_e_r, full_r = phi1234_at_eighths(h * r)
 
     # stage 2, at t + h/2
-    dx, dv, dp = _from_modes(vectors, _mode_share(half, 0.5 * h, ca, cb, 0j, 0j),
-                             _mode_share(half_r, 0.5 * h, ra, rb, 0.0, 0.0))
+    dx, dv, dp = _increment(vectors, 0.5 * h, half, (ca, cb, 0j, 0j),
+                            half_r, (ra, rb, 0.0, 0.0))
     fx, fv, fp = rhs_at(t + 0.5 * h, x + dx, v + dv, p + dp, spec, pv, piece)
-    cd2, rd2 = _in_modes(basis, fx - f0x - dv, fv - f0v - (j10 * dx + j11 * dv + j12 * dp),
-                         fp - f0p - (j20 * dx + j22 * dp) - 0.5 * h * ft)
+    cd2, rd2 = _remainder(basis, 0.5 * h, ft, f0x, f0v, f0p, fx, fv, fp, dx, dv, dp,
+                          j10, j11, j12, j20, j22)
     # stage 3, at t + h
-    dx, dv, dp = _from_modes(vectors, _mode_share(full, h, ca + cd2, cb, 0j, 0j),
-                             _mode_share(full_r, h, ra + rd2, rb, 0.0, 0.0))
+    dx, dv, dp = _increment(vectors, h, full, (ca + cd2, cb, 0j, 0j),
+                            full_r, (ra + rd2, rb, 0.0, 0.0))
     fx, fv, fp = rhs_at(t + h, x + dx, v + dv, p + dp, spec, pv, piece)
-    cd3, rd3 = _in_modes(basis, fx - f0x - dv, fv - f0v - (j10 * dx + j11 * dv + j12 * dp),
-                         fp - f0p - (j20 * dx + j22 * dp) - h * ft)
+    cd3, rd3 = _remainder(basis, h, ft, f0x, f0v, f0p, fx, fv, fp, dx, dv, dp,
+                          j10, j11, j12, j20, j22)
     # N(t + tau) ~ alpha tau^2 + beta tau^3 through D2 and D3
     inv_h2 = 1.0 / (h * h)
-    c_alpha, r_alpha = (8.0 * cd2 - cd3) * inv_h2, (8.0 * rd2 - rd3) * inv_h2
     c_beta, r_beta = 2.0 * (cd3 - 4.0 * cd2) * inv_h2 / h, 2.0 * (rd3 - 4.0 * rd2) * inv_h2 / h
-    dx, dv, dp = _from_modes(vectors, _mode_share(full, h, ca, cb, c_alpha, c_beta),
-                             _mode_share(full_r, h, ra, rb, r_alpha, r_beta))
-    ex, ev, ep = _from_modes(vectors, _mode_share(full, h, 0j, 0j, 0j, c_beta),
-                             _mode_share(full_r, h, 0.0, 0.0, 0.0, r_beta))
+    coefs = (ca, cb, (8.0 * cd2 - cd3) * inv_h2, c_beta)
+    coefs_r = (ra, rb, (8.0 * rd2 - rd3) * inv_h2, r_beta)
+    dx, dv, dp = _increment(vectors, h, full, coefs, full_r, coefs_r)
+    ex, ev, ep = _increment(vectors, h, full, (0j, 0j, 0j, c_beta),
+                            full_r, (0.0, 0.0, 0.0, r_beta))
     err = finish_step(x, v, p, x + dx, v + dv, p + dp, ex, ev, ep, f0v, fv, pv, rtol, atol, y1)
     if err == np.inf:
         return err, h
 
     # the dense output: the quartic through the continuous solution at its probes
-    d1x, d1v, d1p = _from_modes(
-        vectors, _mode_share(quarter, 0.25 * h, ca, cb, c_alpha, c_beta),
-        _mode_share(quarter_r, 0.25 * h, ra, rb, r_alpha, r_beta))
-    d2x, d2v, d2p = _from_modes(vectors, _mode_share(half, 0.5 * h, ca, cb, c_alpha, c_beta),
-                                _mode_share(half_r, 0.5 * h, ra, rb, r_alpha, r_beta))
-    d3x, d3v, d3p = _from_modes(
-        vectors, _mode_share(three_q, 0.75 * h, ca, cb, c_alpha, c_beta),
-        _mode_share(three_q_r, 0.75 * h, ra, rb, r_alpha, r_beta))
+    d1x, d1v, d1p = _increment(vectors, 0.25 * h, quarter, coefs, quarter_r, coefs_r)
+    d2x, d2v, d2p = _increment(vectors, 0.5 * h, half, coefs, half_r, coefs_r)
+    d3x, d3v, d3p = _increment(vectors, 0.75 * h, three_q, coefs, three_q_r, coefs_r)
     _fit(dense, 0, d1x, d2x, d3x, dx)
     _fit(dense, 1, d1v, d2v, d3v, dv)
     _fit(dense, 2, d1p, d2p, d3p, dp)
@@ -283,9 +295,7 @@ def valve_exprb_on(t, x, v, p, h, rtol, atol, pv, spec, piece, f0x, f0v, f0p,
     sp = atol[2] + rtol * max(abs(p), abs(y1[2]))
     for theta, phis, phis_r in ((FIT_CHECKS[0], eighth, eighth_r),
                                 (FIT_CHECKS[1], seven_e, seven_e_r)):
-        gx, gv, gp = _from_modes(
-            vectors, _mode_share(phis, theta * h, ca, cb, c_alpha, c_beta),
-            _mode_share(phis_r, theta * h, ra, rb, r_alpha, r_beta))
+        gx, gv, gp = _increment(vectors, theta * h, phis, coefs, phis_r, coefs_r)
         gx -= _quartic_at(dense, 0, theta)
         gv -= _quartic_at(dense, 1, theta)
         gp -= _quartic_at(dense, 2, theta)
