@@ -167,7 +167,7 @@ def test_an_overdamped_contact_is_handed_to_another_method():
     assert not contact_modes(*j)[2]
     assert _exprb(soft, y, kn.PIECE_UPPER, 1e-7)[0] == NO_MODES
     y1, dense = np.zeros(3), np.zeros((N_ROWS, 3))
-    err, order, n_fev, n_lu, _ = valve_step(valve_rhs, valve_jac, valve_dfdt,
+    err, order, n_fev, n_lu, _, _ = valve_step(valve_rhs, valve_jac, valve_dfdt,
                                             (soft.pv, constant_flow(Q)), 0.0, y, 1e-7, 1e-6,
                                             ATOL, y1, dense, rodas4.workspace(3))
     assert np.isfinite(err) and n_fev != valve_exprb.N_FEV_PER_STEP

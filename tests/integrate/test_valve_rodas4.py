@@ -46,7 +46,7 @@ def _both(y, h, spec, rtol=1e-6):
     for step, args in ((rodas4.rodas4_step, (MODEL.pv, spec, kn.piece_of(y[0], MODEL.pv))),
                        (valve_rodas4_step, (MODEL.pv, spec))):
         y1, dense = np.zeros(3), np.zeros((N_ROWS, 3))
-        err, order, _, _, h_taken = step(_rhs_on_piece, valve_jac, _dfdt, args, 0.013, y, h,
+        err, order, _, _, h_taken, _ = step(_rhs_on_piece, valve_jac, _dfdt, args, 0.013, y, h,
                                          rtol, ATOL, y1, dense, rodas4.workspace(3))
         assert (order, h_taken) == (rodas4.ORDER, h)
         out.append((err, y1, dense))

@@ -28,7 +28,7 @@ METHODS = {(dopri5.ORDER, dopri5.N_FEV_PER_STEP, 0): 'dopri5',
 def _step(y, h, q_lpm=500.0, model=MODEL):
     """(the method used, step size taken) for one valve step."""
     y1, dense = np.zeros(3), np.zeros((N_ROWS, 3))
-    err, order, n_fev, n_lu, h_taken = valve_step(
+    err, order, n_fev, n_lu, h_taken, _ = valve_step(
         valve_rhs, valve_jac, valve_dfdt, (model.pv, constant_flow(lpm_to_si(q_lpm))),
         0.0, np.array(y), h, 1e-6, ATOL, y1, dense, rodas4.workspace(3))
     assert np.isfinite(err) and np.isfinite(y1).all()
@@ -107,10 +107,21 @@ def test_full_stroke_chatter_is_explicit_in_flight_and_exponential_on_the_stops(
     """Losing the explicit path, the exponential one or their selection fails here: in
     sustained chatter no step needs an LU, and the attempts and evaluations stay far
     below those of RODAS4 alone (914 000 evaluations for this cell) or of DOPRI5 and
-    RODAS4 without exprb43 (88 000 attempts, 611 000 evaluations)."""
+    RODAS4 without exprb43 (88 000 attempts, 611 000 evaluations).
+
+    The driver's part is capped too (attempts: every call of the stepper, njev):
+    - rejections: 4 015; 6 626 without the step sizes remembered per transition (an
+      up-flight's first step is not a down-flight's) and the controller's `forget` on
+      entering a piece;
+    - redone steps (attempts - steps - rejections): 2 648; 5 294 when the DOPRI5 steps
+      that cross a stop were redone to end there instead of being cut on their dense
+      output."""
     traj = simulate_rodas(ValveModel(ValveParams(mass=0.0105)),
                           constant_flow(lpm_to_si(500.0)), 0.2)
-    attempts = traj.stats.steps + traj.stats.rejected
-    assert traj.stats.nlu < 0.1 * attempts, traj.stats
-    assert attempts < 65_000, traj.stats
-    assert traj.stats.nfev < 400_000, traj.stats
+    st = traj.stats
+    attempts = st.njev
+    assert st.nlu < 0.1 * attempts, st
+    assert attempts < 50_000, st
+    assert st.nfev < 300_000, st
+    assert st.rejected < 5_000, st
+    assert attempts - st.steps - st.rejected < 3_500, st

@@ -18,7 +18,7 @@ MAX_GROWTH = 6.0       # h_new <= 6 h
 FIRST_REJECT = 0.1     # shrink factor when the first step or a non-finite step is rejected
 ERR_FLOOR = 1e-2       # floor of the remembered error (Gustafsson's formula divides by it)
 
-# controller state layout
+# controller state layout (C_HAVE_ACC: 1 after an accepted step, 0 before any, -1 after `forget`)
 C_H_ACC, C_ERR_ACC, C_HAVE_ACC, C_LAST_REJECTED = range(4)
 N_STATE = 4
 
@@ -48,9 +48,19 @@ def propose(err, h, order, cs):
         cs[C_HAVE_ACC] = 1.0
         cs[C_LAST_REJECTED] = 0.0
         return True, h_new
-    if cs[C_HAVE_ACC] == 0.0 or err == float('inf'):
+    if cs[C_HAVE_ACC] == 0.0 or err == float('inf'):     # not after `forget`
         h_new = h * FIRST_REJECT
     else:
         h_new = h / fac
     cs[C_LAST_REJECTED] = 1.0
     return False, h_new
+
+
+@register_jitable(inline='always')
+def forget(cs):
+    """Drop the step history, for a step that enters another smooth piece of a piecewise
+    RHS, whose time scale the previous steps do not tell (Gustafsson's formula would
+    compare a flight's step with a contact's): the next proposal is the classical one. A
+    rejection still shrinks h by its error, not by FIRST_REJECT: its error is known."""
+    cs[C_HAVE_ACC] = -1.0
+    cs[C_LAST_REJECTED] = 0.0

@@ -9,35 +9,43 @@ as four functions (register_jitable, so that compiled callers can be cached)::
     region(y, args) -> int    which smooth piece of a piecewise RHS y lies in
 
 and the stepper, `rodas4.rodas4_step` or a system's own with the same signature
-(`valve_stepper.valve_step`, which takes DOPRI5 or RODAS4 steps). A stepper returns
-(error norm, order of the method it used, evaluations of f, LU factorisations, the
-step size it took: the one asked for or shorter) and writes the step's dense output in
-the power form of `dense.py`; the controller takes the order from it. A stepper
-integrates the smooth piece its start state lies in: the valve's stepper continues that
-piece's formulas past the stop (`kernels.derivatives_on`), so that no stage of a step
-that strays across a stop sees a kink; a stepper whose RHS switches inside the step
-works too, less cheaply.
+(`valve_stepper.valve_step`, which takes DOPRI5, exprb43 or RODAS4 steps). A stepper
+returns (error norm, order of the method it used, evaluations of f, LU factorisations,
+the step size it took: the one asked for or shorter, whether the step may be cut inside
+on its dense output) and writes the step's dense output in the power form of
+`dense.py`; the controller takes the order from it. A stepper integrates the smooth
+piece its start state lies in: the valve's stepper continues that piece's formulas past
+the stop (`kernels.derivatives_on`), so that no stage of a step that strays across a
+stop sees a kink; a stepper whose RHS switches inside the step works too, less cheaply.
 
 Switch location: after a step that passes the error test, the region is checked at the
 step's end and at interior points of its dense output; if it changed, the crossing is
-bracketed by bisection on the dense output and the step is redone to end just past it,
-so no accepted step straddles a switch of the piecewise force. Where the redo lands just
-short of the switch, or a step leaves its piece at its very start, the step is kept up to
-the switch only, by restricting its dense output (a polynomial) to the part before it (or
-continuing it by at most 1 % past its end), so every step starts in the piece it
-integrates. The step sequence never depends on where `advance` is asked to stop (steps
-may overshoot t_target; the samples beyond it are emitted by the next call), so chunked
-and one-shot runs are identical.
+bracketed by bisection on the dense output, and the step ends just past it, so no
+accepted step straddles a switch of the piecewise force. A step whose dense output is as
+accurate as its end (DOPRI5's: the stepper says so) is cut there, by restricting its
+dense output (a polynomial) to the part before the switch. Any other step is redone to
+end just past it: RODAS4's dense output has order 3 against its step's 4, and
+exprb43's weighs a contact's velocity in the contact's energy norm, which lets a velocity
+error through that lift-off turns into a lift error (both measured: cutting them moved
+the settling cells to 1e-4 of the stroke from the reference). Where the redo lands just
+short of the switch, or a step leaves its piece at its very start, the step is cut at
+the switch the same way (or continued by at most 1 % past its end), so every step
+starts in the piece it integrates. The step sequence never depends on where `advance`
+is asked to stop (steps may overshoot t_target; the samples beyond it are emitted by
+the next call), so chunked and one-shot runs are identical.
 
 A rejected step whose dense output crosses a switch is retried with the step that
 reaches the switch (one retry instead of a cascade of step-size cuts). The first step in
-a region starts from the largest step the controller chose on the previous visit of that
-region (h_mem), since the pieces differ in time scale by orders of magnitude (free flight
-against the stiff contact).
+a region starts from what the last entry by the same transition learned (h_mem[r0, r1]:
+the step the controller proposed after that entry's first whole step, grown by at most
+ENTRY_GROWTH from that step), else from the largest step of the previous visit of the
+region (h_mem[r1, r1]), since the pieces differ in time scale by orders of magnitude (free
+flight against the stiff contact), and an up-flight off the seat is not a down-flight off
+the upper stop. The controller forgets its step history there (`controller.forget`).
 
 Session state (all arrays, owned by the caller and updated in place): fs[F_*] floats,
-ist[I_*] counters, cs controller state, y / y_old / dense of the last step, h_mem (last
-step size per region).
+ist[I_*] counters, cs controller state, y / y_old / dense of the last step, h_mem (step
+sizes remembered per transition between regions, and per region on its diagonal).
 """
 
 from __future__ import annotations
@@ -49,8 +57,8 @@ from valve_twin.integrate import controller, rodas4
 from valve_twin.integrate.dense import N_ROWS, dense_eval, dense_restrict
 
 (F_T, F_T_OLD, F_H, F_T0, F_DT, F_RTOL, F_H_MAX, F_EVENT_RETRY, F_H_CUT, F_VISIT_MAX,
- F_RECOVERED_AT) = range(11)
-N_F = 11
+ F_RECOVERED_AT, F_ENTERED_FROM) = range(12)
+N_F = 12
 I_EMITTED, I_STEPS, I_REJECTED, I_NFEV, I_NJEV, I_NLU, I_EVENTS, I_STATUS, I_RECOVERIES = range(9)
 N_I = 9
 
@@ -63,6 +71,8 @@ CONTINUE_MAX = 1e-2                      # a redo that lands short of its switch
                                          # across it on its dense output, by <= 1 % of it
 NONFINITE_RETRIES = 30
 H_INITIAL_MAX = 1e-6                     # [s] cap of the automatic first step
+ENTRY_GROWTH = 1.25                      # an entry's remembered first step grows by <= 25 %
+                                         # from one entry to the next
 
 S_SUCCESS, S_MAX_STEPS, S_STEP_TOO_SMALL, S_NONFINITE, S_OUTPUT_FULL = range(5)
 
@@ -168,11 +178,11 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
             fs[F_RECOVERED_AT] = t
             fs[F_EVENT_RETRY] = 0.0
             fs[F_H_CUT] = 0.0
-            fs[F_H] = max(h_mem[r0], 1e3 * h)
+            fs[F_H] = max(h_mem[r0, r0], 1e3 * h)
             ist[I_RECOVERIES] += 1
             continue
-        err, order, n_fev, n_lu, h = step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1,
-                                          dense1, ws)
+        err, order, n_fev, n_lu, h, cuttable = step(rhs, jac, dfdt, args, t, y, h, rtol,
+                                                    atol, y1, dense1, ws)
         ist[I_NFEV] += n_fev
         ist[I_NJEV] += 1
         ist[I_NLU] += n_lu
@@ -209,7 +219,7 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
                 fs[F_H] = theta * h
                 fs[F_H_CUT] = 1.0
             continue
-        if theta > THETA_MIN:
+        if theta > THETA_MIN and not cuttable:
             fs[F_H] = theta * h                  # redo the step to end just past the switch
             _copy(cs_saved, cs)
             ist[I_EVENTS] += 1
@@ -244,12 +254,19 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
         if r1 == r0:
             if not (keep != 1.0 or h_was_cut):
                 fs[F_VISIT_MAX] = max(fs[F_VISIT_MAX], h)
+                if fs[F_ENTERED_FROM] > 0.0:     # the first whole step of this visit
+                    h_mem[int(fs[F_ENTERED_FROM]) - 1, r0] = min(h_new, ENTRY_GROWTH * h)
+            fs[F_ENTERED_FROM] = 0.0
         else:
             if fs[F_VISIT_MAX] > 0.0:
-                h_mem[r0] = fs[F_VISIT_MAX]
+                h_mem[r0, r0] = fs[F_VISIT_MAX]
             fs[F_VISIT_MAX] = 0.0
-            if h_mem[r1] > 0.0:
-                h_new = h_mem[r1]                # the time scale of the piece just entered
+            if h_mem[r0, r1] > 0.0:              # how the last such entry went on
+                h_new = h_mem[r0, r1]
+            elif h_mem[r1, r1] > 0.0:            # the time scale of the piece just entered
+                h_new = h_mem[r1, r1]
+            fs[F_ENTERED_FROM] = r0 + 1.0
+            controller.forget(cs)
         if r1 != r0 and first_entry[r1] < 0.0:
             first_entry[r1] = t + h
         fs[F_T_OLD] = t

@@ -58,9 +58,12 @@ def rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
 
     Writes the new state into y1 and the power coefficients of the dense output into
     the rows of dense (shape (dense.N_ROWS, n), `dense.py`); `ws` is a workspace from
-    `workspace(n)`. Returns (err, order, evaluations of f, LU factorisations, h): err is
-    the RMS error norm of the embedded estimate, scaled by atol + rtol max(|y|, |y1|),
-    or inf when the step produced a non-finite value or a singular iteration matrix.
+    `workspace(n)`. Returns (err, order, evaluations of f, LU factorisations, h, whether
+    the step may end inside on its dense output): err is the RMS error norm of the
+    embedded estimate, scaled by atol + rtol max(|y|, |y1|), or inf when the step
+    produced a non-finite value or a singular iteration matrix. The last is False here:
+    the dense output (order 3) is less accurate than y1 (order 4), so the driver redoes a
+    step that crosses a switch instead of cutting it on its dense output.
     """
     k, mat, piv, ytmp, f, ft, b, _ = ws
     k1, k2, k3, k4, k5, k6 = k[0], k[1], k[2], k[3], k[4], k[5]
@@ -73,7 +76,7 @@ def rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
             mat[i, j] = -mat[i, j]
         mat[i, i] += inv_hg
     if not lu_factor(mat, piv):
-        return np.inf, ORDER, 0, 1, h
+        return np.inf, ORDER, 0, 1, h, False
     inv_h = 1.0 / h
     c21, c31, c32 = C21 * inv_h, C31 * inv_h, C32 * inv_h
     c41, c42, c43 = C41 * inv_h, C42 * inv_h, C43 * inv_h
@@ -137,7 +140,7 @@ def rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
     err = np.sqrt(err / n)
     if not np.isfinite(err):
         err = np.inf
-    return err, ORDER, N_FEV_PER_STEP, 1, h
+    return err, ORDER, N_FEV_PER_STEP, 1, h, False
 
 
 @register_jitable

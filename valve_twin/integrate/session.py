@@ -83,7 +83,7 @@ class ValveSession:
         self.y = y0.copy()
         self.y_old = y0.copy()
         self.dense = np.zeros((N_ROWS, 3))
-        self.h_mem = np.zeros(N_REGIONS)
+        self.h_mem = np.zeros((N_REGIONS, N_REGIONS))
         self.first_entry = np.full(N_REGIONS, -1.0)
         self._last_sample: tuple[float, np.ndarray] | None = None
 

@@ -139,7 +139,7 @@ _A2 = types.float64[:, ::1]
 
 @numba.njit(types.Tuple((types.int64, types.int64))(
     SYSTEM_TYPE, _A1, types.int64, types.int64, _A1, _A1, types.int64, _A1,
-    types.int64[::1], _A1, _A1, _A1, _A2, _A1, _A1, _A1, _A1, _A1, _A2, _A1, _A1, _A1, _A2,
+    types.int64[::1], _A1, _A1, _A1, _A2, _A1, _A2, _A1, _A1, _A1, _A2, _A1, _A1, _A1, _A2,
     types.int64), cache=True)
 def run_intervals_compiled(fns, p, n, k, eps, d, mode, fs, ist, cs, z, z_old, dense, atol,
                            h_mem, first_entry, targets, out_end, out_logs, out_trace,
@@ -205,8 +205,9 @@ class TangentFlow:
         self.fs[drv.F_RECOVERED_AT] = np.nan
         self.ist = np.zeros(drv.N_I, dtype=np.int64)
         self.cs = np.zeros(controller.N_STATE)
-        self.h_mem = np.zeros(max(system.n_regions, 1))
-        self.first_entry = np.full(max(system.n_regions, 1), -1.0)
+        n_regions = max(system.n_regions, 1)
+        self.h_mem = np.zeros((n_regions, n_regions))
+        self.first_entry = np.full(n_regions, -1.0)
         self.max_steps = max_steps
 
     @property

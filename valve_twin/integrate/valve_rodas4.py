@@ -193,7 +193,7 @@ def valve_rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
     f0x, f0v, f0p = rhs_at(t, x, v, p, spec, pv, piece)
     err = valve_rodas4_on(t, x, v, p, h, rtol, atol, pv, spec, piece, f0x, f0v, f0p,
                           j10, j11, j12, j20, j22, y1, dense)
-    return err, ORDER, N_FEV_PER_STEP, 1, h
+    return err, ORDER, N_FEV_PER_STEP, 1, h, False
 
 
 @register_jitable(inline='always')

@@ -93,7 +93,7 @@ def valve_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
         err, h_taken = valve_exprb_on(t, x, v, p, h, rtol, atol, pv, spec, piece, fx, fv, fp,
                                       j10, j11, j12, j20, j22, y1, dense)
         if err >= 0.0:
-            return err, valve_exprb.ORDER, valve_exprb.N_FEV_PER_STEP, 0, h_taken
+            return err, valve_exprb.ORDER, valve_exprb.N_FEV_PER_STEP, 0, h_taken, False
     allowed = (piece == kn.PIECE_FREE
                or contact_depth(x, fv, pv, pv[kn.P_MASS] / pv[kn.P_KI]) <= 0.0)
     explicit = allowed and within_explicit_limit(h, j10, j11, j12, j20, j22)
@@ -104,7 +104,7 @@ def valve_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
     if explicit:
         err = valve_dopri5_on(t, x, v, p, h, rtol, atol, pv, spec, piece, fx, fv, fp, y1,
                               dense)
-        return err, dopri5.ORDER, dopri5.N_FEV_PER_STEP, 0, h
+        return err, dopri5.ORDER, dopri5.N_FEV_PER_STEP, 0, h, True
     err = valve_rodas4_on(t, x, v, p, h, rtol, atol, pv, spec, piece, fx, fv, fp,
                           j10, j11, j12, j20, j22, y1, dense)
-    return err, rodas4.ORDER, rodas4.N_FEV_PER_STEP, 1, h
+    return err, rodas4.ORDER, rodas4.N_FEV_PER_STEP, 1, h, False
