@@ -48,7 +48,7 @@ def propose(err, h, order, cs):
         cs[C_HAVE_ACC] = 1.0
         cs[C_LAST_REJECTED] = 0.0
         return True, h_new
-    if cs[C_HAVE_ACC] == 0.0 or err == float('inf'):     # not after `forget`
+    if cs[C_HAVE_ACC] == 0.0 or err == float('inf'):     # (-1 after `forget`: by err)
         h_new = h * FIRST_REJECT
     else:
         h_new = h / fac

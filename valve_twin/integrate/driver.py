@@ -27,7 +27,7 @@ dense output (a polynomial) to the part before the switch. Any other step is red
 end just past it: RODAS4's dense output has order 3 against its step's 4, and
 exprb43's weighs a contact's velocity in the contact's energy norm, which lets a velocity
 error through that lift-off turns into a lift error (both measured: cutting them moved
-the settling cells to 1e-4 of the stroke from the reference). Where the redo lands just
+the settling cells to 4e-5 to 3e-3 of the stroke from the reference). Where the redo lands just
 short of the switch, or a step leaves its piece at its very start, the step is cut at
 the switch the same way (or continued by at most 1 % past its end), so every step
 starts in the piece it integrates. The step sequence never depends on where `advance`
@@ -59,6 +59,8 @@ from valve_twin.integrate.dense import N_ROWS, dense_eval, dense_restrict
 (F_T, F_T_OLD, F_H, F_T0, F_DT, F_RTOL, F_H_MAX, F_EVENT_RETRY, F_H_CUT, F_VISIT_MAX,
  F_RECOVERED_AT, F_ENTERED_FROM) = range(12)
 N_F = 12
+# I_NJEV counts every attempt; I_EVENTS the steps redone to end at a located switch (a
+# step cut there on its dense output is not redone, and not counted)
 I_EMITTED, I_STEPS, I_REJECTED, I_NFEV, I_NJEV, I_NLU, I_EVENTS, I_STATUS, I_RECOVERIES = range(9)
 N_I = 9
 

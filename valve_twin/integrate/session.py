@@ -102,7 +102,8 @@ class ValveSession:
 
     @property
     def stats(self) -> dict[str, int]:
-        """Cumulative counters: steps, rejected, nfev, njev, nlu, events, recoveries."""
+        """Cumulative counters: steps, rejected, nfev, njev (attempts), nlu, events (steps
+        redone to end at a stop crossing), recoveries."""
         names = ('steps', 'rejected', 'nfev', 'njev', 'nlu', 'events', 'recoveries')
         idx = (drv.I_STEPS, drv.I_REJECTED, drv.I_NFEV, drv.I_NJEV, drv.I_NLU, drv.I_EVENTS,
                drv.I_RECOVERIES)
