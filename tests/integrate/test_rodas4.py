@@ -80,10 +80,14 @@ def test_l_stability_damps_the_stiff_mode_at_large_steps():
 @pytest.mark.parametrize('overrides, q_lpm', [({}, 8.0), ({}, 500.0),
                                               ({'pretension': 30.0}, 500.0)])
 def test_accuracy_against_scipy_radau_reference(overrides, q_lpm):
-    """A stable and two pinned cells: within 1e-5 of the stroke of a tight Radau run."""
+    """A stable and two pinned cells: within 1e-5 of the stroke of a tight Radau run.
+
+    The reference runs at rtol 1e-8: against it our error is the one measured against
+    Radau at 1e-10 to within 5e-8 of the stroke (4.99e-6, 3.16e-6 and 1.2e-7 in these
+    cells), and the two 500 L/min references take 12-14 s instead of 31-34 s."""
     model = ValveModel(ValveParams(**overrides))
     ours = simulate_rodas(model, constant_flow(lpm_to_si(q_lpm)), 0.02)
-    ref = simulate_radau(model, lpm_to_si(q_lpm), 0.02, rtol=1e-10)
+    ref = simulate_radau(model, lpm_to_si(q_lpm), 0.02, rtol=1e-8)
     err = np.max(np.abs(ours.x - ref.x)) / model.params.stroke
     assert err < 1e-5, err
     assert ours.y[-1, 2] == pytest.approx(ref.y[-1, 2], rel=1e-5)
