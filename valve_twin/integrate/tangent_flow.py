@@ -15,6 +15,7 @@ arguments, see `tangent_system`) and cached on disk.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numba
@@ -137,17 +138,27 @@ _A1 = types.float64[::1]
 _A2 = types.float64[:, ::1]
 
 
-@numba.njit(types.Tuple((types.int64, types.int64))(
+_RUN_INTERVALS_SIG = types.Tuple((types.int64, types.int64))(
     SYSTEM_TYPE, _A1, types.int64, types.int64, _A1, _A1, types.int64, _A1,
     types.int64[::1], _A1, _A1, _A1, _A2, _A1, _A2, _A1, _A1, _A1, _A2, _A1, _A1, _A1, _A2,
-    types.int64), cache=True)
-def run_intervals_compiled(fns, p, n, k, eps, d, mode, fs, ist, cs, z, z_old, dense, atol,
-                           h_mem, first_entry, targets, out_end, out_logs, out_trace,
-                           out_sali, out_t, out_z, max_steps):
-    """Compiled `run_intervals` (one compilation for every system, cached)."""
+    types.int64)
+
+
+def _run_intervals_entry(fns, p, n, k, eps, d, mode, fs, ist, cs, z, z_old, dense, atol,
+                         h_mem, first_entry, targets, out_end, out_logs, out_trace, out_sali,
+                         out_t, out_z, max_steps):
     return run_intervals(fns, p, n, k, eps, d, mode, fs, ist, cs, z, z_old, dense, atol,
                          h_mem, first_entry, targets, out_end, out_logs, out_trace, out_sali,
                          out_t, out_z, max_steps)
+
+
+@functools.cache
+def run_intervals_compiled():
+    """`run_intervals` compiled for the system type (one compilation for every system,
+    cached on disk), built on first use: with an explicit signature numba compiles at
+    decoration, and at import that cost every importer of the chaos package (the viz node
+    among them) up to a minute on a cold cache."""
+    return numba.njit(_RUN_INTERVALS_SIG, cache=True)(_run_intervals_entry)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -247,7 +258,7 @@ class TangentFlow:
         end, trace, sal = np.empty(m), np.empty(m), np.empty(m)
         logs = np.empty((m, k))
         sysm = self.system
-        call = run_intervals_compiled if sysm.compiled else run_intervals
+        call = run_intervals_compiled() if sysm.compiled else run_intervals
         done, count = call(sysm.functions, sysm.params, self.n, k, self.eps,
                            1.0 / sysm.scale, mode, fs, ist, self.cs, self.z, self.z_old,
                            self.dense, self.atol, self.h_mem, self.first_entry,
