@@ -53,3 +53,45 @@ def test_a_stop_swallowed_by_a_callback_while_building_ends_the_process_at_once(
                           text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert 'the build went on' not in proc.stdout
+
+
+SWALLOWED_STOP_NODE = """
+import os, signal, sys, time
+from rclpy.node import Node
+from valve_twin.nodes._spin import run_node
+
+SIGNAL = sys.argv[1] == 'signal'
+
+class TakesAMessage(Node):
+    def __init__(self):
+        super().__init__('takes_a_message')
+        self.create_timer(0.2, self.take)
+
+    def take(self):
+        # what rclpy's pybind11 take_message does with a Ctrl-C that lands while it converts
+        # its arguments: the KeyboardInterrupt becomes this RuntimeError
+        try:
+            if SIGNAL:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(5.0)
+        except KeyboardInterrupt:
+            pass
+        raise RuntimeError("Unable to convert call argument '0' to Python object")
+
+raise SystemExit(run_node(TakesAMessage, ['x'], doc='', name='takes'))
+"""
+
+
+def test_a_stop_that_rclpy_turns_into_a_runtime_error_is_a_clean_stop():
+    """The CI failure of test_up_monitor_raises_the_chatter_alarm_of_a_chattering_valve in
+    session 9: `up` stopped the monitor with SIGINT while the executor took a message, and
+    the monitor exited 1 with that RuntimeError. After a stop signal it is a clean stop;
+    without one it stays an error."""
+    stopped = subprocess.run([sys.executable, '-c', SWALLOWED_STOP_NODE, 'signal'], cwd=REPO,
+                             capture_output=True, text=True, timeout=60)
+    assert stopped.returncode == 0, stopped.stderr
+    assert 'Traceback' not in stopped.stderr
+    failed = subprocess.run([sys.executable, '-c', SWALLOWED_STOP_NODE, 'no-signal'], cwd=REPO,
+                            capture_output=True, text=True, timeout=60)
+    assert failed.returncode == 1, failed.stderr
+    assert 'Unable to convert call argument' in failed.stderr

@@ -31,11 +31,23 @@ class NodeStopRequest(Exception):  # noqa: N818 (a request, not an error)
         self.exit_code = exit_code
 
 
-def _stop_like_ctrl_c(_signum, _frame) -> None:
-    """SIGTERM as SIGINT: rclpy alone only shuts the context down, which a node still being
-    built (numba loading or compiling its kernels: seconds, half a minute on a cold cache)
-    notices only once it spins."""
+_STOPS_RECEIVED: list[int] = []    # the stop signals this process has received
+
+
+def _stop_like_ctrl_c(signum, _frame) -> None:
+    """SIGINT, and SIGTERM as SIGINT: rclpy alone only shuts the context down, which a node
+    still being built (numba loading or compiling its kernels: seconds, half a minute on
+    a cold cache) notices only once it spins. Recorded for `_swallowed_stop`."""
+    _STOPS_RECEIVED.append(signum)
     raise KeyboardInterrupt
+
+
+def _swallowed_stop(exc: RuntimeError) -> bool:
+    """Whether exc is a Ctrl-C/SIGTERM that a pybind11 call of rclpy turned into a
+    RuntimeError: a KeyboardInterrupt raised while rclpy converts its arguments (the
+    executor taking a message, at the very end of a run) surfaces as "Unable to convert
+    call argument ..." instead. Only after a stop signal: otherwise it is a real error."""
+    return bool(_STOPS_RECEIVED) and 'Unable to convert call argument' in str(exc)
 
 
 def _shut_down(_signum, _frame) -> None:
@@ -93,7 +105,8 @@ def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: st
         print(f'usage: ros2 run valve_twin {name} [--ros-args -p name:=value '
               '--params-file FILE]')
         return 0
-    signal.signal(signal.SIGTERM, _stop_like_ctrl_c)  # rclpy.init chains to it
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _stop_like_ctrl_c)         # rclpy.init chains to it
     faulthandler.register(signal.SIGUSR1, all_threads=True)   # `kill -USR1`: where it is
     rclpy.init(args=argv)
     node = None
@@ -108,6 +121,9 @@ def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: st
         if rclpy.ok():
             raise
         return 0           # a signal shut the context down while the node was being built
+    except RuntimeError as exc:
+        if not _swallowed_stop(exc):
+            raise
     except (ParameterError, InvalidParameterValueException) as exc:
         print(f'valve_twin {name}: invalid parameter: {exc}', file=sys.stderr)
         return 2
