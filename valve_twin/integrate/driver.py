@@ -66,7 +66,10 @@ N_I = 9
 
 N_PROBES = 4                             # a step's dense output is checked for a switch
                                          # at theta = 1/4, 2/4, 3/4, 1
-BISECTIONS = 48                          # halvings of the crossing bracket (2^-48 of a step)
+THETA_TOL = 2.0 ** -48                   # width of the crossing bracket, in steps, at least
+TIME_ULPS = 4.0                          # and in units in the last place of the time
+ITP_KAPPA1 = 0.2                         # ITP's truncation (order 2), per first bracket
+ITP_SLACK = 1                            # ITP's iterations beyond bisection's, at most
 THETA_MIN = 1e-3                         # a switch this close to a step's start counts as at it
 PREDICT_MAX = 0.9                        # a predicted switch must cut a failed step by 10 %
 CONTINUE_MAX = 1e-2                      # a redo that lands short of its switch is continued
@@ -87,18 +90,67 @@ def _copy(src, dst):
 
 
 @register_jitable
-def _locate(region, args, r0, y, dense1, lo, hi, tmp):
+def _locate(region, gap, args, r0, y, dense1, lo, hi, tol, tmp):
     """The switch on the last attempt's dense output, bracketed by theta in [lo, hi]
-    (region r0 at lo, not at hi): returns the upper end of the bracket after BISECTIONS
-    halvings. A call, not written out in the loop: it runs once per switch only."""
-    for _ in range(BISECTIONS):
+    (region r0 at lo, not at hi): returns the upper end of the bracket once it is at most
+    tol wide (`_theta_tol`).
+
+    The ITP method (interpolate, truncate, project: Oliveira & Takahashi, ACM TOMS 47,
+    2021) on the system's gap, which is superlinear where the gap crosses zero
+    transversally and never takes more than ITP_SLACK iterations beyond bisection's
+    count: where it grazes zero (a contact touched at low speed), or for a gap that only
+    says inside (+1) or outside (-1). A point is kept a margin inside the bracket, at
+    least tol / 2: that closes the bracket across a root found to within it. The margin
+    doubles while the points it places stay on one side (regula falsi creeping towards
+    a grazed root). A call, not written out in the loop: it runs once per switch only.
+    """
+    dense_eval(y, dense1, lo, tmp)
+    g_lo = max(gap(tmp, args, r0), 0.0)         # >= 0 inside r0, <= 0 beyond
+    dense_eval(y, dense1, hi, tmp)
+    g_hi = min(gap(tmp, args, r0), 0.0)
+    eps = 0.5 * tol
+    reach = eps                         # eps 2^(n_max - j): bisection's count plus ITP_SLACK
+    while reach < 0.5 * (hi - lo):
+        reach *= 2.0
+    reach *= 2.0 ** ITP_SLACK
+    kappa1 = ITP_KAPPA1 / (hi - lo)
+    margin_lo = eps
+    margin_hi = eps
+    while hi - lo > tol and reach >= eps:
         mid = 0.5 * (lo + hi)
-        dense_eval(y, dense1, mid, tmp)
+        radius = reach - 0.5 * (hi - lo)
+        delta = kappa1 * (hi - lo) * (hi - lo)
+        falsi = (g_lo * hi - g_hi * lo) / (g_lo - g_hi) if g_lo > g_hi else mid
+        sigma = 1.0 if mid >= falsi else -1.0
+        theta = falsi + sigma * delta if delta <= abs(mid - falsi) else mid
+        if abs(theta - mid) > radius:
+            theta = mid - sigma * radius
+        at_lo = theta < lo + margin_lo
+        at_hi = theta > hi - margin_hi
+        theta = min(max(theta, lo + min(margin_lo, 0.5 * (hi - lo))),
+                    hi - min(margin_hi, 0.5 * (hi - lo)))
+        dense_eval(y, dense1, theta, tmp)
+        g = gap(tmp, args, r0)
         if region(tmp, args) != r0:
-            hi = mid
+            hi = theta
+            g_hi = min(g, 0.0)
+            margin_hi = 2.0 * margin_hi if at_hi else eps
+            margin_lo = eps
         else:
-            lo = mid
+            lo = theta
+            g_lo = max(g, 0.0)
+            margin_lo = 2.0 * margin_lo if at_lo else eps
+            margin_hi = eps
+        reach *= 0.5
     return hi
+
+
+@register_jitable(inline='always')
+def _theta_tol(t, h):
+    """Width of the bracket a switch is located to, as a fraction of the step [t, t + h]:
+    THETA_TOL, or where coarser, TIME_ULPS units in the last place of t (the switch's
+    time is not representable more finely)."""
+    return max(THETA_TOL, TIME_ULPS * np.finfo(np.float64).eps * (abs(t) + abs(h)) / h)
 
 
 @register_jitable
@@ -117,7 +169,7 @@ def _initial_step(rhs, args, t, y, rtol, atol, h_max, f):
 
 
 @register_jitable
-def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dense, atol,
+def advance_loop(rhs, jac, dfdt, region, gap, step, args, fs, ist, cs, y, y_old, dense, atol,
                  h_mem, first_entry, t_target, out_t, out_y, max_steps):
     """Integrate until t >= t_target, emitting grid samples; returns the number written.
 
@@ -213,7 +265,8 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
                     lo = k / N_PROBES
                 k += 1
             if theta > 0.0:
-                theta = _locate(region, args, r0, y, dense1, lo, theta, tmp)
+                theta = _locate(region, gap, args, r0, y, dense1, lo, theta, _theta_tol(t, h),
+                                tmp)
         if not accept:
             ist[I_REJECTED] += 1
             fs[F_H] = h_new
@@ -246,7 +299,7 @@ def advance_loop(rhs, jac, dfdt, region, step, args, fs, ist, cs, y, y_old, dens
                     lo = 1.0 + reach
                 reach *= 10.0
             if hi > 0.0:
-                keep = _locate(region, args, r0, y, dense1, lo, hi, tmp)
+                keep = _locate(region, gap, args, r0, y, dense1, lo, hi, _theta_tol(t, h), tmp)
         if keep != 1.0:
             dense_eval(y, dense1, keep, tmp)   # the state the search found
             dense_restrict(y, y1, dense1, keep)

@@ -156,6 +156,13 @@ def tangent_region(z, args):
 
 
 @register_jitable
+def tangent_gap(z, args, r):
+    """The driver's gap from the region alone (+1 inside r, -1 beyond): a system's stop
+    crossings are then located by bisection."""
+    return 1.0 if tangent_region(z, args) == r else -1.0
+
+
+@register_jitable
 def make_args(fns, p, n, k, eps):
     return (fns, p, n, k, eps, np.empty(n), np.empty(n), np.empty((n, n)), np.empty((n, n)),
             np.empty((n, n)), np.empty((n, n)), np.empty(n), np.empty(n),

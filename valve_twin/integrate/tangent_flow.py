@@ -30,8 +30,8 @@ from valve_twin.integrate import driver as drv
 from valve_twin.integrate.dense import N_ROWS
 from valve_twin.integrate.rodas4 import rodas4_step
 from valve_twin.integrate.status import Status
-from valve_twin.integrate.tangent_field import (FD_STEP, make_args, tangent_dfdt, tangent_jac,
-                                                tangent_region, tangent_rhs)
+from valve_twin.integrate.tangent_field import (FD_STEP, make_args, tangent_dfdt, tangent_gap,
+                                                tangent_jac, tangent_region, tangent_rhs)
 from valve_twin.integrate.tangent_system import SYSTEM_TYPE, TangentSystem
 
 __all__ = ['FD_STEP', 'MODE_NONE', 'MODE_NORMALISE', 'MODE_QR', 'Intervals', 'TangentFlow',
@@ -120,8 +120,8 @@ def run_intervals(fns, p, n, k, eps, d, mode, fs, ist, cs, z, z_old, dense, atol
     done = 0
     for i in range(targets.size):
         n_samples += drv.advance_loop(tangent_rhs, tangent_jac, tangent_dfdt, tangent_region,
-                                      rodas4_step, args, fs, ist, cs, z, z_old, dense, atol,
-                                      h_mem, first_entry, targets[i],
+                                      tangent_gap, rodas4_step, args, fs, ist, cs, z, z_old,
+                                      dense, atol, h_mem, first_entry, targets[i],
                                       out_t[n_samples:], out_z[n_samples:], max_steps)
         if ist[drv.I_STATUS] != drv.S_SUCCESS:
             break

@@ -64,11 +64,23 @@ def valve_region(y, args):
     return REGION_FREE
 
 
+@register_jitable
+def valve_gap(y, args, r):
+    """How far the lift y[0] is inside region r [m]: >= 0 on the stops, > 0 in flight,
+    negative beyond (the driver's gap: the stop crossings are its zeros)."""
+    pv = args[0]
+    if r == REGION_SEAT:
+        return pv[kn.P_X1] - y[0]
+    if r == REGION_UPPER:
+        return y[0] - pv[kn.P_X2]
+    return min(y[0] - pv[kn.P_X1], pv[kn.P_X2] - y[0])
+
+
 @numba.njit(cache=True)
 def advance_valve(pv, spec, fs, ist, cs, y, y_old, dense, atol, h_mem, first_entry,
                   t_target, out_t, out_y, out_q, max_steps):
     """Compiled advance of the valve: see driver.advance_loop; also samples q [m^3/s]."""
-    n = advance_loop(valve_rhs, valve_jac, valve_dfdt, valve_region, valve_step,
+    n = advance_loop(valve_rhs, valve_jac, valve_dfdt, valve_region, valve_gap, valve_step,
                      (pv, spec), fs, ist, cs, y, y_old, dense, atol, h_mem, first_entry,
                      t_target, out_t, out_y, max_steps)
     for i in range(n):
