@@ -14,7 +14,7 @@ from valve_twin.core.flow_input import constant_flow, flow_at, sine_flow
 from valve_twin.core.model import lpm_to_si, ValveModel
 from valve_twin.core.params import ValveParams
 from valve_twin.integrate import rodas4, valve_exprb
-from valve_twin.integrate.dense import N_ROWS
+from valve_twin.integrate.dense import CUT_NEVER, dense_eval, N_ROWS
 from valve_twin.integrate.valve_exprb import (contact_modes, NO_MODES, OMEGA_H_MAX, phi1234,
                                              phi1234_at_eighths, valve_exprb_on)
 from valve_twin.integrate.valve_stepper import valve_step
@@ -30,14 +30,14 @@ SEAT_HIT = (np.array([-4.2e-5, -2.56, 3.587e6]), kn.PIECE_SEAT)
 
 
 def _exprb(model, y, piece, h, spec=None):
-    """(err, h taken, y1, dense) of one step from t = 0."""
+    """(err, h taken, y1, dense, theta from which it may be cut) of one step from t = 0."""
     spec = constant_flow(Q) if spec is None else spec
     j = kn.jacobian_entries(y[0], y[1], y[2], model.pv)
     f0 = kn.derivatives_on(y[0], y[1], y[2], flow_at(0.0, spec), model.pv, piece)
     y1, dense = np.zeros(3), np.zeros((N_ROWS, 3))
-    err, h_taken = valve_exprb_on(0.0, y[0], y[1], y[2], h, 1e-6, ATOL, model.pv, spec,
-                                  piece, *f0, *j, y1, dense)
-    return err, h_taken, y1, dense
+    err, h_taken, cut_from = valve_exprb_on(0.0, y[0], y[1], y[2], h, 1e-6, ATOL, model.pv,
+                                            spec, piece, *f0, *j, y1, dense)
+    return err, h_taken, y1, dense, cut_from
 
 
 def _reference(model, y, piece, h, spec):
@@ -85,7 +85,7 @@ def test_phi_functions_match_the_exponential_of_the_augmented_matrix(z):
 def test_phi_functions_at_the_eighths_of_a_step_from_one_exponential(z):
     """The step's phi functions at theta z, theta = 1/8 .. 1, composed from theta = 1/8
     (`phi1234_of_sum`), match those evaluated at each theta."""
-    thetas = (0.125, 0.25, 0.5, 0.75, 0.875, 1.0)
+    thetas = np.arange(1, 9) / 8.0
     for theta, composed in zip(thetas, phi1234_at_eighths(z), strict=True):
         assert np.allclose(composed, phi1234(theta * z), rtol=1e-12, atol=0.0), theta
 
@@ -100,7 +100,7 @@ def test_the_step_has_order_four_and_an_honest_estimate(state, steps):
     spec = constant_flow(Q)
     errors, norms = [], []
     for h in steps:
-        err, h_taken, y1, _ = _exprb(HEAVY, y, piece, h)
+        err, h_taken, y1, _, _ = _exprb(HEAVY, y, piece, h)
         assert h_taken == h
         ref = _reference(HEAVY, y, piece, h, spec).y[:, -1]
         scale = ATOL + 1e-6 * np.maximum(np.abs(y), np.abs(ref))
@@ -120,14 +120,15 @@ def test_the_contact_oscillation_is_integrated_exactly():
     piece = kn.PIECE_UPPER
     lam = contact_modes(*kn.jacobian_entries(y[0], y[1], y[2], model.pv))[1]
     h = 2.5 / abs(lam)
-    err, h_taken, y1, dense = _exprb(model, y, piece, h)
+    err, h_taken, y1, dense, _ = _exprb(model, y, piece, h)
     ref = _reference(model, y, piece, h, constant_flow(Q))
     assert h_taken == h and err < 1.0
     scale = ATOL + 1e-6 * np.abs(ref.y[:, -1])
     assert np.all(np.abs(y1 - ref.y[:, -1]) < scale)
     # the dense output: the lift and the pressure to their tolerance at every theta
+    at = np.zeros(3)
     for theta in np.linspace(0.0, 1.0, 41):
-        at = y + theta * (dense[0] + theta * (dense[1] + theta * (dense[2] + theta * dense[3])))
+        dense_eval(y, dense, theta, at)
         exact = ref.sol(theta * h)
         assert abs(at[0] - exact[0]) < scale[0]
         assert abs(at[2] - exact[2]) < scale[2]
@@ -137,10 +138,39 @@ def test_the_contact_oscillation_is_integrated_exactly():
     assert err_rodas > 1e3
 
 
+@pytest.mark.parametrize('state, h, expected', [(UPPER_HIT, 0.8e-6, True),
+                                                 (SEAT_HIT, 1.6e-6, True),
+                                                 ((np.array([X2 + 1e-8, 0.5, 5.4e5]),
+                                                   kn.PIECE_UPPER), 0.65e-6, False)],
+                         ids=['impact', 'seat', 'slow touch'])
+def test_a_step_may_be_cut_where_its_dense_output_holds_the_velocity(state, h, expected):
+    """The step says it may be cut on its dense output from CUT_FROM of the step on (the
+    driver then cuts it at a stop crossing there instead of redoing it) where the sextic
+    holds every component to its own scale, the velocity too; a slow touch of the stop at
+    omega h = 2.5 does not."""
+    y, piece = state
+    model = HEAVY if expected else ValveModel()
+    err, h_taken, y1, dense, cut_from = _exprb(model, y, piece, h)
+    assert err < 1.0 and h_taken == h
+    ref = _reference(model, y, piece, h, constant_flow(Q))
+    at = np.zeros(3)
+    worst = 0.0
+    for theta in np.linspace(0.0, 1.0, 81):
+        dense_eval(y, dense, theta, at)
+        exact = ref.sol(theta * h)
+        scale = ATOL + 1e-6 * np.maximum(np.abs(y), np.abs(exact))
+        worst = max(worst, np.max(np.abs(at - exact) / scale))
+    assert cut_from == (valve_exprb.CUT_FROM if expected else CUT_NEVER)
+    if expected:
+        assert worst < 1.0
+    else:
+        assert worst > 1.0              # the velocity is off by more than its scale
+
+
 def test_a_step_is_capped_at_half_an_oscillation():
     y, piece = UPPER_HIT
     lam = contact_modes(*kn.jacobian_entries(y[0], y[1], y[2], HEAVY.pv))[1]
-    _, h_taken, _, _ = _exprb(HEAVY, y, piece, 1e-3)
+    _, h_taken, _, _, _ = _exprb(HEAVY, y, piece, 1e-3)
     assert h_taken == pytest.approx(OMEGA_H_MAX / abs(lam), rel=1e-12)
 
 
@@ -150,11 +180,11 @@ def test_a_time_varying_flow_enters_the_step():
     y, piece = SEAT_HIT
     spec = sine_flow(0.0, 8.0, lpm_to_si(5000.0))           # dQ/dt = 2 pi 8 Q_amp
     h = 0.8e-6
-    err, _, y1, _ = _exprb(HEAVY, y, piece, h, spec)
+    err, _, y1, _, _ = _exprb(HEAVY, y, piece, h, spec)
     ref = _reference(HEAVY, y, piece, h, spec).y[:, -1]
     scale = ATOL + 1e-6 * np.abs(ref)
     assert err < 1.0 and np.all(np.abs(y1 - ref) < scale)
-    _, _, y_const, _ = _exprb(HEAVY, y, piece, h, constant_flow(0.0))
+    _, _, y_const, _, _ = _exprb(HEAVY, y, piece, h, constant_flow(0.0))
     assert abs(y_const[2] - ref[2]) > 10.0 * scale[2]
 
 

@@ -110,18 +110,20 @@ def test_full_stroke_chatter_is_explicit_in_flight_and_exponential_on_the_stops(
     RODAS4 without exprb43 (88 000 attempts, 611 000 evaluations).
 
     The driver's part is capped too (attempts: every call of the stepper, njev):
-    - rejections: 4 015; 6 626 without the step sizes remembered per transition (an
+    - attempts 37 278 (43 975 with exprb43's quartic dense output, which held the seat
+      contacts to omega h ~ 0.75, and its steps redone at every crossing);
+    - rejections: 4 016; 6 626 without the step sizes remembered per transition (an
       up-flight's first step is not a down-flight's) and the controller's `forget` on
       entering a piece;
-    - redone steps (attempts - steps - rejections): 2 648; 5 294 when the DOPRI5 steps
-      that cross a stop were redone to end there instead of being cut on their dense
-      output."""
+    - redone steps (attempts - steps - rejections): 7; 2 648 when the exprb43 steps that
+      leave a stop were redone to end there instead of being cut on their sextic, 5 294
+      when the DOPRI5 steps were redone too."""
     traj = simulate_rodas(ValveModel(ValveParams(mass=0.0105)),
                           constant_flow(lpm_to_si(500.0)), 0.2)
     st = traj.stats
     attempts = st.njev
     assert st.nlu < 0.1 * attempts, st
-    assert attempts < 50_000, st
-    assert st.nfev < 300_000, st
+    assert attempts < 42_000, st
+    assert st.nfev < 260_000, st
     assert st.rejected < 5_000, st
-    assert attempts - st.steps - st.rejected < 3_500, st
+    assert attempts - st.steps - st.rejected < 500, st

@@ -20,19 +20,22 @@ stop sees a kink; a stepper whose RHS switches inside the step works too, less c
 
 Switch location: after a step that passes the error test, the region is checked at the
 step's end and at interior points of its dense output; if it changed, the crossing is
-bracketed by bisection on the dense output, and the step ends just past it, so no
-accepted step straddles a switch of the piecewise force. A step whose dense output is as
-accurate as its end (DOPRI5's: the stepper says so) is cut there, by restricting its
-dense output (a polynomial) to the part before the switch. Any other step is redone to
-end just past it: RODAS4's dense output has order 3 against its step's 4, and
-exprb43's weighs a contact's velocity in the contact's energy norm, which lets a velocity
-error through that lift-off turns into a lift error (both measured: cutting them moved
-the settling cells to 4e-5 to 3e-3 of the stroke from the reference). Where the redo lands just
-short of the switch, or a step leaves its piece at its very start, the step is cut at
-the switch the same way (or continued by at most 1 % past its end), so every step
-starts in the piece it integrates. The step sequence never depends on where `advance`
-is asked to stop (steps may overshoot t_target; the samples beyond it are emitted by
-the next call), so chunked and one-shot runs are identical.
+located on the dense output (`_locate`: the ITP method on the system's gap, a
+continuous distance into the region), and the step ends just past it, so no accepted
+step straddles a switch of the piecewise force. A step whose dense output is as
+accurate as its end is cut there, by restricting its dense output (a polynomial) to the
+part before the switch; the stepper says so per step (DOPRI5's quartic always, exprb43's
+sextic where it also holds the velocity to the velocity's own scale). Any other step is
+redone to end just past it: RODAS4's dense output has order 3 against its step's 4, and
+exprb43's velocity, where its sextic holds it only in the contact's energy norm, would
+let a velocity error through that lift-off turns into a lift error (measured with the
+quartic it had before: cutting moved the settling cells to 4e-5 to 3e-3 of the stroke
+from the reference). Where the redo lands just short of the switch, or a step leaves
+its piece at its very start, the step is cut at the switch the same way (or continued
+by at most 1 % past its end), so every step starts in the piece it integrates. The
+step sequence never depends on where `advance` is asked to stop (steps may overshoot
+t_target; the samples beyond it are emitted by the next call), so chunked and one-shot
+runs are identical.
 
 A rejected step whose dense output crosses a switch is retried with the step that
 reaches the switch (one retry instead of a cascade of step-size cuts). The first step in
@@ -235,7 +238,7 @@ def advance_loop(rhs, jac, dfdt, region, gap, step, args, fs, ist, cs, y, y_old,
             fs[F_H] = max(h_mem[r0, r0], 1e3 * h)
             ist[I_RECOVERIES] += 1
             continue
-        err, order, n_fev, n_lu, h, cuttable = step(rhs, jac, dfdt, args, t, y, h, rtol,
+        err, order, n_fev, n_lu, h, cut_from = step(rhs, jac, dfdt, args, t, y, h, rtol,
                                                     atol, y1, dense1, ws)
         ist[I_NFEV] += n_fev
         ist[I_NJEV] += 1
@@ -274,7 +277,7 @@ def advance_loop(rhs, jac, dfdt, region, gap, step, args, fs, ist, cs, y, y_old,
                 fs[F_H] = theta * h
                 fs[F_H_CUT] = 1.0
             continue
-        if theta > THETA_MIN and not cuttable:
+        if THETA_MIN < theta < cut_from:
             fs[F_H] = theta * h                  # redo the step to end just past the switch
             _copy(cs_saved, cs)
             ist[I_EVENTS] += 1

@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numba.extending import register_jitable
 
+from valve_twin.integrate.dense import CUT_NEVER
 from valve_twin.integrate.linalg import lu_factor, lu_solve
 
 ORDER = 4              # order of the solution; the embedded estimate has order 3
@@ -76,7 +77,7 @@ def rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
             mat[i, j] = -mat[i, j]
         mat[i, i] += inv_hg
     if not lu_factor(mat, piv):
-        return np.inf, ORDER, 0, 1, h, False
+        return np.inf, ORDER, 0, 1, h, CUT_NEVER
     inv_h = 1.0 / h
     c21, c31, c32 = C21 * inv_h, C31 * inv_h, C32 * inv_h
     c41, c42, c43 = C41 * inv_h, C42 * inv_h, C43 * inv_h
@@ -140,7 +141,7 @@ def rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
     err = np.sqrt(err / n)
     if not np.isfinite(err):
         err = np.inf
-    return err, ORDER, N_FEV_PER_STEP, 1, h, False
+    return err, ORDER, N_FEV_PER_STEP, 1, h, CUT_NEVER
 
 
 @register_jitable

@@ -31,20 +31,26 @@ relaxation; Newton's method on the characteristic cubic) and the contact oscilla
 complex pair lam, conj(lam) (the deflated quadratic), with eigenvectors
 e = (1, lam, j20 / (lam - j22)) and e_r = (-j12, -j12 r, j10 + j11 r - r^2) / (its last
 entry). A real vector is 2 Re(c e) + c_r e_r, with (Re c, Im c, c_r) from one real 3x3
-solve. The phi functions of each mode at theta h lam, theta = 1/8, 1/4, 1/2, 3/4, 7/8, 1,
-come from one exponential and one evaluation at theta = 1/8, by the addition formula of
-`phi1234_of_sum` (15 % of a step cheaper than six evaluations). Where J has no complex
-pair (an overdamped contact: only for a soft impact_stiffness) or the eigenvectors are
+solve. The phi functions of each mode at theta h lam, theta = k/8, come from one
+exponential and one evaluation at theta = 1/8, by the addition formula of
+`phi1234_of_sum` (cheaper than an evaluation at each theta). Where J has no complex pair
+(an overdamped contact: only for a soft impact_stiffness) or the eigenvectors are
 nearly dependent, the step says so (-1) and the caller takes another method.
 
-Dense output: the quartic (power form of `dense.py`) through the continuous solution at
-theta = 0, 1/4, 1/2, 3/4, 1, the points where the driver probes for a switch. How far it
-strays from that solution at theta = 1/8 and 7/8 is part of the error: in the lift and
-the pressure, and in the velocity as the lift error it makes in the contact mode (the
-integration continues from the dense output only at its nodes and within 1 % past its
-end, where the quartic is exact to rounding; elsewhere it serves the samples and the
-search for a switch, which reads the lift). A step is also never asked for beyond
-OMEGA_H_MAX of the oscillator, where a quartic cannot follow it.
+Dense output: the sextic (power form of `dense.py`) through the continuous solution at
+theta = 0, 1/8, 1/4, 1/2, 3/4, 7/8, 1 (the driver probes for a switch at the quarters).
+How far it strays from that solution at theta = 3/8 and 5/8, where the sextic's node
+polynomial is within 10 % of its largest, is part of the error: in the lift and the
+pressure, and in the velocity as the lift error it makes in the contact mode. A step
+whose sextic also holds the velocity to the velocity's own scale there says it may be
+cut on its dense output (the driver then cuts it at a stop crossing instead of redoing
+it). On the seat, where the lift's scale is its absolute tolerance, the fit limits the
+step: a quartic through the quarters (sessions 7-9) held it to omega h ~ 0.75, six
+attempts per seat contact of the full-stroke chatter; the sextic to omega h ~ 2, three.
+Cutting the steps that leave a stop with the quartic kept a 2 nm micro-bounce alive at
+the upper stop of T1_m0.0105_Q100 (3 900 -> 86 000 steps); the sextic, 10^3 times closer
+to the solution at omega h = 0.75, does not. A step is also never asked for beyond
+OMEGA_H_MAX of the oscillator.
 """
 
 from __future__ import annotations
@@ -56,6 +62,7 @@ from numba.extending import register_jitable
 
 from valve_twin.core import kernels as kn
 from valve_twin.core.flow_input import flow_slope
+from valve_twin.integrate.dense import CUT_NEVER
 from valve_twin.integrate.valve_rodas4 import finish_step, rhs_at
 
 ORDER = 4               # the embedded solution has order 3: the estimate is O(h^4)
@@ -69,11 +76,13 @@ NEWTON_RTOL = 1e-14
 DEPENDENCE = 1e-10      # |det| / (scale of its terms) of the eigenvectors below which
                         # they count as dependent
 NO_MODES = -1.0         # the error norm returned where the step does not apply
+CUT_FROM = 0.25         # a step whose sextic holds every component may be cut from here on
 
-# the quartic through theta = 1/4, 1/2, 3/4, 1: its power coefficients are QUARTIC @ d,
-# d the increments at those theta
-QUARTIC = np.linalg.inv(np.array([[(k / 4.0) ** j for j in range(1, 5)] for k in range(1, 5)]))
-FIT_CHECKS = (0.125, 0.875)   # theta where the quartic is compared with the solution
+# the sextic through theta = FIT_NODES: its power coefficients are SEXTIC @ d, d the
+# increments at those theta
+FIT_NODES = (0.125, 0.25, 0.5, 0.75, 0.875, 1.0)
+SEXTIC = np.linalg.inv(np.array([[theta ** j for j in range(1, 7)] for theta in FIT_NODES]))
+FIT_CHECKS = (0.375, 0.625)   # theta where the sextic is compared with the solution
 
 
 @register_jitable
@@ -121,17 +130,19 @@ def phi1234_of_sum(phi_a, a, phi_b, b, exp_bz):
 
 @register_jitable(inline='always')
 def phi1234_at_eighths(z):
-    """phi1..phi4 at theta z for theta = 1/8, 1/4, 1/2, 3/4, 7/8, 1 (a tuple of six),
-    from one exponential and one phi evaluation at z/8 (`phi1234_of_sum`)."""
+    """phi1..phi4 at theta z for theta = 1/8, 1/4, 3/8, 1/2, 5/8, 3/4, 7/8, 1 (a tuple of
+    eight), from one exponential and one phi evaluation at z/8 (`phi1234_of_sum`)."""
     e8 = np.exp(0.125 * z)
     p8 = phi1234_given_exp(0.125 * z, e8)
     e4 = e8 * e8
     p4 = phi1234_of_sum(p8, 0.125, p8, 0.125, e8)
+    p38 = phi1234_of_sum(p4, 0.25, p8, 0.125, e8)
     p2 = phi1234_of_sum(p4, 0.25, p4, 0.25, e4)
+    p58 = phi1234_of_sum(p2, 0.5, p8, 0.125, e8)
     p34 = phi1234_of_sum(p2, 0.5, p4, 0.25, e4)
     p78 = phi1234_of_sum(p34, 0.75, p8, 0.125, e8)
     p1 = phi1234_of_sum(p2, 0.5, p2, 0.5, e4 * e4)
-    return p8, p4, p2, p34, p78, p1
+    return p8, p4, p38, p2, p58, p34, p78, p1
 
 
 @register_jitable
@@ -209,21 +220,21 @@ def _remainder(basis, tau, ft, f0x, f0v, f0p, fx, fv, fp, dx, dv, dp, j10, j11, 
 
 
 @register_jitable(inline='always')
-def _fit(dense, i, d1, d2, d3, d4):
-    """Power coefficients of component i of the quartic through the increments d1..d4
-    at theta = 1/4, 1/2, 3/4, 1."""
-    for row in range(4):
-        dense[row, i] = (QUARTIC[row, 0] * d1 + QUARTIC[row, 1] * d2 + QUARTIC[row, 2] * d3
-                         + QUARTIC[row, 3] * d4)
-    for row in range(4, dense.shape[0]):
+def _fit(dense, i, d1, d2, d3, d4, d5, d6):
+    """Power coefficients of component i of the sextic through the increments d1..d6
+    at theta = FIT_NODES."""
+    for row in range(6):
+        dense[row, i] = (SEXTIC[row, 0] * d1 + SEXTIC[row, 1] * d2 + SEXTIC[row, 2] * d3
+                         + SEXTIC[row, 3] * d4 + SEXTIC[row, 4] * d5 + SEXTIC[row, 5] * d6)
+    for row in range(6, dense.shape[0]):
         dense[row, i] = 0.0
 
 
 @register_jitable(inline='always')
-def _quartic_at(dense, i, theta):
-    """Increment of component i of the quartic at theta."""
-    return theta * (dense[0, i] + theta * (dense[1, i] + theta * (dense[2, i]
-                                                                  + theta * dense[3, i])))
+def _sextic_at(dense, i, theta):
+    """Increment of component i of the sextic at theta."""
+    return theta * (dense[0, i] + theta * (dense[1, i] + theta * (dense[2, i] + theta * (
+        dense[3, i] + theta * (dense[4, i] + theta * dense[5, i])))))
 
 
 @register_jitable
@@ -231,11 +242,13 @@ def valve_exprb_on(t, x, v, p, h, rtol, atol, pv, spec, piece, f0x, f0v, f0p,
                    j10, j11, j12, j20, j22, y1, dense):
     """One exprb43 step of at most h [s] from (t, (x, v, p)) on `piece` (a stop), given
     f and the Jacobian entries there: writes y1 and the dense rows (`dense.py`); returns
-    (error norm, step size taken [s]); the norm is inf for a non-finite step and NO_MODES
-    where J has no oscillator pair to integrate (nothing written)."""
+    (error norm, step size taken [s], whether the step may be cut on its dense output:
+    its sextic also holds the velocity to the velocity's own scale); the norm is inf for
+    a non-finite step and NO_MODES where J has no oscillator pair to integrate (nothing
+    written)."""
     r, lam, ok = contact_modes(j10, j11, j12, j20, j22)
     if not ok:
-        return NO_MODES, h
+        return NO_MODES, h, CUT_NEVER
     h = min(h, OMEGA_H_MAX / abs(lam))
     e2 = j20 / (lam - j22)
     q = j10 + j11 * r - r * r
@@ -250,14 +263,15 @@ def valve_exprb_on(t, x, v, p, h, rtol, atol, pv, spec, piece, f0x, f0v, f0p,
     scale = abs(m00) * (abs(m11) + abs(m12) * abs(m21)) + abs(m02) * (abs(m10) * abs(m21)
                                                                       + abs(m11) * abs(m20))
     if not (np.isfinite(det) and abs(det) > DEPENDENCE * scale):
-        return NO_MODES, h
+        return NO_MODES, h, CUT_NEVER
     basis = (m00, m01, m02, m10, m11, m12, m20, m21, m22, 1.0 / det)
     ft = flow_slope(t, spec) / pv[kn.P_BETA_V]      # d(p')/dt; x' and v' have none
     ca, ra = _in_modes(basis, f0x, f0v, f0p)
     cb, rb = _in_modes(basis, 0.0, 0.0, ft)
 
-    eighth, quarter, half, three_q, seven_e, full = phi1234_at_eighths(h * lam)
-    eighth_r, quarter_r, half_r, three_q_r, seven_e_r, full_r = phi1234_at_eighths(h * r)
+    eighth, quarter, three_e, half, five_e, three_q, seven_e, full = phi1234_at_eighths(h * lam)
+    (eighth_r, quarter_r, three_e_r, half_r, five_e_r, three_q_r, seven_e_r,
+     full_r) = phi1234_at_eighths(h * r)
 
     # stage 2, at t + h/2
     dx, dv, dp = _increment(vectors, 0.5 * h, half, (ca, cb, 0j, 0j),
@@ -281,23 +295,28 @@ def valve_exprb_on(t, x, v, p, h, rtol, atol, pv, spec, piece, f0x, f0v, f0p,
                             full_r, (0.0, 0.0, 0.0, r_beta))
     err = finish_step(x, v, p, x + dx, v + dv, p + dp, ex, ev, ep, f0v, fv, pv, rtol, atol, y1)
     if err == np.inf:
-        return err, h
+        return err, h, CUT_NEVER
 
-    # the dense output: the quartic through the continuous solution at its probes
-    d1x, d1v, d1p = _increment(vectors, 0.25 * h, quarter, coefs, quarter_r, coefs_r)
-    d2x, d2v, d2p = _increment(vectors, 0.5 * h, half, coefs, half_r, coefs_r)
-    d3x, d3v, d3p = _increment(vectors, 0.75 * h, three_q, coefs, three_q_r, coefs_r)
-    _fit(dense, 0, d1x, d2x, d3x, dx)
-    _fit(dense, 1, d1v, d2v, d3v, dv)
-    _fit(dense, 2, d1p, d2p, d3p, dp)
+    # the dense output: the sextic through the continuous solution at FIT_NODES
+    d1x, d1v, d1p = _increment(vectors, 0.125 * h, eighth, coefs, eighth_r, coefs_r)
+    d2x, d2v, d2p = _increment(vectors, 0.25 * h, quarter, coefs, quarter_r, coefs_r)
+    d3x, d3v, d3p = _increment(vectors, 0.5 * h, half, coefs, half_r, coefs_r)
+    d4x, d4v, d4p = _increment(vectors, 0.75 * h, three_q, coefs, three_q_r, coefs_r)
+    d5x, d5v, d5p = _increment(vectors, 0.875 * h, seven_e, coefs, seven_e_r, coefs_r)
+    _fit(dense, 0, d1x, d2x, d3x, d4x, d5x, dx)
+    _fit(dense, 1, d1v, d2v, d3v, d4v, d5v, dv)
+    _fit(dense, 2, d1p, d2p, d3p, d4p, d5p, dp)
     sx = atol[0] + rtol * max(abs(x), abs(y1[0]))
     sv = abs(lam) * sx                  # a velocity error as the lift error it makes
     sp = atol[2] + rtol * max(abs(p), abs(y1[2]))
-    for theta, phis, phis_r in ((FIT_CHECKS[0], eighth, eighth_r),
-                                (FIT_CHECKS[1], seven_e, seven_e_r)):
+    inv_sv_plain2 = 1.0 / (atol[1] + rtol * max(abs(v), abs(y1[1]))) ** 2
+    fit_plain = 0.0
+    for theta, phis, phis_r in ((FIT_CHECKS[0], three_e, three_e_r),
+                                (FIT_CHECKS[1], five_e, five_e_r)):
         gx, gv, gp = _increment(vectors, theta * h, phis, coefs, phis_r, coefs_r)
-        gx -= _quartic_at(dense, 0, theta)
-        gv -= _quartic_at(dense, 1, theta)
-        gp -= _quartic_at(dense, 2, theta)
-        err = max(err, np.sqrt(((gx / sx) ** 2 + (gv / sv) ** 2 + (gp / sp) ** 2) / 3.0))
-    return err, h
+        gx = (gx - _sextic_at(dense, 0, theta)) ** 2 / (sx * sx)
+        gv = (gv - _sextic_at(dense, 1, theta)) ** 2
+        gp = (gp - _sextic_at(dense, 2, theta)) ** 2 / (sp * sp)
+        err = max(err, np.sqrt((gx + gv / (sv * sv) + gp) / 3.0))
+        fit_plain = max(fit_plain, gx + gv * inv_sv_plain2 + gp)
+    return err, h, CUT_FROM if fit_plain <= 3.0 else CUT_NEVER

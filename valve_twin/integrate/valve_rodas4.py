@@ -46,6 +46,7 @@ from numba.extending import register_jitable
 
 from valve_twin.core import kernels as kn
 from valve_twin.core.flow_input import flow_at, flow_slope
+from valve_twin.integrate.dense import CUT_NEVER
 from valve_twin.integrate.rodas4 import (A21, A31, A32, A41, A42, A43, A51, A52, A53, A54,
                                          C21, C31, C32, C41, C42, C43, C51, C52, C53, C54,
                                          C61, C62, C63, C64, C65, CT2, CT3, CT4, D1, D2,
@@ -193,7 +194,7 @@ def valve_rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
     f0x, f0v, f0p = rhs_at(t, x, v, p, spec, pv, piece)
     err = valve_rodas4_on(t, x, v, p, h, rtol, atol, pv, spec, piece, f0x, f0v, f0p,
                           j10, j11, j12, j20, j22, y1, dense)
-    return err, ORDER, N_FEV_PER_STEP, 1, h, False
+    return err, ORDER, N_FEV_PER_STEP, 1, h, CUT_NEVER
 
 
 @register_jitable(inline='always')

@@ -49,6 +49,7 @@ from numba.extending import register_jitable
 
 from valve_twin.core import kernels as kn
 from valve_twin.integrate import dopri5, rodas4, valve_exprb
+from valve_twin.integrate.dense import CUT_ANYWHERE, CUT_NEVER
 from valve_twin.integrate.valve_dopri5 import valve_dopri5_on
 from valve_twin.integrate.valve_exprb import valve_exprb_on
 from valve_twin.integrate.valve_rodas4 import (contact_depth, rhs_at, valve_rodas4_on,
@@ -90,10 +91,11 @@ def valve_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
     piece = kn.piece_of(x, pv)                # every stage integrates the piece of y
     fx, fv, fp = rhs_at(t, x, v, p, spec, pv, piece)
     if piece != kn.PIECE_FREE and not velocity_in_energy_norm(x, v, fv, pv, rtol, atol):
-        err, h_taken = valve_exprb_on(t, x, v, p, h, rtol, atol, pv, spec, piece, fx, fv, fp,
-                                      j10, j11, j12, j20, j22, y1, dense)
+        err, h_taken, cut_from = valve_exprb_on(t, x, v, p, h, rtol, atol, pv, spec, piece,
+                                                fx, fv, fp, j10, j11, j12, j20, j22, y1,
+                                                dense)
         if err >= 0.0:
-            return err, valve_exprb.ORDER, valve_exprb.N_FEV_PER_STEP, 0, h_taken, False
+            return err, valve_exprb.ORDER, valve_exprb.N_FEV_PER_STEP, 0, h_taken, cut_from
     allowed = (piece == kn.PIECE_FREE
                or contact_depth(x, fv, pv, pv[kn.P_MASS] / pv[kn.P_KI]) <= 0.0)
     explicit = allowed and within_explicit_limit(h, j10, j11, j12, j20, j22)
@@ -104,7 +106,7 @@ def valve_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
     if explicit:
         err = valve_dopri5_on(t, x, v, p, h, rtol, atol, pv, spec, piece, fx, fv, fp, y1,
                               dense)
-        return err, dopri5.ORDER, dopri5.N_FEV_PER_STEP, 0, h, True
+        return err, dopri5.ORDER, dopri5.N_FEV_PER_STEP, 0, h, CUT_ANYWHERE
     err = valve_rodas4_on(t, x, v, p, h, rtol, atol, pv, spec, piece, fx, fv, fp,
                           j10, j11, j12, j20, j22, y1, dense)
-    return err, rodas4.ORDER, rodas4.N_FEV_PER_STEP, 1, h, False
+    return err, rodas4.ORDER, rodas4.N_FEV_PER_STEP, 1, h, CUT_NEVER
