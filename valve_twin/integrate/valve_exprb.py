@@ -43,13 +43,17 @@ How far it strays from that solution at theta = 3/8 and 5/8, where the sextic's 
 polynomial is within 10 % of its largest, is part of the error: in the lift and the
 pressure, and in the velocity as the lift error it makes in the contact mode. A step
 whose sextic also holds the velocity to the velocity's own scale there says it may be
-cut on its dense output (the driver then cuts it at a stop crossing instead of redoing
-it). On the seat, where the lift's scale is its absolute tolerance, the fit limits the
-step: a quartic through the quarters (sessions 7-9) held it to omega h ~ 0.75, six
-attempts per seat contact of the full-stroke chatter; the sextic to omega h ~ 2, three.
-Cutting the steps that leave a stop with the quartic kept a 2 nm micro-bounce alive at
-the upper stop of T1_m0.0105_Q100 (3 900 -> 86 000 steps); the sextic, 10^3 times closer
-to the solution at omega h = 0.75, does not. A step is also never asked for beyond
+cut on its dense output from theta = CUT_FROM on (the driver then cuts it at a stop
+crossing there instead of redoing it). Earlier in the step the continuous solution,
+which interpolates the remainder over the whole step, is less accurate than a step to
+there: at micro-bounce lift-offs cut at theta < 1/4 the velocity differed from the
+redo's by up to 1.6 of its scale, and the heavy poppets' cells at 50-100 L/min moved to
+1.5-3e-5 of the stroke from the reference. On the seat, where the lift's scale is its
+absolute tolerance, the fit limits the step: a quartic through the quarters (sessions
+7-9) held it to omega h ~ 0.75, six attempts per seat contact of the full-stroke
+chatter; the sextic to omega h ~ 2, two.
+Cutting with the quartic (session 9) kept a 2 nm micro-bounce alive at the upper stop of
+T1_m0.0105_Q100 (3 900 -> 86 000 steps); the sextic does not. A step is also never asked for beyond
 OMEGA_H_MAX of the oscillator.
 """
 
