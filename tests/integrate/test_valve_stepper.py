@@ -127,3 +127,18 @@ def test_full_stroke_chatter_is_explicit_in_flight_and_exponential_on_the_stops(
     assert st.nfev < 260_000, st
     assert st.rejected < 5_000, st
     assert attempts - st.steps - st.rejected < 500, st
+
+
+@pytest.mark.parametrize('mass, q_lpm', [(0.0105, 100.0), (0.0205, 50.0)])
+def test_micro_bounce_lift_offs_stay_within_the_target_of_the_reference(mass, q_lpm):
+    """Heavy poppets settling through micro-bounces at the stops: within 1e-5 of the
+    stroke of a run at rtol 1e-10 over 0.2 s (1.3e-6 and 6.4e-6). Cutting the exprb43
+    steps that leave a stop anywhere on their sextic, instead of from theta = 1/4 on,
+    moves them to 1.5e-5 and 1.9e-5: early in a long step the continuous solution is
+    less accurate than a step to there."""
+    model = ValveModel(ValveParams(mass=mass))
+    spec = constant_flow(lpm_to_si(q_lpm))
+    ours = simulate_rodas(model, spec, 0.2)
+    ref = simulate_rodas(model, spec, 0.2, rtol=1e-10, atol=np.array([1e-14, 1e-10, 1e-5]))
+    err = np.max(np.abs(ours.x - ref.x)) / model.params.stroke
+    assert err < 1e-5, err
