@@ -1,18 +1,23 @@
 """The integration loop: steps, step-size control, stop-crossing location, dense sampling.
 
 Pure module (numpy + numba's register_jitable); generic over the system, which is passed
-as four functions (register_jitable, so that compiled callers can be cached)::
+as five functions (register_jitable, so that compiled callers can be cached)::
 
-    rhs(t, y, args, out)      f(t, y)
-    jac(t, y, args, out)      df/dy
-    dfdt(t, y, args, out)     df/dt (explicit time dependence, e.g. a flow profile)
-    region(y, args) -> int    which smooth piece of a piecewise RHS y lies in
+    rhs(t, y, args, out)        f(t, y)
+    jac(t, y, args, out)        df/dy
+    dfdt(t, y, args, out)       df/dt (explicit time dependence, e.g. a flow profile)
+    region(y, args) -> int      which smooth piece of a piecewise RHS y lies in
+    gap(y, args, r) -> float    how far y lies inside piece r: >= 0 there (> 0 inside an
+                                open piece), negative beyond; continuous in y (a
+                                distance to the switch), or +1 / -1 (then the switches
+                                are located by bisection)
 
 and the stepper, `rodas4.rodas4_step` or a system's own with the same signature
 (`valve_stepper.valve_step`, which takes DOPRI5, exprb43 or RODAS4 steps). A stepper
 returns (error norm, order of the method it used, evaluations of f, LU factorisations,
-the step size it took: the one asked for or shorter, whether the step may be cut inside
-on its dense output) and writes the step's dense output in the power form of
+the step size it took: the one asked for or shorter, the fraction of the step from which
+on it may be cut on its dense output: `dense.CUT_ANYWHERE`, `CUT_NEVER` or between) and
+writes the step's dense output in the power form of
 `dense.py`; the controller takes the order from it. A stepper integrates the smooth
 piece its start state lies in: the valve's stepper continues that piece's formulas past
 the stop (`kernels.derivatives_on`), so that no stage of a step that strays across a

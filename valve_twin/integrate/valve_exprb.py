@@ -51,10 +51,10 @@ redo's by up to 1.6 of its scale, and the heavy poppets' cells at 50-100 L/min m
 1.5-3e-5 of the stroke from the reference. On the seat, where the lift's scale is its
 absolute tolerance, the fit limits the step: a quartic through the quarters (sessions
 7-9) held it to omega h ~ 0.75, six attempts per seat contact of the full-stroke
-chatter; the sextic to omega h ~ 2, two.
-Cutting with the quartic (session 9) kept a 2 nm micro-bounce alive at the upper stop of
-T1_m0.0105_Q100 (3 900 -> 86 000 steps); the sextic does not. A step is also never asked for beyond
-OMEGA_H_MAX of the oscillator.
+chatter; the sextic to omega h ~ 2, two. Cutting with the quartic (session 9) kept a
+2 nm micro-bounce alive at the upper stop of T1_m0.0105_Q100 (3 900 -> 86 000 steps);
+the sextic does not. A step is also never asked for beyond OMEGA_H_MAX of the
+oscillator.
 """
 
 from __future__ import annotations
@@ -247,10 +247,10 @@ def valve_exprb_on(t, x, v, p, h, rtol, atol, pv, spec, piece, f0x, f0v, f0p,
                    j10, j11, j12, j20, j22, y1, dense):
     """One exprb43 step of at most h [s] from (t, (x, v, p)) on `piece` (a stop), given
     f and the Jacobian entries there: writes y1 and the dense rows (`dense.py`); returns
-    (error norm, step size taken [s], whether the step may be cut on its dense output:
-    its sextic also holds the velocity to the velocity's own scale); the norm is inf for
-    a non-finite step and NO_MODES where J has no oscillator pair to integrate (nothing
-    written)."""
+    (error norm, step size taken [s], the fraction of the step from which on it may be
+    cut on its dense output: CUT_FROM where its sextic also holds the velocity to the
+    velocity's own scale, else CUT_NEVER); the norm is inf for a non-finite step and
+    NO_MODES where J has no oscillator pair to integrate (nothing written)."""
     r, lam, ok = contact_modes(j10, j11, j12, j20, j22)
     if not ok:
         return NO_MODES, h, CUT_NEVER
@@ -319,9 +319,9 @@ def valve_exprb_on(t, x, v, p, h, rtol, atol, pv, spec, piece, f0x, f0v, f0p,
     for theta, phis, phis_r in ((FIT_CHECKS[0], three_e, three_e_r),
                                 (FIT_CHECKS[1], five_e, five_e_r)):
         gx, gv, gp = _increment(vectors, theta * h, phis, coefs, phis_r, coefs_r)
-        gx = (gx - _sextic_at(dense, 0, theta)) ** 2 / (sx * sx)
-        gv = (gv - _sextic_at(dense, 1, theta)) ** 2
-        gp = (gp - _sextic_at(dense, 2, theta)) ** 2 / (sp * sp)
-        err = max(err, np.sqrt((gx + gv / (sv * sv) + gp) / 3.0))
-        fit_plain = max(fit_plain, gx + gv * inv_sv_plain2 + gp)
+        dev_x2 = (gx - _sextic_at(dense, 0, theta)) ** 2 / (sx * sx)   # squared, scaled
+        dev_v2 = (gv - _sextic_at(dense, 1, theta)) ** 2                # squared [m^2/s^2]
+        dev_p2 = (gp - _sextic_at(dense, 2, theta)) ** 2 / (sp * sp)
+        err = max(err, np.sqrt((dev_x2 + dev_v2 / (sv * sv) + dev_p2) / 3.0))
+        fit_plain = max(fit_plain, dev_x2 + dev_v2 * inv_sv_plain2 + dev_p2)
     return err, h, CUT_FROM if fit_plain <= 3.0 else CUT_NEVER
