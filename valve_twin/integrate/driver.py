@@ -63,7 +63,6 @@ from numba.extending import register_jitable
 
 from valve_twin.integrate import controller, rodas4
 from valve_twin.integrate.dense import N_ROWS, dense_eval, dense_restrict
-from valve_twin.integrate.jit_options import FASTMATH
 
 (F_T, F_T_OLD, F_H, F_T0, F_DT, F_RTOL, F_H_MAX, F_EVENT_RETRY, F_H_CUT, F_VISIT_MAX,
  F_RECOVERED_AT, F_ENTERED_FROM) = range(12)
@@ -98,7 +97,7 @@ def _copy(src, dst):
         dst[i] = src[i]
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def _locate(region, gap, args, r0, y, dense1, lo, hi, tol, tmp):
     """The switch on the last attempt's dense output, bracketed by theta in [lo, hi]
     (region r0 at lo, not at hi): returns the upper end of the bracket once it is at most
@@ -162,7 +161,7 @@ def _theta_tol(t, h):
     return max(THETA_TOL, TIME_ULPS * np.finfo(np.float64).eps * (abs(t) + abs(h)) / h)
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def _initial_step(rhs, args, t, y, rtol, atol, h_max, f):
     rhs(t, y, args, f)
     d0 = 0.0
@@ -177,7 +176,7 @@ def _initial_step(rhs, args, t, y, rtol, atol, h_max, f):
     return min(h, H_INITIAL_MAX, h_max)
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def advance_loop(rhs, jac, dfdt, region, gap, step, args, fs, ist, cs, y, y_old, dense, atol,
                  h_mem, first_entry, t_target, out_t, out_y, max_steps):
     """Integrate until t >= t_target, emitting grid samples; returns the number written.

@@ -67,7 +67,6 @@ from numba.extending import register_jitable
 from valve_twin.core import kernels as kn
 from valve_twin.core.flow_input import flow_slope
 from valve_twin.integrate.dense import CUT_NEVER
-from valve_twin.integrate.jit_options import FASTMATH
 from valve_twin.integrate.valve_rodas4 import finish_step, rhs_at
 
 ORDER = 4               # the embedded solution has order 3: the estimate is O(h^4)
@@ -90,13 +89,13 @@ SEXTIC = np.linalg.inv(np.array([[theta ** j for j in range(1, 7)] for theta in 
 FIT_CHECKS = (0.375, 0.625)   # theta where the sextic is compared with the solution
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def phi1234(z):
     """(phi1(z), phi2(z), phi3(z), phi4(z)) for a real or complex z."""
     return phi1234_given_exp(z, np.exp(z))
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def phi1234_given_exp(z, exp_z):
     """`phi1234` with exp(z) supplied: the series of phi4 inside SERIES_RADIUS, else
     phi_k = (phi_{k-1} - 1/(k-1)!) / z from exp(z). A call, not inlined (numba's inliner
@@ -150,7 +149,7 @@ def phi1234_at_eighths(z):
     return p8, p4, p38, p2, p58, p34, p78, p1
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def contact_modes(j10, j11, j12, j20, j22):
     """(r, lam, ok): the valve Jacobian's real eigenvalue r and the eigenvalue lam of
     its complex pair with Im lam > 0 [1/s]; ok is False where J has three real
@@ -179,7 +178,7 @@ def contact_modes(j10, j11, j12, j20, j22):
     return r, complex(-0.5 * b, 0.5 * np.sqrt(disc)), True
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def _in_modes(basis, w0, w1, w2):
     """(c, c_r) with w = 2 Re(c e) + c_r e_r (Cramer's rule on the basis of `valve_exprb_on`)."""
     m00, m01, m02, m10, m11, m12, m20, m21, m22, inv_det = basis
@@ -192,14 +191,14 @@ def _in_modes(basis, w0, w1, w2):
     return complex(s0, s1), s2
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def _from_modes(vectors, s, sr):
     """The state increment 2 Re(s e) + sr e_r, e = (1, lam, e2), e_r = (er0, er1, 1)."""
     lam, e2, er0, er1 = vectors
     return 2.0 * s.real + er0 * sr, 2.0 * (lam * s).real + er1 * sr, 2.0 * (e2 * s).real + sr
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def _mode_share(phis, tau, a, b, alpha, beta):
     """tau phi1 a + tau^2 phi2 b + 2 tau^3 phi3 alpha + 6 tau^4 phi4 beta, with the
     phi_k at tau times the mode's eigenvalue: a mode's share of y(t0 + tau) - y0."""
@@ -207,7 +206,7 @@ def _mode_share(phis, tau, a, b, alpha, beta):
     return tau * (p1 * a + tau * (p2 * b + tau * (2.0 * p3 * alpha + 6.0 * tau * p4 * beta)))
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def _increment(vectors, tau, phis, coefs, phis_r, coefs_r):
     """y(t0 + tau) - y0 from both modes: their phi functions at tau lam and tau r, and
     their coefficients (a, b, alpha, beta) of f0, f_t and the remainder (`_mode_share`)."""
@@ -217,7 +216,7 @@ def _increment(vectors, tau, phis, coefs, phis_r, coefs_r):
                        _mode_share(phis_r, tau, a_r, b_r, alpha_r, beta_r))
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def _remainder(basis, tau, ft, f0x, f0v, f0p, fx, fv, fp, dx, dv, dp, j10, j11, j12, j20, j22):
     """The modes of N(t0 + tau, y0 + d) = f - f0 - J d - tau f_t, f the RHS at that stage."""
     return _in_modes(basis, fx - f0x - dv, fv - f0v - (j10 * dx + j11 * dv + j12 * dp),
@@ -242,7 +241,7 @@ def _sextic_at(dense, i, theta):
         dense[3, i] + theta * (dense[4, i] + theta * dense[5, i])))))
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def valve_exprb_on(t, x, v, p, h, rtol, atol, pv, spec, piece, f0x, f0v, f0p,
                    j10, j11, j12, j20, j22, y1, dense):
     """One exprb43 step of at most h [s] from (t, (x, v, p)) on `piece` (a stop), given

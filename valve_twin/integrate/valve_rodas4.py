@@ -47,7 +47,6 @@ from numba.extending import register_jitable
 from valve_twin.core import kernels as kn
 from valve_twin.core.flow_input import flow_at, flow_slope
 from valve_twin.integrate.dense import CUT_NEVER
-from valve_twin.integrate.jit_options import FASTMATH
 from valve_twin.integrate.rodas4 import (A21, A31, A32, A41, A42, A43, A51, A52, A53, A54,
                                          C21, C31, C32, C41, C42, C43, C51, C52, C53, C54,
                                          C61, C62, C63, C64, C65, CT2, CT3, CT4, D1, D2,
@@ -86,7 +85,7 @@ def ringing_amplitude2(x, v, acc, pv, inv_w2):
     return (acc * inv_w2) ** 2 + v * v * inv_w2
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def pinned_depth(x, v, acc, pv, inv_w2):
     """Quasi-static depth [m] of a contact whose ringing cannot lift off, else 0.
 
@@ -101,7 +100,7 @@ def pinned_depth(x, v, acc, pv, inv_w2):
     return depth
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def velocity_in_energy_norm(x, v, acc, pv, rtol, atol):
     """Whether `error_norm` weights the velocity in the contact's energy norm at this end
     of a step: the contact is pinned or grazing there. x [m], v [m/s], acc = dv/dt."""
@@ -127,7 +126,7 @@ def stage_matrix(h_gamma, j10, j11, j12, j20, j22):
     return g, q, s, a0, j12 * s, inv_d
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def error_norm(x, v, p, x1, v1, p1, ex, ev, ep, acc0, acc1, pv, rtol, atol):
     """RMS of the error estimate (ex, ev, ep) over the valve's scales (module docstring).
 
@@ -167,7 +166,7 @@ def solve_stage(g, q, s, a0, a2, inv_d, j20, r0, r1, r2):
     return u0, u1, (r2 + j20 * u0) * s
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def rhs_at(t, x, v, p, spec, pv, piece):
     """(x', v', p') at t on the smooth piece `piece`. A call, not inlined: six inlined
     copies of the kernels took the first compilation from 19 s to 47 s for 4-7 % of speed."""
@@ -185,7 +184,7 @@ def _cubic(dense, i, dy, k1, k2):
         dense[row, i] = 0.0
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def valve_rodas4_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
     """One RODAS4 step of the valve from (t, y); see rodas4.rodas4_step for the contract."""
     pv, spec = args

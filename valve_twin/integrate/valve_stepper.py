@@ -50,7 +50,6 @@ from numba.extending import register_jitable
 from valve_twin.core import kernels as kn
 from valve_twin.integrate import dopri5, rodas4, valve_exprb
 from valve_twin.integrate.dense import CUT_ANYWHERE, CUT_NEVER
-from valve_twin.integrate.jit_options import FASTMATH
 from valve_twin.integrate.valve_dopri5 import valve_dopri5_on
 from valve_twin.integrate.valve_exprb import valve_exprb_on
 from valve_twin.integrate.valve_rodas4 import (contact_depth, rhs_at, valve_rodas4_on,
@@ -60,7 +59,7 @@ STABILITY = 1.5     # the explicit step's limit of h rho (see the module docstri
 SWITCH_BAND = 2.0   # a stiff step is taken only if it is this much longer than that limit
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def within_explicit_limit(h, j10, j11, j12, j20, j22):
     """Whether h rho <= STABILITY for rho Fujiwara's bound of |lambda| of the valve's
     J = [[0, 1, 0], [j10, j11, j12], [j20, 0, j22]], h [s].
@@ -74,14 +73,14 @@ def within_explicit_limit(h, j10, j11, j12, j20, j22):
             and 0.5 * abs(j10 * j22 - j12 * j20) <= limit * limit * limit)
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def spectral_radius_bound(j10, j11, j12, j20, j22):
     """Fujiwara's bound rho [1/s] of `within_explicit_limit` itself."""
     return 2.0 * max(abs(j11 + j22), np.sqrt(abs(j11 * j22 - j10)),
                      np.cbrt(0.5 * abs(j10 * j22 - j12 * j20)))
 
 
-@register_jitable(fastmath=FASTMATH)
+@register_jitable
 def valve_step(rhs, jac, dfdt, args, t, y, h, rtol, atol, y1, dense, ws):
     """One step of the valve from (t, y); see rodas4.rodas4_step for the contract. A step
     asked for just beyond the explicit limit (by less than SWITCH_BAND) is shortened to

@@ -16,7 +16,6 @@ import valve_twin._numba_cache  # noqa: F401  (before any cached njit)
 from valve_twin.core import kernels as kn
 from valve_twin.core.flow_input import flow_at, flow_slope
 from valve_twin.integrate.driver import advance_loop
-from valve_twin.integrate.jit_options import FASTMATH
 from valve_twin.integrate.valve_stepper import valve_step
 
 REGION_SEAT, REGION_FREE, REGION_UPPER = 0, 1, 2
@@ -77,7 +76,7 @@ def valve_gap(y, args, r):
     return min(y[0] - pv[kn.P_X1], pv[kn.P_X2] - y[0])
 
 
-@numba.njit(cache=True, fastmath=FASTMATH)
+@numba.njit(cache=True)
 def advance_valve(pv, spec, fs, ist, cs, y, y_old, dense, atol, h_mem, first_entry,
                   t_target, out_t, out_y, out_q, max_steps):
     """Compiled advance of the valve: see driver.advance_loop; also samples q [m^3/s]."""
