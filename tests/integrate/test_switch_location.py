@@ -30,15 +30,15 @@ def _dense(coefficients):
     return dense
 
 
-def _locate(dense, gap, lo=0.0, hi=1.0, tol=2.0 ** -48):
-    """(theta returned, number of gap evaluations)."""
+def _locate(dense, gap, lo=0.0, hi=1.0, tol=2.0 ** -48, y0=0.0):
+    """(theta returned, number of gap evaluations) for a step from y0."""
     count = [0]
 
     def counted(y, args, r):
         count[0] += 1
         return gap(y, args, r)
 
-    theta = drv._locate(_region, counted, None, 0, np.zeros(1), dense, lo, hi, tol,
+    theta = drv._locate(_region, counted, None, 0, np.full(1, y0), dense, lo, hi, tol,
                         np.zeros(1))
     return theta, count[0]
 
@@ -71,21 +71,13 @@ def test_a_grazing_crossing_takes_no_more_than_bisection():
     eps = 1e-9
     # y(theta) = X_STOP - (theta - 0.4)^2 + eps: crosses at 0.4 - sqrt(eps)
     dense = _dense((0.8, -1.0))
-    shift = X_STOP - 0.16 + eps
-    y0 = np.full(1, shift)
-    count = [0]
-
-    def counted(y, args, r):
-        count[0] += 1
-        return _gap(y, args, r)
-
-    theta = drv._locate(_region, counted, None, 0, y0, dense, 0.0, 0.4, 2.0 ** -48,
-                        np.zeros(1))
+    y0 = X_STOP - 0.16 + eps
+    theta, evaluations = _locate(dense, _gap, hi=0.4, y0=y0)
     root = 0.4 - np.sqrt(eps)          # to ~1e-12: y is rounded at 1e-16, its slope 6e-5
     assert _region(y0 + _state(dense, theta), None) == 1
     assert abs(theta - root) < 1e-11
     bisections = int(np.ceil(np.log2(0.4 / 2.0 ** -48)))
-    assert count[0] <= bisections + drv.ITP_SLACK + 3
+    assert evaluations <= bisections + drv.ITP_SLACK + 3
 
 
 def test_the_tolerance_follows_the_resolution_of_time():
