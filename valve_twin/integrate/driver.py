@@ -54,6 +54,9 @@ the upper stop. The controller forgets its step history there (`controller.forge
 Session state (all arrays, owned by the caller and updated in place): fs[F_*] floats,
 ist[I_*] counters, cs controller state, y / y_old / dense of the last step, h_mem (step
 sizes remembered per transition between regions, and per region on its diagonal).
+The loop borrows every array it is given (`borrow.py`: views that numba does not
+reference-count), so the system's functions and the stepper must not keep an array they
+are passed beyond their call (none does: they read and write them in place).
 """
 
 from __future__ import annotations
@@ -62,6 +65,7 @@ import numpy as np
 from numba.extending import register_jitable
 
 from valve_twin.integrate import controller, rodas4
+from valve_twin.integrate.borrow import borrowed
 from valve_twin.integrate.dense import N_ROWS, dense_eval, dense_restrict
 
 (F_T, F_T_OLD, F_H, F_T0, F_DT, F_RTOL, F_H_MAX, F_EVENT_RETRY, F_H_CUT, F_VISIT_MAX,
@@ -182,14 +186,32 @@ def advance_loop(rhs, jac, dfdt, region, gap, step, args, fs, ist, cs, y, y_old,
     """Integrate until t >= t_target, emitting grid samples; returns the number written.
 
     first_entry[r] is set to the end time of the first accepted step that enters region r
-    (just past the located switch), if it is still negative.
+    (just past the located switch), if it is still negative. Allocates the loop's work
+    arrays, which the loop borrows with all the others (`_loop`).
     """
     n = y.size
-    cs_saved = np.empty(cs.size)
-    ws = rodas4.workspace(n)
-    y1 = np.empty(n)
-    dense1 = np.empty((N_ROWS, n))
-    tmp = np.empty(n)
+    return _loop(rhs, jac, dfdt, region, gap, step, args, fs, ist, cs, y, y_old, dense,
+                 atol, h_mem, first_entry, t_target, out_t, out_y, max_steps,
+                 np.empty(cs.size), rodas4.workspace(n), np.empty(n), np.empty((N_ROWS, n)),
+                 np.empty(n))
+
+
+@register_jitable
+def _loop(rhs, jac, dfdt, region, gap, step, args, fs, ist, cs, y, y_old, dense, atol,
+          h_mem, first_entry, t_target, out_t, out_y, max_steps, cs_saved, ws, y1, dense1,
+          tmp):
+    """`advance_loop` with its work arrays: the step's controller state before it, the
+    generic stepper's workspace, the step's end, its dense output and a state.
+
+    Every array argument is borrowed (`borrow.py`) before the loop, so that the calls it
+    makes per attempt (the stepper, and the stepper's to the right-hand side) pass them
+    without reference counting: arguments outlive the call.
+    """
+    (args, fs, ist, cs, y, y_old, dense, atol, h_mem, first_entry, out_t, out_y, cs_saved,
+     ws, y1, dense1, tmp) = borrowed((args, fs, ist, cs, y, y_old, dense, atol, h_mem,
+                                      first_entry, out_t, out_y, cs_saved, ws, y1, dense1,
+                                      tmp))
+    n = y.size
     rtol = fs[F_RTOL]
     ist[I_STATUS] = S_SUCCESS
     if fs[F_H] <= 0.0:
