@@ -58,5 +58,10 @@ def test_a_reference_counted_value_that_is_not_an_array_is_refused():
     def borrow_a_list():
         return len(borrowed([1.0, 2.0]))
 
-    with pytest.raises(TypingError, match='borrowed'):
+    with pytest.raises(TypingError, match=r'borrowed\(\) takes arrays'):
         borrow_a_list()
+
+
+def test_called_from_python_it_returns_the_value_itself():
+    value = (np.zeros(2), 3.0)
+    assert borrowed(value) is value

@@ -24,7 +24,7 @@ from __future__ import annotations
 from numba import types
 from numba.core.errors import TypingError
 from numba.core.registry import cpu_target
-from numba.extending import intrinsic
+from numba.extending import intrinsic, overload
 
 
 def _check_borrowable(ty):
@@ -55,13 +55,24 @@ def _borrow_value(context, builder, ty, value):
     return value
 
 
-@intrinsic
-def borrowed(typingctx, value):
+def borrowed(value):
     """A view of array `value` (or of each array in a tuple) that numba does not
-    reference-count; same type, data, shape and strides (module docstring)."""
+    reference-count; same type, data, shape and strides (module docstring). Called from
+    Python (a driver run on Python callables), the value itself."""
+    return value
+
+
+@intrinsic
+def _borrowed_view(typingctx, value):
     _check_borrowable(value)
 
     def codegen(context, builder, signature, args):
         return _borrow_value(context, builder, value, args[0])
 
     return value(value), codegen
+
+
+@overload(borrowed)
+def _borrowed_compiled(value):
+    _check_borrowable(value)
+    return lambda value: _borrowed_view(value)
