@@ -22,7 +22,7 @@ def _has_meminfo(typingctx, arr):
 
 @register_jitable
 def _fill(a, value):
-    """A call numba does not inline, so that its array argument is passed by reference."""
+    """A call numba does not inline: its array argument is passed with reference counting."""
     for i in range(a.size):
         a.flat[i] = value
 

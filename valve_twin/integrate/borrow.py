@@ -6,8 +6,8 @@ count of each array argument on entry and decrements it on exit, each an atomic
 instruction (~20 cycles). The valve's integration loop calls its stepper, the
 stepper's right-hand side (seven times per explicit step) and the error norm with the
 parameter vector, the flow spec, the state and the work arrays: about 60 atomic
-operations per attempt, 43 % of the compiled code's samples under `perf` in the
-full-stroke chatter cell (they wrote nothing: the counts went up and down again).
+operations per attempt, each pair leaving the count as it was. Under `perf`, about half
+the compiled code's samples in the full-stroke chatter cell landed in them.
 
 `borrowed(value)` returns a view of an array that shares its data, shape and strides
 but has no memory-info pointer, like the arrays `numba.carray` makes over foreign
