@@ -153,3 +153,17 @@ def test_pressure_for_flow_inverts_the_orifice_laws():
             np.testing.assert_allclose(q_v + q_b, q, rtol=1e-12)
     closed = ValveModel(ValveParams(bleed_area=0.0))
     assert np.isnan(pressure_for_flow(closed, np.array([-1e-7]), 1e-4)).all()
+
+
+def test_the_pressure_for_a_flow_is_within_a_few_ulps_of_the_root():
+    """The flow balance changes sign within 16 ulps of p, for lifts from closed to full."""
+    for law in ('constant', 'tanh'):
+        model = ValveModel(ValveParams(discharge_law=law))
+        x = np.concatenate([[-1e-6, 0.0], np.geomspace(1e-9, 1.7e-3, 40)])
+        for q in (lpm_to_si(500.0), lpm_to_si(7.0), -lpm_to_si(30.0), 1e-9):
+            p = pressure_for_flow(model, x, q)
+            band = 16.0 * np.spacing(np.abs(p))
+            for side, expected in ((-1.0, -1.0), (1.0, 1.0)):
+                p_side = p + side * np.sign(q) * band
+                q_v, q_b = model.flows(np.stack([x, np.zeros_like(x), p_side]))
+                np.testing.assert_array_equal(np.sign(np.sign(q) * (q_v + q_b - q)), expected)

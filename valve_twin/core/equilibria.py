@@ -23,7 +23,9 @@ from scipy.optimize import brentq
 from valve_twin.core import kernels as kn
 from valve_twin.core.model import ValveModel
 
-BISECTION_STEPS = 110          # halvings of the pressure bracket: below 1 ulp of any p
+PRESSURE_ITERATIONS = 120      # safeguarded Newton steps on p, at most (bisection's 110
+                               # halvings take the bracket below an ulp of any p)
+PRESSURE_ULPS = 4.0            # a Newton step this small (in ulps of p) ends the search
 GRID_POINTS = 2000             # grid in x over the stroke used to bracket force roots
 NEWTON_STEPS = 8               # polishing steps of the 2-D (x, p) Newton iteration
 REAL_ROOT_TOL = 1e-7           # |imag| / |root| below which a cubic root counts as real
@@ -143,18 +145,19 @@ def analytic_equilibrium(model: ValveModel, q: float) -> AnalyticEquilibrium:
 def pressure_for_flow(model: ValveModel, x: NDArray[np.float64], q: float) -> NDArray[np.float64]:
     """Pressure p(x) [Pa] at which Q_v(x, p) + Q_b(p) = q, for each lift in x (vectorised).
 
-    Total orifice flow is strictly increasing in p for any discharge law, so a bracketing
-    bisection is robust. NaN where no pressure passes q (closed valve, no bleed, q != 0).
+    Total orifice flow is strictly increasing in p for any discharge law, so a bracket
+    [0, bound] of |p| holds one root; Newton's method on it, with the analytic dQ/dp of the
+    kernels, is kept inside the bracket (a step that leaves it bisects instead) and stops
+    where its steps fall below PRESSURE_ULPS units in the last place of p: 6-7 iterations
+    from 7 to 500 L/min, 12 at 1e-9 m^3/s (63 with the tanh law, whose coefficient
+    vanishes with the flow), where 110 bisections took the bracket below an ulp. The
+    root-finder of the force balance (`solve_equilibria`) calls it for each trial lift.
+    NaN where no pressure passes q (closed valve, no bleed, q != 0).
     """
     x = np.atleast_1d(np.asarray(x, dtype=float))
     pv = model.pv
     if q == 0.0:
         return np.zeros_like(x)
-
-    def total(p: NDArray[np.float64]) -> NDArray[np.float64]:
-        q_v, q_b = kn.fluid_terms(x, p, pv)[:2]
-        return q_v + q_b
-
     prm = model.params
     area = prm.cd_valve_max * prm.perimeter * np.maximum(x - prm.lift_min, 0.0) \
         + prm.cd_bleed_max * prm.bleed_area
@@ -163,18 +166,31 @@ def pressure_for_flow(model: ValveModel, x: NDArray[np.float64], q: float) -> ND
                            10.0 * prm.pressure_regularisation)
     bound = np.where(np.isfinite(bound), bound, 1e12)
     sign = np.sign(q)
+
+    def excess(a: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """|q|-signed excess flow at |p| = a [m^3/s], and its slope in a [m^3/(s Pa)]."""
+        q_v, q_b, _, _, dqv_dp, dqb_dp, _, _ = kn.fluid_terms(x, sign * a, pv)
+        return sign * (q_v + q_b) - abs(q), dqv_dp + dqb_dp
+
     for _ in range(40):                     # widen until the bracket holds q (tanh law)
-        short = sign * total(sign * bound) < abs(q)
+        short = excess(bound)[0] < 0.0
         if not short.any():
             break
         bound = np.where(short, bound * 10.0, bound)
-    lo, hi = np.zeros_like(x), bound
-    for _ in range(BISECTION_STEPS):
-        mid = 0.5 * (lo + hi)
-        below = sign * total(sign * mid) < abs(q)
-        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
-    p = sign * 0.5 * (lo + hi)
-    return np.where(sign * total(sign * bound) >= abs(q), p, np.nan)
+    lo, hi = np.zeros_like(x), bound.copy()
+    a = 0.5 * (lo + hi)
+    for _ in range(PRESSURE_ITERATIONS):
+        g, slope = excess(a)
+        lo, hi = np.where(g < 0.0, a, lo), np.where(g > 0.0, a, hi)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            newton = a - g / slope
+        inside = (newton > lo) & (newton < hi)            # False for NaN too
+        step = np.where(g == 0.0, a, np.where(inside, newton, 0.5 * (lo + hi)))
+        converged = np.abs(step - a) <= PRESSURE_ULPS * np.spacing(np.maximum(a, step))
+        a = step
+        if converged.all():
+            break
+    return np.where(excess(bound)[0] >= 0.0, sign * a, np.nan)
 
 
 def _force_along_balance(model: ValveModel, x: NDArray[np.float64], q: float):
