@@ -55,6 +55,27 @@ def test_a_stop_swallowed_by_a_callback_while_building_ends_the_process_at_once(
     assert 'the build went on' not in proc.stdout
 
 
+def test_a_finalizer_error_after_a_stop_signal_is_not_printed_and_before_one_it_is():
+    """The fresh-clone CI failure of test_a_node_still_compiling_stops_at_once_on_a_signal
+    in session 11: the SIGINT left an llvmlite object half-built, and its __del__ printed
+    an AttributeError traceback through the build's unraisable hook."""
+    code = ('import sys\n'
+            'from valve_twin.nodes import _spin\n'
+            'class HalfBuilt:\n'
+            '    def __del__(self):\n'
+            '        self._ptr\n'
+            'sys.unraisablehook = _spin._interrupt_while_building\n'
+            'if sys.argv[1] == "stopped":\n'
+            '    _spin._STOPS_RECEIVED.append(2)\n'
+            'HalfBuilt()\n'
+            'print("went on")\n')
+    for case, printed in (('stopped', False), ('running', True)):
+        proc = subprocess.run([sys.executable, '-c', code, case], cwd=REPO,
+                              capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 0 and 'went on' in proc.stdout, proc.stderr
+        assert ('_ptr' in proc.stderr) == printed, (case, proc.stderr)
+
+
 SWALLOWED_STOP_NODE = """
 import os, signal, sys, time
 from rclpy.node import Node

@@ -61,12 +61,18 @@ def _interrupt_while_building(unraisable) -> None:
     (numba compiling calls back into Python) cannot propagate. rclpy has shut the context
     down, but the build would go on compiling for up to a minute on a cold cache before
     it noticed: the process ends here, at once, with the clean stop's status 0 (nothing
-    is built yet that needs closing; stdout and stderr are flushed)."""
+    is built yet that needs closing; stdout and stderr are flushed).
+
+    After a stop signal, any other unraisable error is the interrupt's aftermath: the
+    finalizer of an object it left half-built (llvmlite's ObjectRef without its `_ptr`,
+    in one fresh-clone CI run), whose traceback is noise on a clean stop. Before one, it
+    is printed as Python would."""
     if isinstance(unraisable.exc_value, KeyboardInterrupt):
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(0)
-    sys.__unraisablehook__(unraisable)
+    if not _STOPS_RECEIVED:
+        sys.__unraisablehook__(unraisable)
 
 
 def _spin(node: Node, events: bool) -> None:
