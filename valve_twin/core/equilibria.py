@@ -168,7 +168,8 @@ def pressure_for_flow(model: ValveModel, x: NDArray[np.float64], q: float) -> ND
     sign = np.sign(q)
 
     def excess(a: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """|q|-signed excess flow at |p| = a [m^3/s], and its slope in a [m^3/(s Pa)]."""
+        """Excess flow sign(q) (Q_v + Q_b) - |q| [m^3/s] at p = sign(q) a, and its slope
+        in a [m^3/(s Pa)]: it increases with a, through zero at the root."""
         q_v, q_b, _, _, dqv_dp, dqb_dp, _, _ = kn.fluid_terms(x, sign * a, pv)
         return sign * (q_v + q_b) - abs(q), dqv_dp + dqb_dp
 
