@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 
+import pytest
 from conftest import REPO
 from valve_twin.nodes._spin import CLEANUP_TIMEOUT_S, cleanup_timed_out
 
@@ -41,39 +42,41 @@ def test_a_node_hung_in_its_clean_up_is_ended_by_its_watchdog():
     assert not cleanup_timed_out(0) and not cleanup_timed_out(1) and not cleanup_timed_out(-9)
 
 
-def test_a_stop_swallowed_by_a_callback_while_building_ends_the_process_at_once():
-    """A Ctrl-C that lands in a C callback during the node's build (numba compiling)
-    reaches run_node's unraisable hook only: it must end the process with status 0 then,
-    not let the compile run on for up to a minute."""
-    code = ('import types\n'
-            'from valve_twin.nodes._spin import _interrupt_while_building\n'
-            '_interrupt_while_building(types.SimpleNamespace(exc_value=KeyboardInterrupt()))\n'
-            'print("the build went on")\n')
-    proc = subprocess.run([sys.executable, '-c', code], cwd=REPO, capture_output=True,
-                          text=True, timeout=60)
+BUILDING_NODE = """
+import os, signal, sys, time
+from rclpy.node import Node
+from valve_twin.nodes._spin import run_node
+
+class BuildsForAMinute(Node):
+    def __init__(self):
+        super().__init__('builds_for_a_minute')
+        print('building', flush=True)
+        try:
+            os.kill(os.getpid(), getattr(signal, sys.argv[1]))
+            time.sleep(60.0)            # a cold numba compile
+        except KeyboardInterrupt:
+            print('interrupted the build', flush=True)
+            time.sleep(60.0)
+        print('built', flush=True)
+
+raise SystemExit(run_node(BuildsForAMinute, ['x'], doc='', name='builds'))
+"""
+
+
+@pytest.mark.parametrize('signame', ['SIGINT', 'SIGTERM'])
+def test_a_stop_signal_while_the_node_is_built_ends_the_process_at_once(signame):
+    """Session 11's fresh-clone CI runs: a KeyboardInterrupt raised into numba's compile
+    left llvmlite objects half-built (a finalizer's traceback once, a SIGSEGV once). A
+    stop signal during the build now ends the process in its handler, with status 0,
+    without raising into the build."""
+    t0 = time.monotonic()
+    proc = subprocess.run([sys.executable, '-c', BUILDING_NODE, signame], cwd=REPO,
+                          capture_output=True, text=True, timeout=50)
     assert proc.returncode == 0, proc.stderr
-    assert 'the build went on' not in proc.stdout
-
-
-def test_a_finalizer_error_after_a_stop_signal_is_not_printed_and_before_one_it_is():
-    """The fresh-clone CI failure of test_a_node_still_compiling_stops_at_once_on_a_signal
-    in session 11: the SIGINT left an llvmlite object half-built, and its __del__ printed
-    an AttributeError traceback through the build's unraisable hook."""
-    code = ('import sys\n'
-            'from valve_twin.nodes import _spin\n'
-            'class HalfBuilt:\n'
-            '    def __del__(self):\n'
-            '        self._ptr\n'
-            'sys.unraisablehook = _spin._interrupt_while_building\n'
-            'if sys.argv[1] == "stopped":\n'
-            '    _spin._STOPS_RECEIVED.append(2)\n'
-            'HalfBuilt()\n'
-            'print("went on")\n')
-    for case, printed in (('stopped', False), ('running', True)):
-        proc = subprocess.run([sys.executable, '-c', code, case], cwd=REPO,
-                              capture_output=True, text=True, timeout=60)
-        assert proc.returncode == 0 and 'went on' in proc.stdout, proc.stderr
-        assert ('_ptr' in proc.stderr) == printed, (case, proc.stderr)
+    assert 'building' in proc.stdout
+    assert 'interrupted the build' not in proc.stdout and 'built' not in proc.stdout
+    assert 'Traceback' not in proc.stderr
+    assert time.monotonic() - t0 < 30.0
 
 
 SWALLOWED_STOP_NODE = """

@@ -32,13 +32,28 @@ class NodeStopRequest(Exception):  # noqa: N818 (a request, not an error)
 
 
 _STOPS_RECEIVED: list[int] = []    # the stop signals this process has received
+_BUILDING: list[bool] = [False]    # whether run_node is building its node
 
 
 def _stop_like_ctrl_c(signum, _frame) -> None:
-    """SIGINT, and SIGTERM as SIGINT: rclpy alone only shuts the context down, which a node
-    still being built (numba loading or compiling its kernels: seconds, half a minute on
-    a cold cache) notices only once it spins. Recorded for `_swallowed_stop`."""
+    """SIGINT, and SIGTERM as SIGINT (rclpy alone only shuts the context down).
+
+    While the node is being built (numba loading or compiling its kernels: seconds, a
+    minute on a cold cache) the process ends here, at once, with the clean stop's status
+    0: nothing is built yet that needs closing (stdout and stderr are flushed). An
+    exception raised into the compile instead could land inside numba's calls of
+    llvmlite and leave its objects half-built: the compile went on for up to a minute
+    where it landed in a C callback, their finalizers printed tracebacks, and one
+    fresh-clone CI run's sim crashed with SIGSEGV. Once built: KeyboardInterrupt, which
+    ends rclpy's spin. Recorded for `_swallowed_stop`."""
     _STOPS_RECEIVED.append(signum)
+    if _BUILDING[0]:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, RuntimeError, ValueError):    # a write this signal interrupted
+                pass
+        os._exit(0)
     raise KeyboardInterrupt
 
 
@@ -54,25 +69,6 @@ def _shut_down(_signum, _frame) -> None:
     """SIGINT/SIGTERM once the node spins: stop the loop, no exception mid-callback (the
     recorder must never be interrupted half-way through writing a chunk)."""
     rclpy.try_shutdown()
-
-
-def _interrupt_while_building(unraisable) -> None:
-    """A Ctrl-C or SIGTERM that lands inside a C callback while the node is being built
-    (numba compiling calls back into Python) cannot propagate. rclpy has shut the context
-    down, but the build would go on compiling for up to a minute on a cold cache before
-    it noticed: the process ends here, at once, with the clean stop's status 0 (nothing
-    is built yet that needs closing; stdout and stderr are flushed).
-
-    After a stop signal, any other unraisable error is the interrupt's aftermath: the
-    finalizer of an object it left half-built (llvmlite's ObjectRef without its `_ptr`,
-    in one fresh-clone CI run), whose traceback is noise on a clean stop. Before one, it
-    is printed as Python would."""
-    if isinstance(unraisable.exc_value, KeyboardInterrupt):
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(0)
-    if not _STOPS_RECEIVED:
-        sys.__unraisablehook__(unraisable)
 
 
 def _spin(node: Node, events: bool) -> None:
@@ -116,10 +112,12 @@ def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: st
     faulthandler.register(signal.SIGUSR1, all_threads=True)   # `kill -USR1`: where it is
     rclpy.init(args=argv)
     node = None
-    sys.unraisablehook = _interrupt_while_building
     try:
-        node = factory()
-        sys.unraisablehook = sys.__unraisablehook__
+        _BUILDING[0] = True
+        try:
+            node = factory()
+        finally:
+            _BUILDING[0] = False
         _spin(node, events)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
