@@ -242,6 +242,21 @@ def test_a_full_disk_stops_with_a_clear_error_and_keeps_what_was_written(tmp_pat
     assert recovered > 0 and reader.integrity == 'truncated'
 
 
+def _telemetry_rows(path: Path) -> np.ndarray:
+    """Every /valve/telemetry row (t, x, v, p, q) of a recording, in order."""
+    reader = RecordingReader(path)
+    messages = list(reader.messages(['/valve/telemetry']))
+    decode = DecoderFactory().decoder_for('cdr', reader.schemas['std_msgs/msg/Float64MultiArray'])
+    return np.concatenate([np.asarray(decode(m.data).data).reshape(-1, 5) for m in messages])
+
+
+SAMPLE_EXACT_UNTIL = 0.109
+"""[s] sim time up to which the sample's telemetry must agree to rounding: rest, the step at
+0.1 s and the opening, up to the first impact on the upper stop (0.1092 s). The chatter that follows amplifies the
+last bits in which CPUs differ (numba compiles for the host), so from there on a run is
+the same orbit, compared by what it is: lift range, dominant frequency, mean pressure."""
+
+
 def test_the_sample_recording_is_what_its_script_makes(tmp_path):
     sys.path.insert(0, str(REPO / 'recordings'))
     try:
@@ -253,17 +268,23 @@ def test_the_sample_recording_is_what_its_script_makes(tmp_path):
     shipped = list(RecordingReader(SAMPLE).messages())
     made = list(RecordingReader(fresh).messages())
     assert [(m.topic, m.log_time_ns) for m in shipped] == [(m.topic, m.log_time_ns) for m in made]
-    decode = DecoderFactory().decoder_for
-    reader = RecordingReader(SAMPLE)
-    list(reader.messages(['/valve/telemetry']))
-    telemetry = decode('cdr', reader.schemas['std_msgs/msg/Float64MultiArray'])
     for a, b in zip(shipped, made, strict=True):
-        if a.topic == '/valve/telemetry':      # the integrator's last bits may differ by CPU
-            np.testing.assert_allclose(telemetry(a.data).data, telemetry(b.data).data,
-                                       rtol=1e-9, atol=1e-12)
-        elif a.topic not in ('/valve/displacement', '/valve/velocity', '/valve/pressure',
-                             '/valve/joint_states'):
+        if a.topic in ('/dyno/flow_rate', '/valve/chatter', '/clock'):
             assert a.data == b.data, a.topic
+    ref, new = _telemetry_rows(SAMPLE), _telemetry_rows(fresh)
+    np.testing.assert_array_equal(ref[:, 0], new[:, 0])
+    np.testing.assert_array_equal(ref[:, 4], new[:, 4])            # the commanded flow
+    early = ref[:, 0] <= SAMPLE_EXACT_UNTIL
+    np.testing.assert_allclose(new[early, 1:4], ref[early, 1:4], rtol=1e-9, atol=1e-12)
+    late = ref[:, 0] > 0.3                                         # the chatter
+    for k in range(1, 4):                                          # x, v, p ranges
+        assert np.ptp(new[late, k]) == pytest.approx(np.ptp(ref[late, k]), rel=0.01), k
+    assert abs(new[late, 3].mean() - ref[late, 3].mean()) <= 1e-3 * abs(ref[late, 3].mean())
+    freq = np.fft.rfftfreq(int(late.sum()), 1.0 / make_sample.RATE_HZ)
+
+    def dominant(x):
+        return freq[1 + np.argmax(np.abs(np.fft.rfft(x - x.mean()))[1:])]
+    assert dominant(new[late, 1]) == pytest.approx(dominant(ref[late, 1]), rel=1e-3)
 
 
 def test_a_flipped_bit_in_the_first_chunk_keeps_the_channels_of_the_summary(tmp_path):
