@@ -73,8 +73,13 @@ class DynoConfig(CheckedFields):
     profile: str = param_field('sine', '', '', DYNO, 'flow profile',
                                choices=('constant', 'step', 'ramp', 'sine', 'chirp',
                                         'sequence', 'csv'))
-    rate: float = param_field(1000.0, 'Hz', '', DYNO, 'publish rate of /dyno/flow_rate',
+    rate: float = param_field(1000.0, 'Hz', '', DYNO, 'sample rate of the profile in sim '
+                              'time (/dyno/flow_rate and the rows of /dyno/flow_command)',
                               min=1.0, max=1e5)
+    lookahead: float = param_field(0.1, 's', '', DYNO, 'sim time ahead of the clock that '
+                                   'each /dyno/flow_command block covers (more than the '
+                                   "sim's chunk times its real-time factor)",
+                                   min=0.0, max=10.0, min_open=True)
     q: float = param_field(50.0 * LPM, 'm^3/s', 'Q', DYNO, 'constant: flow',
                            min=-1.0, max=1.0)
     q0: float = param_field(0.0, 'm^3/s', 'Q_0', DYNO, 'step, ramp: initial flow',

@@ -9,6 +9,12 @@ from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 TELEMETRY_COLUMNS = 't,x,v,p,q'
+"""/valve/telemetry rows: t [s], x [m], v [m/s], p [Pa], q [m^3/s]."""
+COMMAND_COLUMNS = 't,q'
+"""/dyno/flow_command rows: t [s], q [m^3/s]."""
+ENVELOPE_COLUMNS = 't,x_min,x_max,v_min,v_max,p_min,p_max'
+"""/valve/envelope rows: end t [s] of the interval, then min and max of x [m], v [m/s] and
+p [Pa] over the full-rate samples of the interval."""
 
 
 def stamp(t: float) -> Time:
@@ -17,15 +23,46 @@ def stamp(t: float) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
+def _rows(block: np.ndarray, columns: str) -> Float64MultiArray:
+    """An (n, k) array as a row-major Float64MultiArray whose second dimension is labelled
+    with the column names."""
+    n, k = block.shape
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label='sample', size=n, stride=k * n),
+                      MultiArrayDimension(label=columns, size=k, stride=k)]
+    msg.data = np.ascontiguousarray(block, dtype=np.float64).ravel()
+    return msg
+
+
+def _array(msg: Float64MultiArray, k: int) -> np.ndarray:
+    return np.frombuffer(msg.data, dtype=np.float64).reshape(-1, k) if len(msg.data) else \
+        np.zeros((0, k))
+
+
 def telemetry_block(t: np.ndarray, y: np.ndarray, q: np.ndarray) -> Float64MultiArray:
     """[n x 5] row-major block t [s], x [m], v [m/s], p [Pa], q [m^3/s]."""
-    block = np.column_stack([t, y, q])
-    msg = Float64MultiArray()
-    n = block.shape[0]
-    msg.layout.dim = [MultiArrayDimension(label='sample', size=n, stride=5 * n),
-                      MultiArrayDimension(label=TELEMETRY_COLUMNS, size=5, stride=5)]
-    msg.data = block.ravel()
-    return msg
+    return _rows(np.column_stack([t, y, q]), TELEMETRY_COLUMNS)
+
+
+def command_block(t: np.ndarray, q: np.ndarray) -> Float64MultiArray:
+    """[n x 2] block of flow commands t [s sim time], q [m^3/s]."""
+    return _rows(np.column_stack([t, q]), COMMAND_COLUMNS)
+
+
+def command_array(msg: Float64MultiArray) -> np.ndarray:
+    """Inverse of command_block: an (n, 2) array (ValueError if the size is not 2 n)."""
+    return _array(msg, 2)
+
+
+def envelope_block(t: np.ndarray, low: np.ndarray, high: np.ndarray) -> Float64MultiArray:
+    """[n x 7] block: interval end t [s], then (min, max) of x [m], v [m/s], p [Pa]."""
+    return _rows(np.column_stack([t, low[:, 0], high[:, 0], low[:, 1], high[:, 1],
+                                  low[:, 2], high[:, 2]]), ENVELOPE_COLUMNS)
+
+
+def envelope_array(msg: Float64MultiArray) -> np.ndarray:
+    """Inverse of envelope_block: an (n, 7) array."""
+    return _array(msg, 7)
 
 
 def received_block(msg: Float64MultiArray, logger) -> np.ndarray | None:
@@ -40,8 +77,7 @@ def received_block(msg: Float64MultiArray, logger) -> np.ndarray | None:
 
 def telemetry_array(msg: Float64MultiArray) -> np.ndarray:
     """Inverse of telemetry_block: an (n, 5) array."""
-    return np.frombuffer(msg.data, dtype=np.float64).reshape(-1, 5) if len(msg.data) else \
-        np.zeros((0, 5))
+    return _array(msg, 5)
 
 
 def scalar_messages(t: float, x: float, v: float, p: float, force: float

@@ -1,4 +1,4 @@
-"""The graph's topics: name, message type and QoS, in one table (DESIGN.md section 7).
+"""The graph's topics: name, message type and QoS, in one table (the table in docs/topics.md).
 
 The nodes publish and subscribe with these profiles; the recorder subscribes to them and
 writes them into the MCAP channel metadata; the replay node republishes with them.
@@ -12,13 +12,34 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data,
                        ReliabilityPolicy)
 
 TELEMETRY_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
-COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+COMMAND_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+"""Plain flow commands: the dyno sends one /clock tick's samples at once (20 at 1 kHz and
+RTF 1), so the history holds a second of them."""
 ALARM_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+COMMAND_BLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""The dyno's look-ahead blocks: the latest one is all a late subscriber needs."""
 DEFAULT_QOS = QoSProfile(depth=10)          # rclpy's `create_publisher(..., 10)`
 ROSOUT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL,
                         history=HistoryPolicy.KEEP_LAST)
+
+
+TELEMETRY = '/valve/telemetry'
+ENVELOPE = '/valve/envelope'
+DISPLACEMENT = '/valve/displacement'
+VELOCITY = '/valve/velocity'
+PRESSURE = '/valve/pressure'
+JOINT_STATES = '/valve/joint_states'
+FLOW_RATE = '/dyno/flow_rate'
+FLOW_COMMAND = '/dyno/flow_command'
+CHATTER = '/valve/chatter'
+CLOCK = '/clock'
+DIAGNOSTICS = '/diagnostics'
+ROSOUT = '/rosout'
+SCALAR_TOPICS = (DISPLACEMENT, VELOCITY, PRESSURE, JOINT_STATES)
+"""The sim's low-rate topics, anti-aliased (`core.decimation`), in this order."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -31,16 +52,18 @@ class Topic:
 
 
 GRAPH_TOPICS = {t.name: t for t in [
-    Topic('/valve/telemetry', 'std_msgs/msg/Float64MultiArray', TELEMETRY_QOS),
-    Topic('/valve/displacement', 'std_msgs/msg/Float64', qos_profile_sensor_data),
-    Topic('/valve/velocity', 'std_msgs/msg/Float64', qos_profile_sensor_data),
-    Topic('/valve/pressure', 'sensor_msgs/msg/FluidPressure', qos_profile_sensor_data),
-    Topic('/valve/joint_states', 'sensor_msgs/msg/JointState', qos_profile_sensor_data),
-    Topic('/dyno/flow_rate', 'std_msgs/msg/Float64', COMMAND_QOS),
-    Topic('/valve/chatter', 'std_msgs/msg/Bool', ALARM_QOS),
-    Topic('/clock', 'rosgraph_msgs/msg/Clock', DEFAULT_QOS),
-    Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', DEFAULT_QOS),
-    Topic('/rosout', 'rcl_interfaces/msg/Log', ROSOUT_QOS),
+    Topic(TELEMETRY, 'std_msgs/msg/Float64MultiArray', TELEMETRY_QOS),
+    Topic(ENVELOPE, 'std_msgs/msg/Float64MultiArray', TELEMETRY_QOS),
+    Topic(DISPLACEMENT, 'std_msgs/msg/Float64', qos_profile_sensor_data),
+    Topic(VELOCITY, 'std_msgs/msg/Float64', qos_profile_sensor_data),
+    Topic(PRESSURE, 'sensor_msgs/msg/FluidPressure', qos_profile_sensor_data),
+    Topic(JOINT_STATES, 'sensor_msgs/msg/JointState', qos_profile_sensor_data),
+    Topic(FLOW_RATE, 'std_msgs/msg/Float64', COMMAND_QOS),
+    Topic(FLOW_COMMAND, 'std_msgs/msg/Float64MultiArray', COMMAND_BLOCK_QOS),
+    Topic(CHATTER, 'std_msgs/msg/Bool', ALARM_QOS),
+    Topic(CLOCK, 'rosgraph_msgs/msg/Clock', DEFAULT_QOS),
+    Topic(DIAGNOSTICS, 'diagnostic_msgs/msg/DiagnosticArray', DEFAULT_QOS),
+    Topic(ROSOUT, 'rcl_interfaces/msg/Log', ROSOUT_QOS),
 ]}
 """Every topic the graph publishes (what `record` takes by default)."""
 

@@ -1,12 +1,17 @@
 """Simulation node: integrates the valve in soft real time and publishes its telemetry.
 
 Publishes (sim-time stamps): /valve/telemetry (Float64MultiArray, [n x 5] block of every
-sample t, x, v, p, q per chunk; reliable, keep-last 200), /valve/displacement and
-/valve/velocity (Float64), /valve/pressure (FluidPressure), /valve/joint_states
-(JointState 'poppet': x, v, net force) at `scalar_rate` (sensor QoS), /clock, and
-/diagnostics (timing, rejected commands, integrator status). Subscribes /dyno/flow_rate
-(Float64, m^3/s; reliable, keep-last 10). Parameters: every field of ValveParams and
-SimConfig, settable live.
+sample t, x, v, p, q per chunk; reliable, keep-last 200), /valve/envelope (Float64MultiArray,
+[n x 7] per chunk: min and max of x, v, p over each `scalar_rate` interval),
+/valve/displacement and /valve/velocity (Float64), /valve/pressure (FluidPressure),
+/valve/joint_states (JointState 'poppet': x, v, net force) at `scalar_rate`, low-passed
+before decimation so that nothing aliases (`core.decimation`; sensor QoS), /clock, and
+/diagnostics (timing, commands, integrator status).
+
+Follows /dyno/flow_command (Float64MultiArray [n x 2]: t [s], q [m^3/s], the dyno's samples
+ahead of time; each applies at its own time, linear between) and plain /dyno/flow_rate
+commands (Float64, m^3/s, from the next sample on) where no command block covers the
+time. Parameters: every field of ValveParams and SimConfig, settable live.
 """
 
 from __future__ import annotations
@@ -25,6 +30,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
+from valve_twin.core.command_table import CommandTable
+from valve_twin.core.decimation import Decimator
 from valve_twin.core.flow_input import constant_flow
 from valve_twin.core.model import ValveModel
 from valve_twin.core.params import ValveParams
@@ -32,10 +39,14 @@ from valve_twin.core.run_config import SimConfig
 from valve_twin.integrate.pacing import Pacer
 from valve_twin.integrate.session import advance, ValveSession, warm_up
 from valve_twin.integrate.status import Status
-from valve_twin.nodes._convert import scalar_messages, stamp, telemetry_block
+from valve_twin.nodes._convert import (command_array, envelope_block, scalar_messages, stamp,
+                                       telemetry_block)
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
-from valve_twin.nodes.graph_topics import COMMAND_QOS, TELEMETRY_QOS
+from valve_twin.nodes.graph_topics import (CLOCK, COMMAND_BLOCK_QOS, COMMAND_QOS, DIAGNOSTICS,
+                                           DISPLACEMENT, ENVELOPE, FLOW_COMMAND, FLOW_RATE,
+                                           JOINT_STATES, PRESSURE, TELEMETRY, TELEMETRY_QOS,
+                                           VELOCITY)
 
 FAST_SPAN_CHUNKS = 5.0      # as fast as possible: sim time per chunk = 5 chunk periods
                             # (fewer, larger telemetry blocks for the subscribers)
@@ -52,6 +63,9 @@ class SimNode(Node):
         cfg = self.config_params.current
         self.rejected_commands = 0
         self.last_rejection = ''
+        self.superseded_commands = 0        # plain commands inside a block's time span
+        self.commands = CommandTable()
+        self._reported = {'rejected': 0, 'overruns': 0}    # as of the last diagnostics
         self.samples_published = 0
         self.failures = 0
         self._failures_reported = 0
@@ -62,18 +76,17 @@ class SimNode(Node):
         now = time.monotonic()
         self.pacer = Pacer(cfg.real_time_factor, 0.0, now, self._max_lag(cfg))
         self._wall0, self._sim0 = now, 0.0
-        self.pub_telemetry = self.create_publisher(Float64MultiArray, '/valve/telemetry',
-                                                   TELEMETRY_QOS)
-        self.pub_x = self.create_publisher(Float64, '/valve/displacement',
-                                           qos_profile_sensor_data)
-        self.pub_v = self.create_publisher(Float64, '/valve/velocity', qos_profile_sensor_data)
-        self.pub_p = self.create_publisher(FluidPressure, '/valve/pressure',
-                                           qos_profile_sensor_data)
-        self.pub_joint = self.create_publisher(JointState, '/valve/joint_states',
-                                               qos_profile_sensor_data)
-        self.pub_clock = self.create_publisher(Clock, '/clock', 10)
-        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(Float64, '/dyno/flow_rate', self._on_flow, COMMAND_QOS)
+        self.pub_telemetry = self.create_publisher(Float64MultiArray, TELEMETRY, TELEMETRY_QOS)
+        self.pub_envelope = self.create_publisher(Float64MultiArray, ENVELOPE, TELEMETRY_QOS)
+        self.pub_x = self.create_publisher(Float64, DISPLACEMENT, qos_profile_sensor_data)
+        self.pub_v = self.create_publisher(Float64, VELOCITY, qos_profile_sensor_data)
+        self.pub_p = self.create_publisher(FluidPressure, PRESSURE, qos_profile_sensor_data)
+        self.pub_joint = self.create_publisher(JointState, JOINT_STATES, qos_profile_sensor_data)
+        self.pub_clock = self.create_publisher(Clock, CLOCK, 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
+        self.create_subscription(Float64, FLOW_RATE, self._on_flow, COMMAND_QOS)
+        self.create_subscription(Float64MultiArray, FLOW_COMMAND, self._on_command_block,
+                                 COMMAND_BLOCK_QOS)
         self._waiting_since = now if cfg.wait_subscribers > 0 else None
         self._timer = self.create_timer(cfg.chunk_period, self.step_chunk)
         self._diag_timer = self.create_timer(1.0 / cfg.diagnostics_rate, self.publish_diagnostics)
@@ -93,8 +106,11 @@ class SimNode(Node):
         if continues:
             self.session.skip_first_sample()
         self.flow = q
-        self._decimation = max(1, int(round(cfg.output_rate / cfg.scalar_rate)))
-        self._sample_index = 0
+        if self.commands.active:
+            self.session.set_flow(self.commands.spec())
+        self._decimator = Decimator(cfg.output_rate,
+                                    max(1, int(round(cfg.output_rate / cfg.scalar_rate))), 4)
+        self._scalar_index = 0
 
     def _on_model(self, params: ValveParams) -> None:
         self.session.set_model(ValveModel(params))
@@ -117,6 +133,11 @@ class SimNode(Node):
         if not math.isfinite(q):
             self._reject(f'flow command {q} m^3/s is not finite')
             return
+        if self.commands.end >= self.session.t_emitted:     # a block covers now: it rules
+            self.superseded_commands += 1
+            return
+        following_blocks = self.commands.active
+        self.commands.clear()
         if abs(q) > cfg.flow_limit:
             if cfg.bad_command == 'reject':
                 self._reject(f'flow command {q:.6g} m^3/s exceeds the limit '
@@ -124,9 +145,35 @@ class SimNode(Node):
                 return
             q = math.copysign(cfg.flow_limit, q)
             self._reject(f'flow command {msg.data:.6g} m^3/s clamped to {q:.6g} m^3/s')
-        if q != self.flow:
+        if q != self.flow or following_blocks:
             self.flow = q
             self.session.set_flow(constant_flow(q))
+
+    def _on_command_block(self, msg: Float64MultiArray) -> None:
+        """Flow samples (t [s], q [m^3/s]) ahead of time: each applies at its own time."""
+        cfg = self.config_params.current
+        t_now = self.session.t_emitted
+        try:
+            block = command_array(msg).copy()
+        except ValueError:
+            self._reject(f'flow command block of {len(msg.data)} values is not rows of t, q')
+            return
+        reason = self.commands.check(block, t_now)
+        if reason:
+            self._reject(reason)
+            return
+        over = np.abs(block[:, 1]) > cfg.flow_limit
+        if over.any():
+            worst = float(block[over, 1][np.argmax(np.abs(block[over, 1]))])
+            if cfg.bad_command == 'reject':
+                self._reject(f'flow command {worst:.6g} m^3/s exceeds the limit '
+                             f'{cfg.flow_limit:.6g} m^3/s')
+                return
+            block[:, 1] = np.clip(block[:, 1], -cfg.flow_limit, cfg.flow_limit)
+            self._reject(f'flow command {worst:.6g} m^3/s clamped to '
+                         f'{math.copysign(cfg.flow_limit, worst):.6g} m^3/s')
+        self.commands.merge(block, t_keep=t_now)
+        self.session.set_flow(self.commands.spec())
 
     def _reject(self, reason: str) -> None:
         self.rejected_commands += 1
@@ -153,7 +200,9 @@ class SimNode(Node):
         cfg = self.config_params.current
         now = time.monotonic()
         matched = self.pub_telemetry.get_subscription_count()
-        if matched < cfg.wait_subscribers and now - self._waiting_since < cfg.wait_timeout:
+        dyno_pending = self.count_publishers(FLOW_COMMAND) > 0 and not self.commands.active
+        if (matched < cfg.wait_subscribers or dyno_pending) and \
+                now - self._waiting_since < cfg.wait_timeout:
             return True
         if matched < cfg.wait_subscribers:
             self.get_logger().warning(f'starting with {matched} of {cfg.wait_subscribers:g} '
@@ -169,8 +218,11 @@ class SimNode(Node):
         target = self.pacer.target(time.monotonic(), self.session.t_emitted,
                                    FAST_SPAN_CHUNKS * cfg.chunk_period)
         t0 = time.perf_counter()
+        t_before = self.session.t_emitted
         chunk = advance(self.session, target)
         self._chunk_ms.append((time.perf_counter() - t0) * 1e3)
+        if chunk.t.size:
+            self.commands.note_advance(t_before, float(chunk.t[-1]))
         if chunk.t.size:
             self._publish(chunk)
         if chunk.status != Status.SUCCESS:
@@ -200,20 +252,23 @@ class SimNode(Node):
         self.pub_telemetry.publish(telemetry_block(chunk.t, chunk.y, chunk.q))
         self.samples_published += chunk.t.size
         model = self.session.model
+        force = model.net_force(chunk.y.T)
+        low = self._decimator.push(chunk.t, np.column_stack([chunk.y, force]))
+        if low.t.size:
+            self.pub_envelope.publish(envelope_block(low.t, low.low, low.high))
         rtf = self.config_params.current.real_time_factor
         if rtf == 0.0:            # as fast as possible: one scalar sample per block
-            picks = range(chunk.t.size - 1, chunk.t.size)
+            picks = range(low.t.size - 1, low.t.size)
         else:                     # scalar_rate in sim time, at most scalar_rate per wall s
-            step = self._decimation * max(1, int(round(rtf)))
-            picks = range((-self._sample_index) % step, chunk.t.size, step)
+            step = max(1, int(round(rtf)))
+            picks = range((-self._scalar_index) % step, low.t.size, step)
         for i in picks:
-            msg_x, msg_v, msg_p, joint = scalar_messages(
-                chunk.t[i], *chunk.y[i], model.net_force(chunk.y[i]))
+            msg_x, msg_v, msg_p, joint = scalar_messages(low.t[i], *low.values[i])
             self.pub_x.publish(msg_x)
             self.pub_v.publish(msg_v)
             self.pub_p.publish(msg_p)
             self.pub_joint.publish(joint)
-        self._sample_index += chunk.t.size
+        self._scalar_index += low.t.size
         self.pub_clock.publish(Clock(clock=stamp(chunk.t[-1])))
 
     # -- diagnostics -----------------------------------------------------------------------
@@ -225,6 +280,9 @@ class SimNode(Node):
         return {'achieved_rtf': sim / wall if wall > 0 else 0.0,
                 'chunk_ms_mean': float(np.mean(ms)), 'chunk_ms_max': float(np.max(ms)),
                 'overruns': self.pacer.overruns, 'rejected_commands': self.rejected_commands,
+                'superseded_commands': self.superseded_commands,
+                'command_blocks': self.commands.blocks,
+                'command_starved_s': self.commands.starved_s,
                 'samples_published': self.samples_published, 'failures': self.failures,
                 'sim_time': self.session.t_emitted,
                 # the wall-clock lock (time.monotonic, the same clock in every process):
@@ -240,10 +298,14 @@ class SimNode(Node):
             level, message = DiagnosticStatus.ERROR, (
                 'integrator failed; holding the last state' if self.holding
                 else f'integrator failed {self.failures} time(s); state reset to rest')
-        elif self.rejected_commands or stats['overruns']:
-            level, message = DiagnosticStatus.WARN, self.last_rejection or 'overruns'
+        elif self.rejected_commands > self._reported['rejected'] or \
+                stats['overruns'] > self._reported['overruns']:      # since the last report
+            level, message = DiagnosticStatus.WARN, (
+                self.last_rejection if self.rejected_commands > self._reported['rejected']
+                else 'overruns')
         else:
             level, message = DiagnosticStatus.OK, 'running'
+        self._reported = {'rejected': self.rejected_commands, 'overruns': stats['overruns']}
         status = DiagnosticStatus(level=level, name='valve_sim: timing', hardware_id='valve_twin',
                                   message=message)
         status.values = [KeyValue(key=k, value=repr(float(v))) for k, v in stats.items()]

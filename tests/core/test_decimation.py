@@ -1,0 +1,73 @@
+"""The anti-aliased decimation of the scalar topics: no false peaks, the envelope exact."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from valve_twin.core.decimation import Decimator
+
+RATE = 20000.0
+FACTOR = 20                     # 20 kHz -> 1 kHz
+
+
+def _stream(x: np.ndarray, block: int = 400):
+    dec = Decimator(RATE, FACTOR, x.shape[1])
+    t = np.arange(x.shape[0]) / RATE
+    parts = [dec.push(t[k:k + block], x[k:k + block]) for k in range(0, x.shape[0], block)]
+    return (np.concatenate([p.t for p in parts]), np.concatenate([p.values for p in parts]),
+            np.concatenate([p.low for p in parts]), np.concatenate([p.high for p in parts]))
+
+
+def _amplitude_at(y: np.ndarray, f: float, rate: float) -> float:
+    """Amplitude of the f [Hz] component of y (a Hann-windowed DFT)."""
+    w = np.hanning(y.size)
+    spec = np.abs(np.fft.rfft((y - y.mean()) * w)) * 2 / w.sum()
+    freq = np.fft.rfftfreq(y.size, 1 / rate)
+    return float(spec[np.argmin(np.abs(freq - f))])
+
+
+@pytest.mark.parametrize('f_chatter', [743.0, 1100.0, 2300.0, 560.0])
+def test_a_chatter_above_the_new_nyquist_leaves_no_false_peak(f_chatter):
+    """Picking every 20th sample folds 743 Hz onto 257 Hz at full strength; the filter
+    leaves about 1e-4 of it (80 dB down), wherever it would fold."""
+    n = 40000
+    x = np.sin(2 * np.pi * f_chatter * np.arange(n) / RATE)[:, None]
+    t, y, _, _ = _stream(x)
+    alias = abs(f_chatter - 1000.0 * round(f_chatter / 1000.0))
+    naive = x[::FACTOR, 0]
+    assert _amplitude_at(naive[200:], alias, 1000.0) > 0.5      # what plain picking shows
+    assert _amplitude_at(y[200:, 0], alias, 1000.0) < 1.2e-4     # 80 dB down, DC gain 1
+
+
+def test_slow_motion_passes_and_the_output_lies_on_the_grid():
+    n = 40000
+    x = np.sin(2 * np.pi * 100.0 * np.arange(n) / RATE)[:, None]
+    t, y, _, _ = _stream(x, block=373)            # blocks that do not divide the grid
+    np.testing.assert_allclose(t, np.arange(0, n, FACTOR) / RATE)
+    assert _amplitude_at(y[200:, 0], 100.0, 1000.0) == pytest.approx(1.0, rel=0.015)
+
+
+def test_the_envelope_is_the_min_and_max_of_each_interval():
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(4000, 2))
+    t, _, low, high = _stream(x, block=333)
+    # interval j ends at sample 20 j: samples 20 (j - 1) + 1 .. 20 j (the first: sample 0)
+    ends = np.arange(0, 4000, FACTOR)
+    for j in (0, 1, 7, len(ends) - 1):
+        a = 0 if j == 0 else ends[j - 1] + 1
+        seg = x[a:ends[j] + 1]
+        np.testing.assert_array_equal(low[j], seg.min(axis=0))
+        np.testing.assert_array_equal(high[j], seg.max(axis=0))
+    assert low.shape == high.shape == (ends.size, 2)
+
+
+def test_the_reported_delay_is_the_filter_delay():
+    """A slow ramp comes out late by delay_s."""
+    dec = Decimator(RATE, FACTOR, 1)
+    t = np.arange(20000) / RATE
+    out = dec.push(t, t[:, None])
+    late = out.t > 0.2
+    lag = np.median(out.t[late] - out.values[late, 0])
+    assert lag == pytest.approx(dec.delay_s, rel=0.02)
+    assert 1e-3 < dec.delay_s < 5e-3
