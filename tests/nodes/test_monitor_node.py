@@ -46,15 +46,15 @@ def test_streamed_chatter_raises_the_latched_alarm(context, monitor):
         executor.add_node(node)
     for _ in range(20):                       # let discovery match the endpoints
         executor.spin_once(timeout_sec=0.02)
-    for i in range(0, traj.t.size, 400):
+    for i in range(0, traj.t.size, 400):     # the whole stream at once (15 blocks < depth)
         pub.publish(telemetry_block(traj.t[i:i + 400], traj.y[i:i + 400],
                                     traj.q[i:i + 400]))
+    for _ in range(3000):                     # until analysed and labelled (the worker)
         executor.spin_once(timeout_sec=0.01)
-    for _ in range(100):
-        executor.spin_once(timeout_sec=0.01)
-        if monitor.monitor is not None and monitor.monitor.samples == traj.t.size:
+        if monitor.analysed == traj.t.size and monitor.monitor.detector.label == 'periodic':
             break
-    assert monitor.monitor.samples == traj.t.size
+    assert monitor.analysed == monitor.received == traj.t.size
+    assert monitor.figures()['samples_lost'] == 0
     assert [on for _, on, _ in monitor.alarm_times] == [True]
     # a late subscriber gets the latched state (transient local)
     late = rclpy.create_node('late_listener', context=context)
@@ -92,7 +92,9 @@ def test_stable_cell_with_nan_samples_and_a_gap_raises_nothing(context, monitor)
             monitor.on_telemetry(telemetry_block(traj.t[sel][k], y[sel][k], traj.q[sel][k]))
     assert monitor.alarm_times == []
     figures = monitor.figures()
-    assert figures['alarm'] == 'false' and figures['samples'] == int(keep.sum())
+    assert figures['alarm'] == 'false' and figures['samples_analysed'] == int(keep.sum())
+    assert figures['samples_received'] == int(keep.sum()) and figures['samples_lost'] == 1000
+    assert figures['samples_skipped'] == 0
 
 
 def test_malformed_telemetry_is_ignored(context, monitor):

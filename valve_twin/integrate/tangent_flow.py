@@ -158,7 +158,7 @@ def run_intervals_compiled():
     cached on disk), built on first use: with an explicit signature numba compiles at
     decoration, and at import that cost every importer of the chaos package (the viz node
     among them) up to a minute on a cold cache."""
-    return numba.njit(_RUN_INTERVALS_SIG, cache=True)(_run_intervals_entry)
+    return numba.njit(_RUN_INTERVALS_SIG, cache=True, nogil=True)(_run_intervals_entry)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -70,6 +70,11 @@ class MonitorConfig(CheckedFields):
     ftle_max_window: float = param_field(
         0.005, 's', 'T_max', CHOICE, 'longest finite-time exponent window (bounds the '
         'CPU time of an estimate for slow chatter)', min=0.0005, max=10.0)
+    ftle_budget: float = param_field(
+        0.3, '', 'b_ftle', CHOICE, 'share of one core the live monitor may spend on '
+        'finite-time exponent estimates on average (a window offered while an estimate '
+        'runs or within budget rest is skipped, and counted)', min=0.0, max=1.0,
+        min_open=True)
     ftle_rtol: float = param_field(
         1e-8, '', 'rtol_ftle', CHOICE, 'relative tolerance of the deviation-vector '
         'integration (through impacts it needs ~100x tighter than the state)',

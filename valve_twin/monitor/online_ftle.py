@@ -54,6 +54,12 @@ class StreamedExponent:
         probe.push(block)
         probe.estimate(1e-3, 1.0)
 
+    def snapshot(self) -> StreamedExponent:
+        """A copy of the buffer as it is now (for an estimate on another thread)."""
+        copy = StreamedExponent(self.model, keep=self.keep, rtol=self.rtol)
+        copy._block = self._block.copy()
+        return copy
+
     def push(self, block: np.ndarray) -> None:
         """Append telemetry rows (t [s], x [m], v [m/s], p [Pa], q [m^3/s])."""
         block = np.asarray(block, dtype=np.float64).reshape(-1, 5)

@@ -1,18 +1,30 @@
 """Monitor node: the online chatter alarm, from the streamed telemetry.
 
 Subscribes /valve/telemetry (Float64MultiArray blocks [n x 5]: t, x, v, p, q; reliable,
-keep-last 200) and /dyno/flow_rate (Float64, m^3/s). Publishes /valve/chatter
-(std_msgs/Bool, reliable + transient-local, depth 1: the alarm state, on change and once
-at start) and its figures on /diagnostics ('valve_monitor: chatter': dominant frequency,
-band shares, impacts/s, amplitude, finite-time lambda_1, SALI, alarm times in sim time).
+keep-last 200), /dyno/flow_rate (Float64, m^3/s) and the sim's clock lock on /diagnostics.
+Publishes /valve/chatter (std_msgs/Bool, reliable + transient-local, depth 1: the alarm
+state, on change and once at start) and its figures on /diagnostics ('valve_monitor:
+chatter': dominant frequency, band shares, impacts/s, amplitude, finite-time lambda_1,
+SALI, alarm times in sim time; samples received, lost, analysed; exponent windows
+estimated and skipped; lag behind the sim).
+
+Every received sample goes through the detector in the telemetry callback. The
+finite-time exponents run on a worker thread within `ftle_budget` of a core
+(`monitor.exponent_worker`); a window offered while it is busy is skipped and counted.
+The lag is measured where it happens: after each block, the wall time now minus the wall
+time the block's newest sample was due at by the sim's clock lock (its /diagnostics
+lock_wall0, lock_sim0, real_time_factor; time.monotonic, one clock for every process of
+the machine). Without a lock (a replay, RTF 0) the lag is not known and reported as nan.
 Parameters: every field of MonitorConfig (the detector) and of ValveParams (the model the
 finite-time exponents integrate; set them as on the sim node), settable live.
 """
 
 from __future__ import annotations
 
+import collections
 import math
 import sys
+import time
 
 import numpy as np
 from rclpy.node import Node
@@ -24,15 +36,20 @@ from valve_twin.core.model import ValveModel, si_to_lpm
 from valve_twin.core.params import ValveParams
 from valve_twin.core.run_config import SimConfig
 from valve_twin.io.rerun_views import MONITOR_STATUS
+from valve_twin.io.telemetry import TelemetryCounter
 from valve_twin.monitor.config import MonitorConfig
+from valve_twin.monitor.exponent_worker import ThreadedEstimator
 from valve_twin.monitor.online import OnlineMonitor
 from valve_twin.monitor.online_ftle import StreamedExponent
 from valve_twin.nodes._convert import received_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
-from valve_twin.nodes.graph_topics import ALARM_QOS, COMMAND_QOS, TELEMETRY_QOS
+from valve_twin.nodes.graph_topics import (ALARM_QOS, CHATTER, COMMAND_QOS, DIAGNOSTICS,
+                                           FLOW_RATE, TELEMETRY, TELEMETRY_QOS)
 
 DIAGNOSTICS_PERIOD = 0.5     # [s] wall
+SIM_TIMING = 'valve_sim: timing'
+LAG_KEEP = 3000              # blocks of lag kept for the percentiles (a minute at 50/s)
 
 
 class MonitorNode(Node):
@@ -47,20 +64,35 @@ class MonitorNode(Node):
         self.monitor: OnlineMonitor | None = None
         self.commanded_flow = math.nan
         self.alarm_times: list[tuple[float, bool, str]] = []
-        self.pub_alarm = self.create_publisher(Bool, '/valve/chatter', ALARM_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.counter: TelemetryCounter | None = None     # received and lost, per stream
+        self.lost_before = 0                             # in streams before a restart
+        self.received = 0
+        self.analysed = 0
+        self.lock: tuple[float, float, float] | None = None   # the sim's clock lock
+        self.lags: collections.deque[float] = collections.deque(maxlen=LAG_KEEP)
+        self.estimator = ThreadedEstimator(self.config_params.current.ftle_budget)
+        self.pub_alarm = self.create_publisher(Bool, CHATTER, ALARM_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
         self.pub_alarm.publish(Bool(data=False))
-        self.create_subscription(Float64MultiArray, '/valve/telemetry', self.on_telemetry,
+        self.create_subscription(Float64MultiArray, TELEMETRY, self.on_telemetry,
                                  TELEMETRY_QOS)
-        self.create_subscription(Float64, '/dyno/flow_rate', self.on_flow, COMMAND_QOS)
+        self.create_subscription(Float64, FLOW_RATE, self.on_flow, COMMAND_QOS)
+        self.create_subscription(DiagnosticArray, DIAGNOSTICS, self.on_diagnostics, 10)
         self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics)
+        self.create_timer(0.02, self._collect)
 
     def _on_model(self, params: ValveParams) -> None:
         self.model = ValveModel(params)
         self._drop_monitor()                      # new model and stops: start over
 
-    def _on_config(self, _cfg: MonitorConfig) -> None:
+    def _on_config(self, cfg: MonitorConfig) -> None:
         self._drop_monitor()
+        self.estimator.close(timeout=0.0)
+        self.estimator = ThreadedEstimator(cfg.ftle_budget)
+
+    def destroy_node(self) -> None:
+        self.estimator.close()          # no compiled estimate left running at exit
+        super().destroy_node()
 
     def _drop_monitor(self) -> None:
         """Forget the detector; a raised alarm is cleared first (the topic is latched)."""
@@ -76,6 +108,18 @@ class MonitorNode(Node):
     def on_flow(self, msg: Float64) -> None:
         self.commanded_flow = float(msg.data)
 
+    def on_diagnostics(self, msg: DiagnosticArray) -> None:
+        """The sim's clock lock: sample t is due at wall0 + (t - sim0) / rtf."""
+        for status in msg.status:
+            if status.name == SIM_TIMING:
+                values = {kv.key: kv.value for kv in status.values}
+                try:
+                    lock = tuple(float(values[k]) for k in
+                                 ('lock_wall0', 'lock_sim0', 'real_time_factor'))
+                except (KeyError, ValueError):
+                    continue
+                self.lock = lock if lock[2] > 0 and all(map(math.isfinite, lock)) else None
+
     def on_telemetry(self, msg: Float64MultiArray) -> None:
         block = received_block(msg, self.get_logger())
         if block is None:
@@ -87,6 +131,8 @@ class MonitorNode(Node):
             self._drop_monitor()          # time went back: a replay or a reset
         if self.monitor is None:
             self._restart(block)
+        self.received += block.shape[0]
+        self.counter.add(block)
         failures = len(self.monitor.exponent_failures)
         try:
             events = self.monitor.push(block)
@@ -95,6 +141,11 @@ class MonitorNode(Node):
                                     f'{exc}')
             self._drop_monitor()
             return
+        self.analysed += block.shape[0]
+        if self.lock is not None:
+            wall0, sim0, rtf = self.lock
+            if block[-1, 0] >= sim0:
+                self.lags.append(time.monotonic() - (wall0 + (block[-1, 0] - sim0) / rtf))
         for event in events:
             self.alarm_times.append((event.t, event.active, event.label))
             self.pub_alarm.publish(Bool(data=event.active))
@@ -109,18 +160,39 @@ class MonitorNode(Node):
         dt = np.diff(block[:, 0])
         dt = dt[dt > 0]
         rate_hz = float(1.0 / np.median(dt)) if dt.size else SimConfig().output_rate
-        self.monitor = OnlineMonitor(self.model, self.config_params.current, rate_hz)
+        if self.counter is not None:
+            self.lost_before += self.counter.lost
+        self.counter = TelemetryCounter(rate_hz)
+        self.monitor = OnlineMonitor(self.model, self.config_params.current, rate_hz,
+                                     estimator=self.estimator)
+
+    def _collect(self) -> None:
+        """Timer: apply finished estimates even when no telemetry comes."""
+        if self.monitor is not None:
+            self.monitor.collect()
 
     def figures(self) -> dict[str, float | str]:
         """The monitor's figures as they go to /diagnostics."""
         out: dict[str, float | str] = {'commanded_flow_lpm': si_to_lpm(self.commanded_flow)}
+        lost = self.lost_before + (self.counter.lost if self.counter else 0)
+        lags = np.array(self.lags) * 1e3
+        st = self.estimator.stats
+        out.update(samples_received=self.received, samples_lost=lost,
+                   samples_analysed=self.analysed,
+                   samples_skipped=self.received - self.analysed,
+                   lag_ms=float(lags[-1]) if lags.size else math.nan,
+                   lag_ms_p50=float(np.percentile(lags, 50)) if lags.size else math.nan,
+                   lag_ms_p99=float(np.percentile(lags, 99)) if lags.size else math.nan,
+                   lag_ms_max=float(lags.max()) if lags.size else math.nan,
+                   exponent_estimates=st.done, exponent_windows_skipped=st.skipped,
+                   exponent_failures=st.failed, exponent_cpu_s=st.cpu_s,
+                   exponent_last_cpu_s=st.last_cpu_s)
         if self.alarm_times:
             out['last_alarm_change_sim_time'] = self.alarm_times[-1][0]
             out['alarm'] = str(self.alarm_times[-1][1]).lower()
         if self.monitor is None:
             return out
         det = self.monitor.detector
-        out['samples'] = self.monitor.samples
         out.update(alarm=str(det.active).lower(), label=det.label,
                    alarms_raised=sum(1 for _, on, _ in self.alarm_times if on),
                    finite_time_lambda_1=det.exponent, lambda_1_per_cycle=det.exponent_per_cycle,
