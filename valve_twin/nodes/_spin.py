@@ -14,8 +14,10 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from valve_twin.errors import ParameterError
+from valve_twin.nodes import _dds
 
 
 CLEANUP_TIMEOUT_S = 5.0
@@ -65,30 +67,29 @@ def _swallowed_stop(exc: RuntimeError) -> bool:
     return bool(_STOPS_RECEIVED) and 'Unable to convert call argument' in str(exc)
 
 
-def _shut_down(_signum, _frame) -> None:
-    """SIGINT/SIGTERM once the node spins: stop the loop, no exception mid-callback (the
-    recorder must never be interrupted half-way through writing a chunk)."""
-    rclpy.try_shutdown()
+def _note_stop(signum, _frame) -> None:
+    """SIGINT/SIGTERM once the node is built: noted; the spin loop ends after the callback
+    that runs now (never an exception inside one: the recorder is never interrupted
+    half-way through writing a chunk), and the clean-up that follows is never interrupted
+    either (a second signal, or the launcher's SIGTERM after its SIGINT, changes nothing:
+    a clean-up that hangs ends by its watchdog)."""
+    _STOPS_RECEIVED.append(signum)
 
 
-def _spin(node: Node, events: bool) -> None:
-    if not events:
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-        return
-    executor = EventsExecutor()     # 4-8x less overhead per callback; its spin() is broken
-    executor.add_node(node)         # in these wheels (runs nothing, ignores signals): poll
-    for sig in (signal.SIGINT, signal.SIGTERM):   # from now on a signal ends the loop
-        signal.signal(sig, _shut_down)            # between callbacks, never inside one
-    while rclpy.ok():
-        try:
-            executor.spin_once(timeout_sec=0.1)
-        except _rclpy.InvalidHandle:
-            if rclpy.ok():
-                raise
-            break     # the signal landed between two callbacks of one spin_once: the next
-            #           one (a timer) met an entity already being destroyed: a clean stop
+def _spin(node: Node, events: bool, executors: list) -> None:
+    """Spin until a stop signal, between callbacks. rclpy's own signal handlers are off
+    (`run_node`): they shut the context down from a signal, which destroyed the node under
+    a callback still queued in the executor (the recorder's timer then published through a
+    destroyed publisher: "cannot use Destroyable because destruction was requested")."""
+    # EventsExecutor: 4-8x less overhead per callback; its spin() is broken in these
+    # wheels (runs nothing, ignores signals): both are polled
+    executor = EventsExecutor() if events else SingleThreadedExecutor()
+    executors.append(executor)
+    executor.add_node(node)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _note_stop)
+    while rclpy.ok() and not _STOPS_RECEIVED:
+        executor.spin_once(timeout_sec=0.1)
 
 
 def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: str,
@@ -98,27 +99,29 @@ def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: st
     events=True spins rclpy's EventsExecutor (for nodes that take thousands of messages/s);
     once it spins, a signal ends the loop between callbacks rather than raising in one.
 
-    `--help` (without --ros-args) prints doc. DDS discovery stays on localhost unless
-    ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise.
+    `--help` (without --ros-args) prints doc. DDS stays on loopback unless
+    VALVE_TWIN_NETWORK=1 or the user's own FASTDDS_DEFAULT_PROFILES_FILE says otherwise
+    (`_dds`).
     """
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    _dds.apply()
     if any(a in ('-h', '--help') for a in argv[1:]) and '--ros-args' not in argv:
         print(doc)
         print(f'usage: ros2 run valve_twin {name} [--ros-args -p name:=value '
               '--params-file FILE]')
         return 0
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, _stop_like_ctrl_c)         # rclpy.init chains to it
+        signal.signal(sig, _stop_like_ctrl_c)
     faulthandler.register(signal.SIGUSR1, all_threads=True)   # `kill -USR1`: where it is
-    rclpy.init(args=argv)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
+    executors: list = []
     try:
         _BUILDING[0] = True
         try:
             node = factory()
         finally:
             _BUILDING[0] = False
-        _spin(node, events)
+        _spin(node, events, executors)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except _rclpy.RCLError:
@@ -140,10 +143,14 @@ def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: st
         # end of a run): watchdogs that need no GIL print where it hangs (faulthandler's
         # thread) and then end the process (SIGALRM's default action, in the kernel), with
         # an exit status that says so (`cleanup_timed_out`).
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, _note_stop)
         signal.signal(CLEANUP_TIMEOUT_SIGNAL, signal.SIG_DFL)
         faulthandler.dump_traceback_later(CLEANUP_TIMEOUT_S, exit=False)
         signal.setitimer(signal.ITIMER_REAL, CLEANUP_TIMEOUT_S + 0.5)
         try:
+            for executor in executors:      # nothing runs a callback of the node any more
+                executor.shutdown()
             if node is not None:
                 node.destroy_node()
             rclpy.try_shutdown()

@@ -180,8 +180,11 @@ class RecordNode(Node):
         self.pub_diag.publish(msg)
 
     def destroy_node(self) -> None:
-        """Finish the file (summary and footer), then leave the graph."""
+        """Finish the file (summary and footer), then leave the graph (once)."""
         rec = self.recorder        # (print: after Ctrl-C the context, and /rosout, is gone)
+        if getattr(self, '_finished', False):
+            return
+        self._finished = True
         try:
             files = rec.close()
             print(f'valve_twin record: {rec.messages} messages, {rec.bytes_written} bytes in '
