@@ -1,10 +1,14 @@
 """`valve-twin up`: the graph as separate OS processes, like a launch file, plus an observer.
 
-Starts the sim, dyno and monitor nodes (and the recorder; or a replay instead of sim and
-dyno) as child processes (localhost discovery, one domain id), watches /valve/telemetry,
-/valve/chatter and /diagnostics from this process,
-forwards Ctrl-C/SIGTERM, stops every child cleanly (SIGINT, then SIGTERM, then SIGKILL),
-and returns a run summary.
+First compiles (or loads from numba's cache) what the nodes compile, in processes of its
+own (`_compile`, a line of progress on stderr each), so that no node compiles while the
+graph waits for it; the start-up timeout counts from then. Then starts the sim, dyno and
+monitor nodes (and the recorder; or a replay instead of sim and dyno) as child processes,
+each in a session of its own (a terminal's Ctrl-C reaches the launcher only, which stops
+them in order), all with the DDS settings of `_dds` (loopback only unless asked), watches
+/valve/telemetry, /valve/chatter and /diagnostics from this process, and on SIGINT/SIGTERM
+stops every child cleanly (sources first, then the monitor, then the recorder and viewer:
+SIGINT, then SIGTERM, then SIGKILL); returns a run summary.
 """
 
 from __future__ import annotations
@@ -27,12 +31,14 @@ from std_msgs.msg import Bool, Float64MultiArray
 
 from valve_twin.io.rerun_views import MONITOR_STATUS
 from valve_twin.io.telemetry import latencies, TelemetryCounter
+from valve_twin.nodes import _dds
 from valve_twin.nodes._convert import telemetry_array
 from valve_twin.nodes._spin import cleanup_timed_out
 from valve_twin.nodes.graph_topics import ALARM_QOS, TELEMETRY_QOS
 
 STOP_GRACE_S = 10.0
-STARTUP_TIMEOUT_S = 120.0     # first telemetry must arrive by then (a cold numba cache: ~40 s)
+STARTUP_TIMEOUT_S = 120.0     # [s] after compiling: the first telemetry must arrive by then
+STOP_ORDER = (('replay', 'dyno', 'sim'), ('monitor',), ('record', 'viz'))   # sinks last
 
 
 @dataclasses.dataclass
@@ -48,20 +54,49 @@ class GraphOptions:
     record_args: list[str] | None = None    #: start the recorder with these --ros-args
     replay_args: list[str] | None = None    #: replay instead of sim + dyno, these args
     viz_args: list[str] | None = None       #: start the viz node with these --ros-args
+    network: bool | None = None             #: DDS beyond loopback; None: VALVE_TWIN_NETWORK
 
 
-def _die_with_parent() -> None:
-    """In the child: get SIGTERM when the launcher dies, even by SIGKILL (Linux prctl)."""
+def _die_with_parent(sig: int = signal.SIGTERM) -> None:
+    """In the child: get sig when the launcher dies, even by SIGKILL (Linux prctl)."""
     try:
         import ctypes
-        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, sig)  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):
         pass
 
 
 def _child(module: str, ros_args: list[str], env: dict[str, str]) -> subprocess.Popen:
+    """A node process in a session of its own: a signal to the terminal's (the launcher's)
+    process group reaches the launcher only, which then stops its children in order."""
     cmd = [sys.executable, '-m', 'valve_twin.nodes._child', module, '--ros-args', *ros_args]
-    return subprocess.Popen(cmd, env=env, preexec_fn=_die_with_parent)
+    return subprocess.Popen(cmd, env=env, preexec_fn=_die_with_parent, start_new_session=True)
+
+
+def _compile_first(parts: list[str], env: dict[str, str], stop: dict) -> dict[str, int]:
+    """Compile (or load) the nodes' numba code, one process per part, until done or a stop
+    signal (then SIGKILL: numba's cache keeps what was finished, `_compile`); exit codes."""
+    procs = {part: subprocess.Popen(
+        [sys.executable, '-m', 'valve_twin.nodes._compile', part], env=env,
+        preexec_fn=lambda: _die_with_parent(signal.SIGKILL), start_new_session=True)
+        for part in parts}
+    try:
+        while stop['signal'] is None and any(p.poll() is None for p in procs.values()):
+            time.sleep(0.05)
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+    return {part: proc.wait() for part, proc in procs.items()}
+
+
+def _stop_in_order(procs: dict[str, subprocess.Popen]) -> dict[str, int]:
+    """Stop the sources, then the monitor, then the sinks (they have everything by then)."""
+    codes = {}
+    for group in STOP_ORDER:
+        codes.update(_stop({n: p for n, p in procs.items() if n in group}))
+    codes.update(_stop({n: p for n, p in procs.items() if n not in codes}))
+    return codes
 
 
 def _stop(procs: dict[str, subprocess.Popen]) -> dict[str, int]:
@@ -94,7 +129,7 @@ def _cpu_seconds(procs: dict[str, subprocess.Popen]) -> dict[str, float]:
 
 def launch_graph(options: GraphOptions) -> dict:
     """Run the graph until options.duration elapses or a signal arrives; the summary."""
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')   # observer too
+    _dds.apply(options.network)                  # the children's and the observer's
     env = dict(os.environ)
     if options.domain_id is not None:
         env['ROS_DOMAIN_ID'] = str(options.domain_id)
@@ -104,6 +139,18 @@ def launch_graph(options: GraphOptions) -> dict:
         stop['signal'] = signum
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    t_compile = time.monotonic()
+    try:
+        compile_codes = _compile_first(
+            ['monitor'] if options.replay_args is not None else ['sim', 'monitor'], env, stop)
+    except BaseException:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+        raise
+    compile_s = time.monotonic() - t_compile
+    compiled = stop['signal'] is None and not any(compile_codes.values())
+    crashed = None if compiled or stop['signal'] is not None else \
+        {f'compile {part}': rc for part, rc in compile_codes.items() if rc}
     counter = TelemetryCounter(options.output_rate)
     last_diag: dict[str, dict[str, str]] = {}
     ctx = rclpy.context.Context()
@@ -142,23 +189,25 @@ def launch_graph(options: GraphOptions) -> dict:
                                             reliability=ALARM_QOS.reliability))
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(observer)
-    procs = {'monitor': _child('monitor_node', options.monitor_args, env)}
-    if options.record_args is not None:
-        procs['record'] = _child('record_node', options.record_args, env)
-    if options.viz_args is not None:
-        procs['viz'] = _child('viz_node', options.viz_args, env)
-    if options.replay_args is None:              # the sim holds t = 0 until the monitor, the
+    procs = {}
+    if compiled:
+        procs['monitor'] = _child('monitor_node', options.monitor_args, env)
+        if options.record_args is not None:
+            procs['record'] = _child('record_node', options.record_args, env)
+        if options.viz_args is not None:
+            procs['viz'] = _child('viz_node', options.viz_args, env)
+    if compiled and options.replay_args is None:   # the sim holds t = 0 until the monitor,
         listeners = 2 + (options.record_args is not None) + (options.viz_args is not None)
         procs['sim'] = _child('sim_node', options.sim_args +
                               ['-p', f'wait_subscribers:={float(listeners)}'], env)
         procs['dyno'] = _child('dyno_node', options.dyno_args, env)
     started = time.monotonic()
-    replay_pending = options.replay_args is not None
+    replay_pending = compiled and options.replay_args is not None
     finished_replay = False
     wall0 = None
-    crashed = None
+    timed_out = False
     try:
-        while stop['signal'] is None:
+        while compiled and stop['signal'] is None:
             now = time.monotonic()
             if replay_pending and (alarm_ready['seen'] or now - started > STARTUP_TIMEOUT_S):
                 procs['replay'] = _child('replay_node', options.replay_args, env)
@@ -166,7 +215,8 @@ def launch_graph(options: GraphOptions) -> dict:
             if wall0 is None and counter.received:
                 wall0 = now                       # the graph runs: the duration starts
             if wall0 is None and now - started > STARTUP_TIMEOUT_S:
-                crashed = {'sim': 'no telemetry within the startup timeout'}
+                crashed = {'sim': f'no telemetry within {STARTUP_TIMEOUT_S:.0f} s of the start'}
+                timed_out = True
                 break
             if options.duration is not None and wall0 is not None and \
                     now - wall0 >= options.duration:
@@ -179,12 +229,11 @@ def launch_graph(options: GraphOptions) -> dict:
                 crashed = finished
                 break
             executor.spin_once(timeout_sec=0.05)
-        wall = time.monotonic() - (wall0 if wall0 is not None else started)
+        wall = time.monotonic() - (wall0 if wall0 is not None else started) if compiled \
+            else 0.0
         cpu = _cpu_seconds(procs)
-        sinks = ('record', 'viz')                 # stopped last: they have everything by then
-        codes = _stop({n: p for n, p in procs.items() if n not in sinks})
-        codes.update(_stop({n: p for n, p in procs.items() if n in sinks}))
-        for _ in range(10):                       # drain what is still in flight
+        codes = _stop_in_order(procs)
+        for _ in range(10 if compiled else 0):                       # drain what is still in flight
             executor.spin_once(timeout_sec=0.02)
     finally:
         _stop(procs)                              # never leave a child behind
@@ -223,6 +272,11 @@ def launch_graph(options: GraphOptions) -> dict:
         'exit_codes': codes,
         'cleanup_timeouts': sorted(n for n, rc in codes.items() if cleanup_timed_out(rc)),
         'crashed': crashed,
+        'compile_s': compile_s,
+        'compile_exit_codes': compile_codes,
         'stopped_by': (signal.Signals(stop['signal']).name if stop['signal'] else
-                       'end of replay' if finished_replay else 'duration'),
+                       'end of replay' if finished_replay else
+                       'compile failed' if not compiled else
+                       'startup timeout' if timed_out else
+                       'crash' if crashed else 'duration'),
     }

@@ -1,0 +1,95 @@
+"""Compile (or load from numba's cache) what the graph's nodes compile when they start:
+`python -m valve_twin.nodes._compile [sim] [monitor]` (both by default).
+
+`valve-twin up` runs one such process per part before it starts the nodes (and `make run`
+before everything), so that no node compiles while the graph waits for it: on a fresh
+install or after an update of the compiled sources the sim's integrator takes a minute or
+two on a small machine, the monitor's tangent integrator about as long; afterwards both
+load from the cache in about a second. A line on stderr says what is compiled, and every
+PROGRESS_PERIOD seconds how long it has taken so far.
+
+numba writes each compiled function to its cache as it is finished (to a temporary file,
+then renamed): a compile that is killed leaves the functions finished so far cached and
+nothing half-written, so the next run only compiles the rest. No ROS import.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+import time
+
+PROGRESS_PERIOD = 10.0         # [s] between two progress lines
+QUIET_S = 5.0                  # [s] a load from the cache says nothing if it is this quick
+PARTS = {'sim': "the sim's valve integrator", 'monitor': "the monitor's tangent integrator"}
+
+
+def _compile(part: str) -> None:
+    import valve_twin._numba_cache  # noqa: F401  (the cache folder, before numba compiles)
+    if part == 'sim':
+        from valve_twin.integrate.session import warm_up
+        warm_up()
+    else:
+        from valve_twin.core.model import ValveModel
+        from valve_twin.monitor.online_ftle import StreamedExponent
+        StreamedExponent(ValveModel()).warm_up()
+
+
+def _say(text: str) -> None:
+    try:
+        print(f'valve-twin: {text}', file=sys.stderr, flush=True)
+    except (OSError, ValueError):
+        pass
+
+
+def compile_part(part: str) -> float:
+    """Compile or load one part (PARTS) with progress lines on stderr; seconds taken."""
+    what = PARTS[part]
+    done = threading.Event()
+    t0 = time.monotonic()
+
+    said = []
+
+    def progress() -> None:
+        if done.wait(QUIET_S):
+            return
+        said.append(True)
+        _say(f'compiling {what} (numba; first run after an install or update only, then '
+             'cached) ...')
+        while not done.wait(PROGRESS_PERIOD):
+            _say(f'compiling {what}: {time.monotonic() - t0:.0f} s so far')
+
+    thread = threading.Thread(target=progress, daemon=True)
+    thread.start()
+    try:
+        _compile(part)
+    finally:
+        done.set()
+    elapsed = time.monotonic() - t0
+    thread.join()
+    if said:
+        _say(f'compiled {what} in {elapsed:.0f} s')
+    return elapsed
+
+
+def main(argv: list[str] | None = None) -> int:
+    for sig in (signal.SIGINT, signal.SIGTERM):   # a stop: at once, quietly (`make run`'s
+        signal.signal(sig, signal.SIG_DFL)        # Ctrl-C); the cache stays consistent
+    parts = (sys.argv[1:] if argv is None else argv) or list(PARTS)
+    unknown = [p for p in parts if p not in PARTS]
+    if unknown:
+        print(f'valve_twin.nodes._compile: unknown part {unknown[0]!r} (choose from '
+              f'{", ".join(PARTS)})', file=sys.stderr)
+        return 2
+    for part in parts:
+        compile_part(part)
+    return 0
+
+
+if __name__ == '__main__':
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)          # (no interpreter teardown of numba's/LLVM's objects to wait on)
