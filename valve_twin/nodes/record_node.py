@@ -8,6 +8,9 @@ speed does not hand over the DDS source timestamp). On SIGINT/SIGTERM
 the file is finished (summary, footer); after SIGKILL or power loss it is readable up to
 the last complete chunk (`valve-twin info` recovers it). A write error (disk full, file
 size limit) stops the node with status 1 and a message; what was written stays readable.
+What it lost itself it reports: a stalled recorder drops samples rather than hold up
+their publishers, and its status ('valve_record: status' on /diagnostics, and its last
+line on stderr) counts the gaps in the recorded /valve/telemetry and the samples missing.
 Parameters: every field of RecordConfig (read at start).
 """
 
@@ -19,15 +22,19 @@ import signal
 import sys
 import time
 
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from std_msgs.msg import Float64MultiArray
 
 from valve_twin.errors import RecordingError
 from valve_twin.io.log_config import RecordConfig
 from valve_twin.io.mcap_writer import ChannelSpec, McapRecorder
 from valve_twin.io.msg_definitions import schema_text, SchemaError
+from valve_twin.nodes._convert import telemetry_array
 from valve_twin.nodes._qos_yaml import qos_to_yaml
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node, NodeStopRequest
@@ -35,6 +42,7 @@ from valve_twin.nodes.graph_topics import GRAPH_TOPICS, message_class
 
 DISCOVERY_PERIOD = 1.0       # [s] wall: look for requested topics not yet subscribed
 READER_DEPTH = 1000          # messages queued per topic before the recorder takes them
+TELEMETRY_TOPIC = '/valve/telemetry'   # its continuity is checked (samples lost here)
 STATUS_PERIOD = 1.0          # [s] wall: chunk/fsync timer and /diagnostics status
 
 
@@ -69,6 +77,10 @@ class RecordNode(Node):
         self._warned: set[str] = set()
         self._started = time.monotonic()
         self._cpu_mark: tuple[float, float] | None = None    # (wall, CPU) at the 1st message
+        self.telemetry_gaps = 0         # places where recorded telemetry skips samples
+        self.telemetry_lost = 0         # samples missing there
+        self._telemetry_last: float | None = None
+        self._telemetry_dt = 0.0
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._subscribe_known()
         self.create_timer(DISCOVERY_PERIOD, self._discover)
@@ -150,6 +162,25 @@ class RecordNode(Node):
         except RecordingError as exc:
             raise NodeStopRequest(f'recording stopped: {exc}') from exc
         self.counts[topic] += 1
+        if topic == TELEMETRY_TOPIC:
+            self._check_continuity(data)
+
+    def _check_continuity(self, data: bytes) -> None:
+        """Count the telemetry this recorder lost (a stall of its own: the sim does not
+        wait for it): blocks whose first sample is not one sample period after the
+        previous block's last."""
+        block = telemetry_array(deserialize_message(data, Float64MultiArray))
+        if block.shape[0] == 0:
+            return
+        if block.shape[0] > 1:
+            self._telemetry_dt = float(block[1, 0] - block[0, 0])
+        last, dt = self._telemetry_last, self._telemetry_dt
+        if last is not None and dt > 0:
+            missing = int(round((float(block[0, 0]) - last) / dt)) - 1
+            if missing > 0:
+                self.telemetry_gaps += 1
+                self.telemetry_lost += missing
+        self._telemetry_last = float(block[-1, 0])
 
     def _tick(self) -> None:
         try:
@@ -168,6 +199,8 @@ class RecordNode(Node):
                   'cpu_percent': f'{cpu_percent:.1f}',    # of one core, since the 1st message
                   'bytes': str(rec.bytes_written),
                   'messages_per_s': f'{rec.messages / wall:.1f}' if wall > 0 else '0',
+                  'telemetry_gaps': str(self.telemetry_gaps),
+                  'telemetry_samples_lost': str(self.telemetry_lost),
                   **{f'count {t}': str(n) for t, n in self.counts.items()}}
         missing = [t for t in self.wanted if t not in self._subscribed]
         status = DiagnosticStatus(
@@ -175,6 +208,10 @@ class RecordNode(Node):
             name='valve_record: status', hardware_id='valve_twin',
             message=f'waiting for {", ".join(missing)}' if missing else 'recording')
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        if self.telemetry_gaps:
+            status.level = DiagnosticStatus.WARN
+            status.message = (f'lost {self.telemetry_lost} telemetry samples in '
+                              f'{self.telemetry_gaps} gaps')
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(msg)
@@ -185,10 +222,16 @@ class RecordNode(Node):
         if getattr(self, '_finished', False):
             return
         self._finished = True
+        try:                                   # the final counts, for `up`'s summary
+            self._publish_status()
+            self.pub_diag.wait_for_all_acked(Duration(seconds=0.5))
+        except Exception:                      # noqa: BLE001 (the graph may be gone)
+            pass
         try:
             files = rec.close()
             print(f'valve_twin record: {rec.messages} messages, {rec.bytes_written} bytes in '
-                  f'{", ".join(map(str, files))}', file=sys.stderr)
+                  f'{", ".join(map(str, files))}; telemetry: {self.telemetry_lost} samples '
+                  f'lost in {self.telemetry_gaps} gaps', file=sys.stderr)
         except RecordingError as exc:
             print(f'valve_twin record: could not finish the recording: {exc}', file=sys.stderr)
         super().destroy_node()
