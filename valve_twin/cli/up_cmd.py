@@ -107,7 +107,32 @@ def run(args: argparse.Namespace) -> int:
               f'exit codes {summary["exit_codes"]}'
               + (f' (clean-up timed out: {", ".join(summary["cleanup_timeouts"])})'
                  if summary['cleanup_timeouts'] else ''))
+        recorder = summary.get('recorder') or {}
+        if recorder:
+            print(f'recorder: {recorder.get("messages", "?")} messages; telemetry '
+                  f'{recorder.get("telemetry_samples_lost", "?")} samples lost in '
+                  f'{recorder.get("telemetry_gaps", "?")} gaps')
+        print(_stop_reason(summary))
     return 1 if failed else 0
+
+
+def _stop_reason(summary: dict) -> str:
+    """Why the run stopped, and which process failed with what exit code."""
+    reason = {'duration': 'the duration elapsed', 'end of replay': 'the replay ended',
+              'crash': 'a process ended', 'startup timeout': 'start-up timed out',
+              'compile failed': 'compiling failed'}.get(summary['stopped_by'],
+                                                         summary['stopped_by'])
+    text = f'stopped: {reason}'
+    crashed = summary.get('crashed') or {}
+    if crashed:
+        text += '; ' + ', '.join(
+            f'{name} exited with code {what}' if isinstance(what, int) else f'{name}: {what}'
+            for name, what in crashed.items())
+    failed = [f'{n} ({rc})' for n, rc in summary['exit_codes'].items()
+              if rc != 0 and n not in summary['cleanup_timeouts'] and n not in crashed]
+    if failed:
+        text += '; not clean at stop: ' + ', '.join(failed)
+    return text
 
 
 def _recorded(path: str) -> list:
