@@ -233,7 +233,7 @@ def launch_graph(options: GraphOptions) -> dict:
             else 0.0
         cpu = _cpu_seconds(procs)
         codes = _stop_in_order(procs)
-        for _ in range(10 if compiled else 0):                       # drain what is still in flight
+        for _ in range(10 if compiled else 0):    # drain what is still in flight
             executor.spin_once(timeout_sec=0.02)
     finally:
         _stop(procs)                              # never leave a child behind
