@@ -133,11 +133,21 @@ def spec_from_mapping(data: dict[str, Any]) -> SweepSpec:
 def load_spec(path: str | Path) -> SweepSpec:
     """Read a YAML sweep spec (ParameterError if missing or malformed)."""
     try:
-        data = yaml.safe_load(Path(path).read_text())
+        data = yaml.safe_load(Path(path).read_text(encoding='utf-8'))
+    except UnicodeDecodeError:
+        raise ParameterError(f'sweep spec {path}: not a YAML file (not UTF-8 text)') from None
     except OSError as exc:
-        raise ParameterError(f'sweep spec {path}: {exc.strerror}') from None
+        raise ParameterError(f'sweep spec {path}: {exc.strerror or exc}') from None
     except yaml.YAMLError as exc:
-        raise ParameterError(f'sweep spec {path}: not valid YAML ({exc})') from None
+        mark = getattr(exc, 'problem_mark', None)
+        where = f' at line {mark.line + 1}' if mark is not None else ''
+        raise ParameterError(f'sweep spec {path}: not valid YAML '
+                             f'({getattr(exc, "problem", None) or type(exc).__name__}'
+                             f'{where})') from None
+    if not isinstance(data, dict):
+        raise ParameterError(f'sweep spec {path}: expected a mapping of grid, flows_lpm, '
+                             f'base, duration, rtol, indicators; got '
+                             f'{"an empty file" if data is None else type(data).__name__}')
     return spec_from_mapping(data)
 
 
