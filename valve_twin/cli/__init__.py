@@ -24,12 +24,26 @@ VERBS = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line (exit status 2), like every other
+    error of the command."""
+
+    def error(self, message: str):
+        self.exit(2, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every verb, or with `only`, of that verb alone (the others are
+    listed but their modules not imported, so bad input is refused before anything
+    heavy loads)."""
+    parser = Parser(
         prog='valve-twin', description='Digital twin of a shock-absorber relief valve.')
     parser.add_argument('--version', action='version', version=f'valve_twin {__version__}')
     sub = parser.add_subparsers(dest='verb', metavar='VERB', required=True)
     for name, module_name in VERBS.items():
+        if only is not None and name != only:
+            sub.add_parser(name)
+            continue
         module = importlib.import_module(module_name)
         verb = sub.add_parser(name, help=module.HELP, description=module.HELP)
         module.add_arguments(verb)
@@ -53,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
         return module.main([f'valve-twin {argv[0]}', *argv[1:]])
     ros_tail = argv[argv.index('--ros-args'):] if '--ros-args' in argv else []
     argv = argv[:len(argv) - len(ros_tail)]
-    parser = build_parser()
+    parser = build_parser(argv[0] if argv and argv[0] in VERBS else None)
     args, extra = parser.parse_known_args(argv)
     if extra:
         parser.error(f'unrecognized arguments: {" ".join(extra)}')

@@ -4,14 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from typing import Any
 
 
+from valve_twin.cli import _checks
 from valve_twin.core.params import ValveParams, parse_assignments, with_overrides
-from valve_twin.errors import ParameterError
-from valve_twin.io.json_values import jsonable
 
 
 def add_param_options(parser: argparse.ArgumentParser) -> None:
@@ -31,34 +29,27 @@ def add_json_option(parser: argparse.ArgumentParser) -> None:
 def load_params(args: argparse.Namespace) -> ValveParams:
     """Defaults, then the --params file, then --set overrides (validated)."""
     overrides: dict[str, Any] = {}
-    if args.params:
+    if args.params is not None:
         from valve_twin.io.param_files import read_overrides
-        overrides.update(read_overrides(args.params))
+        overrides.update(read_overrides(_checks.nonempty_path(args.params, '--params')))
     overrides.update(parse_assignments(args.set))
     return with_overrides(ValveParams(), overrides)
 
 
 def check_flow_and_duration(args: argparse.Namespace) -> None:
-    """--q [L/min] finite and --duration [s] positive, or a ParameterError naming them."""
-    if not math.isfinite(args.q):
-        raise ParameterError(f'--q = {args.q} L/min must be finite')
-    if not (math.isfinite(args.duration) and args.duration > 0):
-        raise ParameterError(f'--duration = {args.duration} s must be positive')
+    """--q [L/min] within the flow bound and --duration [s] positive, or a ParameterError
+    naming them."""
+    _checks.flow(args.q)
+    _checks.finite(args.duration, '--duration', 's', lo=0.0, lo_open=True)
 
 
 def parse_flow_list(text: str) -> list[float]:
-    """'2,4,8' -> [2.0, 4.0, 8.0] (L/min); each must be finite."""
-    try:
-        values = [float(s) for s in text.split(',') if s.strip()]
-    except ValueError:
-        raise ParameterError(f'--q expects comma-separated numbers in L/min, got {text!r}') \
-            from None
-    if not values or not all(math.isfinite(v) for v in values):
-        raise ParameterError(f'--q expects finite numbers in L/min, got {text!r}')
-    return values
+    """'2,4,8' -> [2.0, 4.0, 8.0] (L/min); no empty item, each within the flow bound."""
+    return _checks.flow_list(text)
 
 
 def emit_json(obj: dict[str, Any]) -> None:
     """Write obj as one JSON document on stdout (non-finite numbers become null)."""
+    from valve_twin.io.json_values import jsonable
     json.dump(jsonable(obj), sys.stdout, indent=2, allow_nan=False)
     sys.stdout.write('\n')

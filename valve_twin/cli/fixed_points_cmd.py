@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+from valve_twin.cli import _checks
 from valve_twin.cli._common import (
     add_json_option, add_param_options, emit_json, load_params, parse_flow_list)
-from valve_twin.core.model import ValveModel
-from valve_twin.studies.fixed_points import SETTLE_RTOL, SETTLE_TIME_S, fixed_point_row
+from valve_twin.errors import ParameterError
+from valve_twin.studies.settling import SETTLE_RATE_HZ, SETTLE_RTOL, SETTLE_TIME_S
 
 HELP = 'equilibria per flow rate: paper closed form, full-model root, settled state'
 
@@ -25,9 +26,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    model = ValveModel(load_params(args))
+    flows = parse_flow_list(args.q)
+    _checks.finite(args.settle_time, '--settle-time', 's', lo=0.0)
+    _checks.sample_count(args.settle_time, SETTLE_RATE_HZ, '--settle-time')
+    if not (1e-13 <= args.rtol <= 1e-2):
+        raise ParameterError(f'--rtol = {args.rtol} must lie in [1e-13, 1e-2]')
+    params = load_params(args)
+    from valve_twin.core.model import ValveModel
+    from valve_twin.studies.fixed_points import fixed_point_row
+    model = ValveModel(params)
     rows = [fixed_point_row(model, q, settle_time=args.settle_time, rtol=args.rtol)
-            for q in parse_flow_list(args.q)]
+            for q in flows]
     if args.json:
         emit_json({'flows': rows})
         return 0

@@ -5,13 +5,10 @@ from __future__ import annotations
 import argparse
 import math
 
-import numpy as np
-
+from valve_twin.cli import _checks
 from valve_twin.cli._common import (add_json_option, add_param_options,
                                    check_flow_and_duration, emit_json, load_params)
 from valve_twin.cli._rerun import add_overview_option, finish, open_dashboard, sink_kind
-from valve_twin.core.model import ValveModel, lpm_to_si
-from valve_twin.core.params import describe
 from valve_twin.errors import ParameterError
 
 HELP = 'integrate the valve from rest at a flow step and write Parquet/CSV and a PNG'
@@ -43,15 +40,44 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _check(args: argparse.Namespace) -> None:
+    """Every option, before anything heavy is imported, computed or written."""
     check_flow_and_duration(args)
-    if not (math.isfinite(args.rate) and args.rate > 0):
-        raise ParameterError(f'--rate = {args.rate} Hz must be positive')
+    _checks.finite(args.rate, '--rate', 'Hz', lo=0.0, lo_open=True)
+    _checks.sample_count(args.duration, args.rate)
     if not (1e-13 <= args.rtol <= 1e-2):
         raise ParameterError(f'--rtol = {args.rtol} must lie in [1e-13, 1e-2]')
-    if args.out and not args.out.endswith(('.parquet', '.csv')):
-        raise ParameterError(f'--out {args.out}: use a .parquet or .csv file')
+    if args.sine is not None:
+        _sine_parts(args.sine)
+    if args.out is not None:
+        _checks.output_file(args.out, '--out', suffixes=('.parquet', '.csv'))
+    if args.plot is not None:
+        _checks.figure_file(args.plot, '--plot')
     sink_kind(args.rerun)
-    _view_config(args)
+    _checks.rerun_save_target(args.rerun)
+    if args.overview_hz is not None:
+        _checks.finite(args.overview_hz, '--overview-hz', 'Hz', lo=0.0, hi=1e6)
+        from valve_twin.io.log_config import VizConfig
+        VizConfig(sink='none', overview_hz=args.overview_hz)
+
+
+def _sine_parts(text: str) -> tuple[float, float, float]:
+    """AMP [L/min], FREQ [Hz], OFFSET [L/min] of --sine, each in range."""
+    try:
+        parts = [float(v) for v in text.split(',')]
+    except ValueError:
+        raise ParameterError(f'--sine expects AMP,FREQ[,OFFSET] numbers, got {text!r}') \
+            from None
+    if len(parts) not in (2, 3) or not all(math.isfinite(v) for v in parts) or parts[1] <= 0:
+        raise ParameterError(f'--sine expects AMP [L/min], FREQ > 0 [Hz] and an optional '
+                             f'OFFSET [L/min], got {text!r}')
+    amplitude, frequency = parts[0], parts[1]
+    offset = parts[2] if len(parts) == 3 else 0.0
+    peak = abs(amplitude) + abs(offset)
+    if peak > _checks.FLOW_BOUND_LPM:
+        raise ParameterError(f'--sine {text}: |AMP| + |OFFSET| = {peak:g} L/min must not '
+                             f'exceed {_checks.FLOW_BOUND_LPM:g} L/min')
+    _checks.finite(frequency, '--sine FREQ', 'Hz', lo=0.0, hi=1e4, lo_open=True)
+    return amplitude, frequency, offset
 
 
 def _view_config(args: argparse.Namespace):
@@ -59,25 +85,21 @@ def _view_config(args: argparse.Namespace):
     return offline_config(args.duration * args.rate + 1, args.overview_hz)
 
 
-def _flow_spec(args: argparse.Namespace) -> np.ndarray:
+def _flow_spec(args: argparse.Namespace):
     from valve_twin.core.flow_input import constant_flow, sine_flow
+    from valve_twin.core.model import lpm_to_si
     if not args.sine:
         return constant_flow(lpm_to_si(args.q))
-    try:
-        parts = [float(v) for v in args.sine.split(',')]
-    except ValueError:
-        raise ParameterError(f'--sine expects AMP,FREQ[,OFFSET] numbers, got {args.sine!r}') \
-            from None
-    if len(parts) not in (2, 3) or not all(math.isfinite(v) for v in parts) or parts[1] <= 0:
-        raise ParameterError(f'--sine expects AMP [L/min], FREQ > 0 [Hz] and an optional '
-                             f'OFFSET [L/min], got {args.sine!r}')
-    offset = parts[2] if len(parts) == 3 else 0.0
-    return sine_flow(lpm_to_si(parts[0]), parts[1], offset=lpm_to_si(offset))
+    amplitude, frequency, offset = _sine_parts(args.sine)
+    return sine_flow(lpm_to_si(amplitude), frequency, offset=lpm_to_si(offset))
 
 
 def run(args: argparse.Namespace) -> int:
     _check(args)
     params = load_params(args)
+    import numpy as np
+    from valve_twin.core.model import ValveModel
+    from valve_twin.core.params import describe
     model = ValveModel(params)
     spec = _flow_spec(args)
     if args.solver == 'rodas4':

@@ -14,9 +14,7 @@ from valve_twin.core.equilibria import (
     analytic_equilibrium, describe_point, primary_equilibrium, solve_equilibria)
 from valve_twin.core.model import ValveModel, lpm_to_si
 from valve_twin.integrate.reference import simulate_radau
-
-SETTLE_TIME_S = 0.5      # long enough for the slowest baseline focus (Re lambda = -54 /s)
-SETTLE_RTOL = 1e-9
+from valve_twin.studies.settling import SETTLE_RATE_HZ, SETTLE_RTOL, SETTLE_TIME_S
 
 
 def _state(y: np.ndarray) -> dict[str, float]:
@@ -53,7 +51,7 @@ def fixed_point_row(model: ValveModel, q_lpm: float, *, settle_time: float = SET
                                 residual=e.residual) for e in roots],
     }
     if settle_time > 0:
-        traj = simulate_radau(model, q, settle_time, rate_hz=1000.0, rtol=rtol)
+        traj = simulate_radau(model, q, settle_time, rate_hz=SETTLE_RATE_HZ, rtol=rtol)
         final = traj.y[-1]
         row['settled'] = _state(final)
         row['settled_after_s'] = settle_time
