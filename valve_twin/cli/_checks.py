@@ -73,8 +73,8 @@ def sample_count(duration: float, rate: float, option: str = '--duration, --rate
     if count > MAX_SAMPLES:
         raise ParameterError(
             f'{option}: {duration:g} s at {rate:g} Hz is {count:.3g} output samples, more '
-            f'than the {MAX_SAMPLES:.3g} a run may hold in memory (2 GB); shorten the run '
-            'or lower the rate')
+            f'than the {MAX_SAMPLES:.3g} a run may hold in memory (2 GB); shorten the run'
+            + (' or lower the rate' if '--rate' in option else ''))
     return int(count)
 
 

@@ -8,7 +8,7 @@ from valve_twin.cli import _checks
 from valve_twin.cli._common import (
     add_json_option, add_param_options, emit_json, load_params, parse_flow_list)
 from valve_twin.errors import ParameterError
-from valve_twin.studies.settling import SETTLE_RATE_HZ, SETTLE_RTOL, SETTLE_TIME_S
+from valve_twin.studies.defaults import SETTLE_RATE_HZ, SETTLE_RTOL, SETTLE_TIME_S
 
 HELP = 'equilibria per flow rate: paper closed form, full-model root, settled state'
 

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+from valve_twin.cli import _checks
 from valve_twin.cli._common import (add_json_option, add_param_options,
                                    check_flow_and_duration, emit_json, load_params)
 from valve_twin.errors import ParameterError
+from valve_twin.studies.defaults import INDICATOR_SAMPLE_RATE_HZ
 
 HELP = 'Lyapunov spectrum, SALI, dominant frequency and class of a run from rest'
 
@@ -29,15 +31,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     check_flow_and_duration(args)
+    _checks.sample_count(args.duration, INDICATOR_SAMPLE_RATE_HZ, '--duration')
     if args.transient is not None and not 0 <= args.transient < args.duration:
         raise ParameterError(f'--transient = {args.transient} s must lie in [0, duration)')
     if not (1e-12 <= args.rtol <= 1e-3):
         raise ParameterError(f'--rtol = {args.rtol} must lie in [1e-12, 1e-3]')
+    if args.plot is not None:
+        _checks.output_dir(args.plot, '--plot')
+    params = load_params(args)
     from valve_twin.core.flow_input import constant_flow
     from valve_twin.core.model import ValveModel, lpm_to_si
     from valve_twin.studies.indicators import analyse_run
 
-    model = ValveModel(load_params(args))
+    model = ValveModel(params)
     progress = None
     if not args.json:
         from tqdm import tqdm

@@ -14,7 +14,7 @@ from valve_twin.core.equilibria import (
     analytic_equilibrium, describe_point, primary_equilibrium, solve_equilibria)
 from valve_twin.core.model import ValveModel, lpm_to_si
 from valve_twin.integrate.reference import simulate_radau
-from valve_twin.studies.settling import SETTLE_RATE_HZ, SETTLE_RTOL, SETTLE_TIME_S
+from valve_twin.studies.defaults import SETTLE_RATE_HZ, SETTLE_RTOL, SETTLE_TIME_S
 
 
 def _state(y: np.ndarray) -> dict[str, float]:

@@ -32,6 +32,7 @@ from valve_twin.integrate.session import simulate_rodas
 from valve_twin.integrate.valve_tangent import RENORM_DT, valve_tangent_system
 from valve_twin.monitor.config import MonitorConfig
 from valve_twin.monitor.detector import BANDS_HZ
+from valve_twin.studies.defaults import INDICATOR_SAMPLE_RATE_HZ
 
 CHAOS_PER_CYCLE_LONG_RUN = 0.02
 """lambda_1 per dominant period above which a long-run exponent means chaos. Deviation
@@ -41,7 +42,7 @@ use MonitorConfig.chaos_per_cycle (docs/indicators.md)."""
 DEFAULT_RTOL = 1e-9
 SETTLED_AMPLITUDE = 1e-3
 """Peak-to-peak lift, fraction of the stroke, below which the valve counts as settled."""
-SAMPLE_RATE = 20000.0
+SAMPLE_RATE = INDICATOR_SAMPLE_RATE_HZ
 """[Hz] rate of the lift samples for the spectrum."""
 
 

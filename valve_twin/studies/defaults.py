@@ -1,0 +1,8 @@
+"""Run settings of the studies that the CLI shows and checks before anything is computed
+(standard library only: importing it loads no integrator)."""
+
+SETTLE_TIME_S = 0.5      # long enough for the slowest baseline focus (Re lambda = -54 /s)
+SETTLE_RTOL = 1e-9
+SETTLE_RATE_HZ = 1000.0  # output rate of the fixed points' settling run [Hz]
+
+INDICATOR_SAMPLE_RATE_HZ = 20000.0   # output rate of the run the indicators analyse [Hz]
