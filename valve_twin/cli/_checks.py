@@ -235,3 +235,25 @@ def domain_id(value: int, option: str = '--domain-id') -> int:
         raise ParameterError(f'{option} = {value} must lie in {lo}..{hi} (ROS domain ids of '
                              'Fast DDS)')
     return value
+
+
+def workers(value: int | None, option: str = '--workers') -> int | None:
+    """A local cluster's worker count: 1 to 4 per core of this machine."""
+    if value is None:
+        return None
+    most = 4 * (os.cpu_count() or 1)
+    if not 1 <= value <= most:
+        raise ParameterError(f'{option} = {value} must lie in 1..{most} (4 worker '
+                             f'processes per core of the {os.cpu_count()} here)')
+    return value
+
+
+def topic_list(text: str | None, option: str) -> str | None:
+    """Comma-separated topic names with no empty item (None: the option not given)."""
+    if text is None:
+        return None
+    items = [t.strip() for t in text.split(',')]
+    if '' in items:
+        raise ParameterError(f'{option} {text!r}: an empty topic name; expected '
+                             'comma-separated topics, e.g. /valve/telemetry,/valve/chatter')
+    return text

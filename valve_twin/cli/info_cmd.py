@@ -15,6 +15,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from valve_twin.cli import _checks
+    _checks.nonempty_path(args.path, 'recording')
     from valve_twin.io.recording_info import summarize
     info = summarize(args.path)
     if args.json:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from valve_twin.cli import _checks
 from valve_twin.cli._node_args import node_argv
 from valve_twin.io.log_config import RecordConfig
 
@@ -28,6 +29,9 @@ def run(args: argparse.Namespace) -> int:
              'split_duration': args.split_duration, 'chunk_size': args.chunk_size,
              'compression': args.compression}
     items = {k: v for k, v in items.items() if v is not None}
-    RecordConfig().replace(**items)                       # refuse bad values here
+    config = RecordConfig().replace(**items)              # refuse bad values here
+    _checks.topic_list(args.topics, '--topics')
+    _checks.new_recording(args.path, 'recording',        # the node would refuse it later
+                          split=config.split_size > 0 or config.split_duration > 0)
     from valve_twin.nodes.record_node import main
     return main(node_argv('valve-twin record', items, args.ros_args))

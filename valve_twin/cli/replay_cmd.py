@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from valve_twin.cli import _checks
 from valve_twin.cli._node_args import node_argv
 from valve_twin.io.log_config import ReplayConfig
 
@@ -34,5 +35,8 @@ def run(args: argparse.Namespace) -> int:
              'loop': 'true' if args.loop else None, 'clock': 'false' if args.no_clock else None}
     items = {k: v for k, v in items.items() if v is not None}
     ReplayConfig().replace(**items)
+    _checks.topic_list(args.topics, '--topics')
+    _checks.topic_list(args.exclude, '--exclude')
+    _checks.recording(args.path, 'recording')
     from valve_twin.nodes.replay_node import main
     return main(node_argv('valve-twin replay', items, args.ros_args))

@@ -6,6 +6,7 @@ import argparse
 import importlib
 from pathlib import Path
 
+from valve_twin.cli import _checks
 from valve_twin.cli._common import add_json_option, emit_json
 from valve_twin.errors import ParameterError
 
@@ -23,6 +24,8 @@ STUDIES = {
 }
 """Implemented studies: name -> module with run_study(out, quick=, scheduler=, workers=)
 (the parametric ones: run_parametric(name, out, ...))."""
+SWEEP_BASED = ('stability-maps', 'opening', *PARAMETRIC)
+"""The studies that run on dask (--scheduler, --workers); the others compute in-process."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -46,12 +49,25 @@ def run(args: argparse.Namespace) -> int:
     if args.name not in STUDIES:
         raise ParameterError(f'study {args.name!r} is not a study; available: '
                              f'{", ".join(STUDIES)}')
-    if args.workers is not None and args.workers < 1:
-        raise ParameterError(f'--workers = {args.workers} must be at least 1')
-    if args.rrd and args.name not in (*PARAMETRIC, 'chaos'):
+    _checks.workers(args.workers)
+    if args.scheduler is not None or args.workers is not None:
+        option = '--scheduler' if args.scheduler is not None else '--workers'
+        if args.name not in SWEEP_BASED:
+            raise ParameterError(f'{option}: study {args.name} runs in this process (only '
+                                 f'{", ".join(SWEEP_BASED)} run on dask)')
+    if args.scheduler is not None:
+        _checks.scheduler_address(args.scheduler)
+        if args.workers is not None:
+            raise ParameterError(f'--workers {args.workers}: the scheduler '
+                                 f'{args.scheduler} has its own workers (--workers is for '
+                                 'the local cluster)')
+    if args.rrd is not None and args.name not in (*PARAMETRIC, 'chaos'):
         raise ParameterError(f'--rrd: study {args.name} has no curves over time to log '
                              '(its results are maps and tables: see its PNG)')
-    out = Path(args.out or f'study_{args.name}')
+    if args.rrd is not None:
+        _checks.output_file(args.rrd, '--rrd', suffixes=('.rrd',))
+    out = _checks.output_dir(args.out if args.out is not None else f'study_{args.name}',
+                             '--out')
     module = importlib.import_module(STUDIES[args.name])
     options = {'quick': args.quick, 'scheduler': args.scheduler, 'workers': args.workers}
     if args.rrd:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from valve_twin.cli import _checks
 from valve_twin.cli._common import add_json_option, emit_json, parse_flow_list
 from valve_twin.errors import ParameterError
 
@@ -47,12 +48,16 @@ def _pairs(items: list[str], option: str) -> dict[str, str]:
 def build_spec(args: argparse.Namespace):
     """The spec file (if any) with the flags on top."""
     from valve_twin.studies.sweep_spec import load_spec, spec_from_mapping
-    data = load_spec(args.spec).as_dict() if args.spec else {}
+    data = load_spec(_checks.input_file(args.spec, '--spec')).as_dict() \
+        if args.spec is not None else {}
     grid = dict(data.get('grid', {}))
     for name, values in _pairs(args.grid, '--grid').items():
-        grid[name] = values.split(',')
+        grid[name] = [v.strip() for v in values.split(',')]
+        if '' in grid[name]:
+            raise ParameterError(f'--grid {name}={values}: an empty item; expected '
+                                 'comma-separated values (SI units)')
     data['grid'] = grid
-    if args.q:
+    if args.q is not None:
         data['flows_lpm'] = parse_flow_list(args.q)
     data['base'] = {**data.get('base', {}), **_pairs(args.set, '--set')}
     for key in ('duration', 'rtol'):
@@ -64,15 +69,17 @@ def build_spec(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
+    _checks.workers(args.workers)
+    if args.scheduler is not None:
+        _checks.scheduler_address(args.scheduler)
+        if args.workers is not None:
+            raise ParameterError(f'--workers {args.workers}: the scheduler '
+                                 f'{args.scheduler} has its own workers (--workers is for '
+                                 'the local cluster)')
+    out = _checks.output_dir(args.out, '--out')
+    spec = build_spec(args)
     from valve_twin.studies.outputs import write_rows, write_summary
     from valve_twin.studies.sweep_engine import run_sweep
-    if args.workers is not None and args.workers < 1:
-        raise ParameterError(f'--workers = {args.workers} must be at least 1')
-    if args.scheduler and not args.scheduler.startswith(('tcp://', 'tls://', 'inproc://')):
-        raise ParameterError(f'--scheduler {args.scheduler}: use tcp://HOST:PORT')
-    spec = build_spec(args)
-    out = Path(args.out)
     cases = spec.cases()
     result = run_sweep(cases, out / 'cache', scheduler=args.scheduler, workers=args.workers)
     files = [str(write_rows(result.rows, out / 'cases.parquet'))]

@@ -21,12 +21,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from valve_twin.io.mcap_reader import recording_files
-    from valve_twin.io.recording_views import log_recording
+    from valve_twin.cli import _checks
     if sink_kind(args.rerun)[0] == 'none':
         raise ParameterError('--rerun none would show nothing')
+    _checks.rerun_save_target(args.rerun)
+    _checks.recording(args.path, 'recording')       # a missing file: a clear error first
+    if args.overview_hz is not None:
+        _checks.finite(args.overview_hz, '--overview-hz', 'Hz', lo=0.0, hi=1e6)
+    from valve_twin.io.recording_views import log_recording
     from valve_twin.io.rerun_views import offline_config
-    recording_files(args.path)                       # a missing file: a clear error first
     offline_config(None, args.overview_hz)           # a bad --overview-hz: an error first
     logger = open_dashboard(args.rerun)
     try:

@@ -24,7 +24,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+from valve_twin.errors import ParameterError
 from valve_twin.studies.sweep_spec import Case, code_version
+
+CONNECT_TIMEOUT_S = 30.0
+"""How long a connection to an existing scheduler may take before it counts as
+unreachable."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -92,7 +97,12 @@ def open_client(scheduler: str | None, workers: int | None):
     """(client, cluster or None): a local cluster on 127.0.0.1, or the given scheduler."""
     from dask.distributed import Client, LocalCluster
     if scheduler:
-        return Client(scheduler, timeout='30s'), None
+        try:
+            return Client(scheduler, timeout=f'{CONNECT_TIMEOUT_S:g}s'), None
+        except (OSError, TimeoutError) as exc:      # unreachable: dask's own OSError
+            raise ParameterError(f'scheduler {scheduler}: cannot connect within '
+                                 f'{CONNECT_TIMEOUT_S:g} s ({type(exc).__name__}); is it '
+                                 'running and reachable from here?') from None
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                            processes=True, host='127.0.0.1', dashboard_address='127.0.0.1:0',
                            silence_logs=logging.ERROR)
