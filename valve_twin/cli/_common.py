@@ -10,6 +10,7 @@ from typing import Any
 
 from valve_twin.cli import _checks
 from valve_twin.core.params import ValveParams, parse_assignments, with_overrides
+from valve_twin.errors import ParameterError
 
 
 def add_param_options(parser: argparse.ArgumentParser) -> None:
@@ -31,7 +32,12 @@ def load_params(args: argparse.Namespace) -> ValveParams:
     overrides: dict[str, Any] = {}
     if args.params is not None:
         from valve_twin.io.param_files import read_overrides
-        overrides.update(read_overrides(_checks.nonempty_path(args.params, '--params')))
+        path = _checks.nonempty_path(args.params, '--params')
+        try:
+            overrides.update(read_overrides(path))
+        except ParameterError as exc:
+            raise ParameterError(f'--params {exc}' if str(exc).startswith(f'{path}:')
+                                 else str(exc)) from None
     overrides.update(parse_assignments(args.set))
     return with_overrides(ValveParams(), overrides)
 

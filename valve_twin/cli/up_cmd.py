@@ -52,6 +52,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise ParameterError(f'--duration = {args.duration} s must be positive')
+    from valve_twin.cli._up_checks import check_up
+    from_file = check_up(args)                       # paths, ids, the params file
     record_args = replay_args = None
     if args.record:
         RecordConfig().replace(path=args.record)
@@ -78,6 +80,10 @@ def run(args: argparse.Namespace) -> int:
     if args.profile:
         dyno_items['profile'] = args.profile
     DynoConfig().replace(**{k: v for k, v in dyno_items.items()})      # validate early
+    if not args.replay:                              # the profile the dyno will build
+        from valve_twin.io.profile_files import profile_from_config
+        profile_from_config(DynoConfig().replace(**{**from_file.get('valve_dyno', {}),
+                                                    **dyno_items}))
     monitor_items = _split(args.monitor_set, MonitorConfig, model=False)
     MonitorConfig().replace(**monitor_items)                           # validate early
     model_items = {k: v for k, v in sim_items.items() if k not in field_names(SimConfig)}

@@ -41,7 +41,7 @@ def profile_from_config(cfg) -> np.ndarray:
         return read_csv_profile(cfg.csv_path, loop=loop)
     if cfg.profile == 'sequence':
         try:
-            levels = [float(v) for v in cfg.levels.split(',') if v.strip()]
+            levels = [float(v) for v in cfg.levels.split(',')]     # '' or '1,,2': refused
         except ValueError:
             raise ParameterError(f'levels = {cfg.levels!r}: expected comma-separated flows '
                                  f'[m^3/s]') from None
