@@ -14,10 +14,13 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
 	touch $(STAMP)
 
 # Main job (no ROS install, viewer or server needed; the ROS 2 wheels come from PyPI):
-# the twin's graph (sim + dyno + monitor, 8 Hz dyno sine, 0-100 L/min) in real time for
+# compile the numba code first (a minute or two on the first run after an install or an
+# update, with progress lines; then loaded from the cache in seconds), then the twin's
+# graph (sim + dyno + monitor, 8 Hz dyno sine, 0-100 L/min) in real time for
 # 10 s, recorded to MCAP, with a run summary, then an offline run of a heavy poppet chattering after a 100 L/min
 # step, written as data and a figure into recordings/.
 run: $(STAMP)
+	$(BIN)/python -m valve_twin.nodes._compile
 	$(BIN)/valve-twin up --duration 10 --record recordings/up_$$(date +%Y%m%d-%H%M%S).mcap
 	$(BIN)/valve-twin simulate --q 100 --duration 0.05 --set mass=0.0205 \
 	    --out recordings/simulate.parquet --plot recordings/simulate.png

@@ -1,5 +1,5 @@
 """Compile (or load from numba's cache) what the graph's nodes compile when they start:
-`python -m valve_twin.nodes._compile [sim] [monitor]` (both by default).
+`python -m valve_twin.nodes._compile [sim] [monitor]` (both by default, side by side).
 
 `valve-twin up` runs one such process per part before it starts the nodes (and `make run`
 before everything), so that no node compiles while the graph waits for it: on a fresh
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
 import sys
 import threading
 import time
@@ -83,9 +84,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f'valve_twin.nodes._compile: unknown part {unknown[0]!r} (choose from '
               f'{", ".join(PARTS)})', file=sys.stderr)
         return 2
-    for part in parts:
-        compile_part(part)
-    return 0
+    if len(parts) == 1:
+        compile_part(parts[0])
+        return 0
+    procs = [subprocess.Popen([sys.executable, '-m', 'valve_twin.nodes._compile', part])
+             for part in parts]              # side by side: one core each
+    codes = [proc.wait() for proc in procs]
+    return next((code for code in codes if code), 0)
 
 
 if __name__ == '__main__':
