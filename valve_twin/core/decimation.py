@@ -2,12 +2,12 @@
 
 Pure module (numpy, scipy.signal). Every sample of the full-rate stream goes through an
 elliptic low-pass (pass band to 0.4 f_out with 0.1 dB ripple, unit gain at DC, at least
-80 dB down from 0.5 f_out, the new Nyquist frequency) whose state carries over between blocks; every
-`factor`-th filtered sample is kept. A component above f_out / 2 (a 743 Hz chatter seen at
-1 kHz) is removed, not folded onto a false frequency; the filter delays the slow part of
-the signal by its group delay (`delay_s`, 2.2 ms at 1 kHz). Beside it, the envelope:
-min and max of the raw samples over each output interval, so a chattering valve shows
-the band it sweeps at the low rate.
+80 dB down from 0.5 f_out, the new Nyquist frequency) whose state carries over between
+blocks; every `factor`-th filtered sample is kept. A component above f_out / 2 (a 743 Hz
+chatter seen at 1 kHz) is removed, not folded onto a false frequency; the filter delays
+the slow part of the signal by its group delay (`delay_s`, 2.2 ms at 1 kHz). Beside it,
+the envelope: min and max of the raw samples over each output interval, so a chattering
+valve shows the band it sweeps at the low rate.
 """
 
 from __future__ import annotations

@@ -53,6 +53,10 @@ class SimConfig(CheckedFields):
         0.0, '', '', CHOICE, 'hold sim time at its start until this many subscribers of '
         '/valve/telemetry are matched (so a monitor or recorder sees the run from t = 0)',
         min=0.0, max=1000.0)
+    wait_commands: float = param_field(
+        0.0, '', '', CHOICE, 'hold sim time at its start until this many /dyno/flow_command '
+        'blocks arrived (1: the profile drives the valve from t = 0; or the timeout)',
+        min=0.0, max=1.0)
     wait_timeout: float = param_field(
         30.0, 's', '', CHOICE, 'start anyway after this long (wall) waiting for subscribers',
         min=0.0, max=3600.0)
@@ -76,7 +80,7 @@ class DynoConfig(CheckedFields):
     rate: float = param_field(1000.0, 'Hz', '', DYNO, 'sample rate of the profile in sim '
                               'time (/dyno/flow_rate and the rows of /dyno/flow_command)',
                               min=1.0, max=1e5)
-    lookahead: float = param_field(0.1, 's', '', DYNO, 'sim time ahead of the clock that '
+    lookahead: float = param_field(0.25, 's', '', DYNO, 'sim time ahead of the clock that '
                                    'each /dyno/flow_command block covers (more than the '
                                    "sim's chunk times its real-time factor)",
                                    min=0.0, max=10.0, min_open=True)

@@ -117,7 +117,7 @@ class StreamedExponent:
         t0, t_mid, t_end = rows[0, 0], rows[length, 0], rows[-1, 0]
         q = rows[:, 4]
         spec = (constant_flow(float(q[0])) if np.ptp(q) == 0.0
-                else table_flow(rows[:, 0], q, hold=True))
+                else table_flow(rows[:, 0], q))     # linear: as the sim follows commands
         system = valve_tangent_system(self.model, spec, rtol=self.rtol)
         renorm = min(RENORM_DT, (t_end - t_mid) / 4.0)
         lyap = lyapunov_spectrum_of(system, rows[0, 1:4], t_end - t_mid,

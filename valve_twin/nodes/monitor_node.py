@@ -1,7 +1,8 @@
 """Monitor node: the online chatter alarm, from the streamed telemetry.
 
 Subscribes /valve/telemetry (Float64MultiArray blocks [n x 5]: t, x, v, p, q; reliable,
-keep-last 200), /dyno/flow_rate (Float64, m^3/s) and the sim's clock lock on /diagnostics.
+keep-last 200; its q column is the flow the valve was given) and the sim's clock lock on
+/diagnostics.
 Publishes /valve/chatter (std_msgs/Bool, reliable + transient-local, depth 1: the alarm
 state, on change and once at start) and its figures on /diagnostics ('valve_monitor:
 chatter': dominant frequency, band shares, impacts/s, amplitude, finite-time lambda_1,
@@ -30,7 +31,7 @@ import numpy as np
 from rclpy.node import Node
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from std_msgs.msg import Bool, Float64, Float64MultiArray
+from std_msgs.msg import Bool, Float64MultiArray
 
 from valve_twin.core.model import ValveModel, si_to_lpm
 from valve_twin.core.params import ValveParams
@@ -44,8 +45,8 @@ from valve_twin.monitor.online_ftle import StreamedExponent
 from valve_twin.nodes._convert import received_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
-from valve_twin.nodes.graph_topics import (ALARM_QOS, CHATTER, COMMAND_QOS, DIAGNOSTICS,
-                                           FLOW_RATE, TELEMETRY, TELEMETRY_QOS)
+from valve_twin.nodes.graph_topics import (ALARM_QOS, CHATTER, DIAGNOSTICS, TELEMETRY,
+                                           TELEMETRY_QOS)
 
 DIAGNOSTICS_PERIOD = 0.5     # [s] wall
 SIM_TIMING = 'valve_sim: timing'
@@ -76,7 +77,6 @@ class MonitorNode(Node):
         self.pub_alarm.publish(Bool(data=False))
         self.create_subscription(Float64MultiArray, TELEMETRY, self.on_telemetry,
                                  TELEMETRY_QOS)
-        self.create_subscription(Float64, FLOW_RATE, self.on_flow, COMMAND_QOS)
         self.create_subscription(DiagnosticArray, DIAGNOSTICS, self.on_diagnostics, 10)
         self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics)
         self.create_timer(0.02, self._collect)
@@ -105,9 +105,6 @@ class MonitorNode(Node):
             self.publish_diagnostics()
         self.monitor = None
 
-    def on_flow(self, msg: Float64) -> None:
-        self.commanded_flow = float(msg.data)
-
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
         """The sim's clock lock: sample t is due at wall0 + (t - sim0) / rtf."""
         for status in msg.status:
@@ -132,6 +129,7 @@ class MonitorNode(Node):
         if self.monitor is None:
             self._restart(block)
         self.received += block.shape[0]
+        self.commanded_flow = float(block[-1, 4])
         self.counter.add(block)
         failures = len(self.monitor.exponent_failures)
         try:

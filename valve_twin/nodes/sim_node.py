@@ -9,9 +9,12 @@ before decimation so that nothing aliases (`core.decimation`; sensor QoS), /cloc
 /diagnostics (timing, commands, integrator status).
 
 Follows /dyno/flow_command (Float64MultiArray [n x 2]: t [s], q [m^3/s], the dyno's samples
-ahead of time; each applies at its own time, linear between) and plain /dyno/flow_rate
-commands (Float64, m^3/s, from the next sample on) where no command block covers the
-time. Parameters: every field of ValveParams and SimConfig, settable live.
+ahead of time; each applies at its own time, linear between) and, while no block stream
+runs, plain /dyno/flow_rate commands (Float64, m^3/s, from the next sample on): the sim
+stops listening to /dyno/flow_rate when the first block arrives (the dyno sends every
+sample there too, 1000 callbacks/s that would change nothing) and listens again once the
+blocks have stopped covering its time for PLAIN_AFTER_S of sim time. Parameters: every
+field of ValveParams and SimConfig, settable live.
 """
 
 from __future__ import annotations
@@ -51,6 +54,7 @@ from valve_twin.nodes.graph_topics import (CLOCK, COMMAND_BLOCK_QOS, COMMAND_QOS
 FAST_SPAN_CHUNKS = 5.0      # as fast as possible: sim time per chunk = 5 chunk periods
                             # (fewer, larger telemetry blocks for the subscribers)
 FAST_BUDGET = 0.8           # ... and chunks back to back for 80 % of each timer period
+PLAIN_AFTER_S = 1.0         # [s] sim time past the last block's end: plain commands again
 
 
 class SimNode(Node):
@@ -84,10 +88,12 @@ class SimNode(Node):
         self.pub_joint = self.create_publisher(JointState, JOINT_STATES, qos_profile_sensor_data)
         self.pub_clock = self.create_publisher(Clock, CLOCK, 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
-        self.create_subscription(Float64, FLOW_RATE, self._on_flow, COMMAND_QOS)
+        self._plain_sub = None
+        self._listen_plain(True)
         self.create_subscription(Float64MultiArray, FLOW_COMMAND, self._on_command_block,
                                  COMMAND_BLOCK_QOS)
-        self._waiting_since = now if cfg.wait_subscribers > 0 else None
+        self._waiting_since = now if cfg.wait_subscribers > 0 or cfg.wait_commands >= 1 \
+            else None
         self._timer = self.create_timer(cfg.chunk_period, self.step_chunk)
         self._diag_timer = self.create_timer(1.0 / cfg.diagnostics_rate, self.publish_diagnostics)
 
@@ -149,6 +155,15 @@ class SimNode(Node):
             self.flow = q
             self.session.set_flow(constant_flow(q))
 
+    def _listen_plain(self, on: bool) -> None:
+        """Subscribe to plain /dyno/flow_rate commands (on) or stop (off)."""
+        if on and self._plain_sub is None:
+            self._plain_sub = self.create_subscription(Float64, FLOW_RATE, self._on_flow,
+                                                       COMMAND_QOS)
+        elif not on and self._plain_sub is not None:
+            self.destroy_subscription(self._plain_sub)
+            self._plain_sub = None
+
     def _on_command_block(self, msg: Float64MultiArray) -> None:
         """Flow samples (t [s], q [m^3/s]) ahead of time: each applies at its own time."""
         cfg = self.config_params.current
@@ -174,6 +189,7 @@ class SimNode(Node):
                          f'{math.copysign(cfg.flow_limit, worst):.6g} m^3/s')
         self.commands.merge(block, t_keep=t_now)
         self.session.set_flow(self.commands.spec())
+        self._listen_plain(False)
 
     def _reject(self, reason: str) -> None:
         self.rejected_commands += 1
@@ -200,13 +216,17 @@ class SimNode(Node):
         cfg = self.config_params.current
         now = time.monotonic()
         matched = self.pub_telemetry.get_subscription_count()
-        dyno_pending = self.count_publishers(FLOW_COMMAND) > 0 and not self.commands.active
+        dyno_pending = not self.commands.active and (
+            cfg.wait_commands >= 1 or self.count_publishers(FLOW_COMMAND) > 0)
         if (matched < cfg.wait_subscribers or dyno_pending) and \
                 now - self._waiting_since < cfg.wait_timeout:
             return True
         if matched < cfg.wait_subscribers:
             self.get_logger().warning(f'starting with {matched} of {cfg.wait_subscribers:g} '
                                       f'telemetry subscribers after {cfg.wait_timeout:g} s')
+        if dyno_pending:
+            self.get_logger().warning(f'starting without a flow command block after '
+                                      f'{cfg.wait_timeout:g} s')
         self._waiting_since = None
         self.pacer.rebase(self.session.t_emitted, now)
         self._wall0, self._sim0 = now, self.session.t_emitted
@@ -223,6 +243,9 @@ class SimNode(Node):
         self._chunk_ms.append((time.perf_counter() - t0) * 1e3)
         if chunk.t.size:
             self.commands.note_advance(t_before, float(chunk.t[-1]))
+            if self._plain_sub is None and \
+                    chunk.t[-1] > self.commands.end + PLAIN_AFTER_S:   # the blocks stopped
+                self._listen_plain(True)
         if chunk.t.size:
             self._publish(chunk)
         if chunk.status != Status.SUCCESS:
