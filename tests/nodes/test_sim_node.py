@@ -98,3 +98,64 @@ def test_telemetry_blocks_are_continuous_and_follow_a_flow_step(context, node):
 def rclpy_node(context):
     import rclpy
     return rclpy.create_node('telemetry_listener', context=context)
+
+
+def test_the_scalar_topics_come_at_scalar_rate_without_aliasing(context):
+    """A 645 Hz chatter (m = 0.0305 kg at 100 L/min): every 20th sample would show it at
+    355 Hz; /valve/displacement has one sample per ms of sim time, the low-passed lift,
+    and /valve/envelope the min and max of the full-rate lift over each millisecond."""
+    from valve_twin.nodes._convert import envelope_array
+    from valve_twin.nodes.graph_topics import DISPLACEMENT, ENVELOPE
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    burst = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)   # a chunk's 20
+    sim = SimNode(context=context, parameter_overrides=[
+        Parameter('real_time_factor', value=1.0), Parameter('mass', value=0.0305),
+        Parameter('initial_flow', value=100 / 60000)])
+    sim._timer.cancel()
+    listener = rclpy_node(context)
+    x_low, env, blocks = [], [], []
+    listener.create_subscription(Float64, DISPLACEMENT, lambda m: x_low.append(m.data), burst)
+    listener.create_subscription(Float64MultiArray, ENVELOPE,
+                                 lambda m: env.append(envelope_array(m).copy()), TELEMETRY_QOS)
+    listener.create_subscription(Float64MultiArray, '/valve/telemetry',
+                                 lambda m: blocks.append(telemetry_array(m)), TELEMETRY_QOS)
+    executor = SingleThreadedExecutor(context=context)
+    for n in (sim, listener):
+        executor.add_node(n)
+    from valve_twin.integrate.session import advance
+    for _ in range(500):                          # the listener matched every publisher
+        executor.spin_once(timeout_sec=0.01)
+        if sim.pub_x.get_subscription_count() and sim.pub_envelope.get_subscription_count() \
+                and sim.pub_telemetry.get_subscription_count():
+            break
+    for k in range(1, 31):                        # 30 chunks of 20 ms, published as live
+        sim._publish(advance(sim.session, 0.02 * k))
+        for _ in range(100):
+            executor.spin_once(timeout_sec=0.01)
+            if len(env) == k and len(x_low) >= 20 * k + 1:
+                break
+    data, env = np.concatenate(blocks), np.concatenate(env)
+    t, x = data[:, 0], data[:, 1]
+    assert len(x_low) == env.shape[0] == 30 * 20 + 1           # 1 kHz of sim time, from t = 0
+    np.testing.assert_allclose(np.diff(env[:, 0]), 1e-3, atol=1e-12)
+    j = 100                                                    # the interval ending at 0.1 s
+    sel = (t > env[j - 1, 0] + 1e-9) & (t <= env[j, 0] + 1e-9)
+    assert env[j, 1] == x[sel].min() and env[j, 2] == x[sel].max()
+    late = t > 0.3                                             # the chatter
+    freq = np.fft.rfftfreq(int(late.sum()), 1 / 20000)
+    spec = np.abs(np.fft.rfft(x[late] - x[late].mean()))
+    f_chatter = freq[np.argmax(spec)]
+    assert 550 < f_chatter < 750                               # above the 500 Hz Nyquist
+    low = np.array(x_low)[301:]                                # the same span at 1 kHz
+    naive = x[late][::20]
+    def peak_near(y, f):
+        a = np.abs(np.fft.rfft((y - y.mean()) * np.hanning(y.size)))
+        fr = np.fft.rfftfreq(y.size, 1e-3)
+        return a[np.abs(fr - f) < 15].max() / np.hanning(y.size).sum() * 2
+    alias = 1000 - f_chatter
+    assert peak_near(naive, alias) > 1e-5                       # plain picking: a false peak
+    assert peak_near(low, alias) < 1e-3 * peak_near(naive, alias)
+    band = env[300:, 2] - env[300:, 1]                         # max - min per millisecond
+    assert np.median(band) > 0.5 * np.ptp(x[late])             # the chatter shows
+    for n in (sim, listener):
+        n.destroy_node()
