@@ -56,16 +56,18 @@ def test_the_worker_rests_after_a_job_in_proportion_to_its_cpu():
     worker.close()
 
 
-def test_errors_of_a_job_come_back_as_outcomes():
-    for estimator in (InlineEstimator(), ThreadedEstimator(budget=1.0)):
-        def fail():
-            raise FloatingPointError('collapsed')
-        assert estimator.submit('x', fail)
-        _wait(lambda: not estimator.busy)
-        (outcome,) = estimator.collect()
-        assert isinstance(outcome.error, FloatingPointError) and outcome.value is None
-        assert estimator.stats.failed == 1
-        estimator.close()
+@pytest.mark.parametrize('make', [InlineEstimator, lambda: ThreadedEstimator(budget=1.0)])
+def test_errors_of_a_job_come_back_as_outcomes(make):
+    estimator = make()
+
+    def fail():
+        raise FloatingPointError('collapsed')
+    assert estimator.submit('x', fail)
+    _wait(lambda: not estimator.busy)
+    (outcome,) = estimator.collect()
+    assert isinstance(outcome.error, FloatingPointError) and outcome.value is None
+    assert estimator.stats.failed == 1
+    estimator.close()
 
 
 def test_the_inline_estimator_runs_at_once():
