@@ -252,9 +252,10 @@ def _telemetry_rows(path: Path) -> np.ndarray:
 
 SAMPLE_EXACT_UNTIL = 0.109
 """[s] sim time up to which the sample's telemetry must agree to rounding: rest, the step at
-0.1 s and the opening, up to the first impact on the upper stop (0.1092 s). The chatter that follows amplifies the
-last bits in which CPUs differ (numba compiles for the host), so from there on a run is
-the same orbit, compared by what it is: lift range, dominant frequency, mean pressure."""
+0.1 s and the opening, up to the first impact on the upper stop (0.1092 s). The chatter
+that follows amplifies the last bits in which CPUs differ (numba compiles for the host),
+so from there on a run is the same orbit, compared by what it is: lift, velocity and
+pressure ranges, mean pressure, dominant frequency."""
 
 
 def test_the_sample_recording_is_what_its_script_makes(tmp_path):
