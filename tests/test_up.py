@@ -107,18 +107,45 @@ def test_up_monitor_raises_the_chatter_alarm_of_a_chattering_valve(tmp_path):
     assert buckets.size >= summary['samples_received'] / 20 - 1   # every ms of the run
 
 
-def test_ctrl_c_stops_every_child_cleanly():
-    proc = subprocess.Popen(VALVE_TWIN + ['up', '--json', '--domain-id', str(_domain(1))],
+@pytest.mark.parametrize('sig,to_group', [(signal.SIGINT, True), (signal.SIGTERM, True),
+                                           (signal.SIGINT, False), (signal.SIGTERM, False)])
+def test_a_stop_signal_stops_every_child_cleanly(context, sig, to_group):
+    """Ctrl-C in a terminal (SIGINT to the whole process group), SIGTERM to the group, or
+    either to the launcher alone, once telemetry flows: `up` and every node exit 0, and
+    nothing prints a stack."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import Float64MultiArray
+    from valve_twin.nodes.graph_topics import TELEMETRY_QOS
+
+    listener = rclpy.create_node('stop_listener', context=context)
+    seen = []
+    listener.create_subscription(Float64MultiArray, '/valve/telemetry', seen.append,
+                                 TELEMETRY_QOS)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(listener)
+    proc = subprocess.Popen(VALVE_TWIN + ['up', '--json', '--domain-id',
+                                          str(context.get_domain_id())],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
-    time.sleep(4)
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=30)
+                            text=True, start_new_session=True)   # its own group, as a shell's
+    try:
+        deadline = time.monotonic() + 120                         # a hang guard
+        while not seen and proc.poll() is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)                  # ready: telemetry flows
+        assert seen, 'no telemetry'
+    finally:
+        listener.destroy_node()
+        if proc.poll() is None:
+            if to_group:
+                os.killpg(proc.pid, sig)
+            else:
+                proc.send_signal(sig)
+    out, err = proc.communicate(timeout=60)
     assert proc.returncode == 0, err
     summary = json.loads(out)
-    assert summary['stopped_by'] == 'SIGINT'
-    _assert_clean_exits(summary, {'sim', 'dyno', 'monitor'})
-    assert 'Traceback' not in err
+    assert summary['stopped_by'] == signal.Signals(sig).name
+    assert summary['exit_codes'] == {'sim': 0, 'dyno': 0, 'monitor': 0}, err
+    assert 'Traceback' not in err and '[FATAL]' not in err and 'Fatal Python' not in err
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
@@ -177,7 +204,7 @@ def test_children_stop_when_the_launcher_is_killed():
     domain = str(_domain(3))
     proc = subprocess.Popen(VALVE_TWIN + ['up', '--domain-id', domain], cwd=REPO,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    time.sleep(4)
+    _wait_for_nodes(proc, 3)                # compiled; the three nodes have started
     proc.kill()
     proc.wait()
     deadline = time.monotonic() + 12      # SIGTERM now; a hung DDS clean-up ends after 5 s
@@ -189,6 +216,22 @@ def test_children_stop_when_the_launcher_is_killed():
         if not own or time.monotonic() > deadline:
             break
     assert not own, f'children of the killed launcher still run: {[_cmdline(p) for p in own]}'
+
+
+def _wait_for_nodes(proc, count: int) -> None:
+    import psutil
+    deadline = time.monotonic() + 300       # a hang guard (a compile on a cold cache)
+    while True:
+        assert proc.poll() is None, proc.returncode
+        assert time.monotonic() < deadline, 'the nodes never started'
+        try:
+            nodes = [c for c in psutil.Process(proc.pid).children()
+                     if 'valve_twin.nodes._child' in ' '.join(c.cmdline())]
+        except psutil.Error:
+            nodes = []
+        if len(nodes) >= count:
+            return
+        time.sleep(0.1)
 
 
 def _cmdline(pid: str) -> str:
