@@ -188,16 +188,25 @@ def test_up_refuses_bad_options_before_starting_anything():
         assert proc.returncode == 2 and fragment in proc.stderr, (args, proc.stderr)
 
 
-def test_up_exits_nonzero_when_a_node_crashes(tmp_path):
-    params = tmp_path / 'bad.yaml'
-    params.write_text('/**:\n  ros__parameters:\n    mass: -1.0\n')
-    proc = subprocess.run(VALVE_TWIN + ['up', '--duration', '3', '--json', '--params',
-                                        str(params), '--domain-id', str(_domain(2))],
-                          cwd=REPO, capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 1, proc.stderr
-    summary = json.loads(proc.stdout)
-    assert summary['crashed'] and summary['exit_codes']['sim'] == 2
-    assert 'mass' in proc.stderr and 'Traceback' not in proc.stderr
+def test_up_exits_nonzero_when_a_node_crashes():
+    """A node that dies (SIGKILL here, as a segfault or the OOM killer would end it) ends
+    the run: exit status 1, and the text summary names the node and its exit code."""
+    import psutil
+    proc = subprocess.Popen(VALVE_TWIN + ['up', '--domain-id', str(_domain(2))], cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for_nodes(proc, 3)
+        dyno = next(c for c in psutil.Process(proc.pid).children()
+                    if 'dyno_node' in ' '.join(c.cmdline()))
+        dyno.kill()
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 1, err
+    assert 'stopped: a process ended; dyno exited with code -9' in out, out
+    assert 'Traceback' not in err
 
 
 def test_children_stop_when_the_launcher_is_killed():
