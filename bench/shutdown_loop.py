@@ -73,6 +73,9 @@ def main() -> int:
     args = parser.parse_args()
     if args.runs < 1 or not args.max_delay > 0:
         parser.error('--runs must be >= 1 and --max-delay > 0')
+    # what a terminal's shell gives its foreground job: SIGINT not ignored (a shell without
+    # job control starts background commands with SIGINT ignored, and that is inherited)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     rng = random.Random(args.seed)
     runs = []
     for i in range(args.runs):
