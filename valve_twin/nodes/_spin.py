@@ -1,4 +1,4 @@
-"""Run one node as a process: help, localhost discovery, spin, clean shutdown, exit code."""
+"""Run one node as a process: help, DDS settings (loopback), spin, clean shutdown, exit code."""
 
 from __future__ import annotations
 
@@ -46,8 +46,8 @@ def _stop_like_ctrl_c(signum, _frame) -> None:
     exception raised into the compile instead could land inside numba's calls of
     llvmlite and leave its objects half-built: the compile went on for up to a minute
     where it landed in a C callback, their finalizers printed tracebacks, and one
-    fresh-clone CI run's sim crashed with SIGSEGV. Once built: KeyboardInterrupt, which
-    ends rclpy's spin. Recorded for `_swallowed_stop`."""
+    fresh-clone CI run's sim crashed with SIGSEGV. Once built and before the spin loop
+    takes over (`_note_stop`): KeyboardInterrupt. Recorded for `_swallowed_stop`."""
     _STOPS_RECEIVED.append(signum)
     if _BUILDING[0]:
         for stream in (sys.stdout, sys.stderr):
