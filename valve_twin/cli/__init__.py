@@ -61,6 +61,9 @@ NODE_VERBS = {'sim': 'valve_twin.nodes.sim_node', 'dyno': 'valve_twin.nodes.dyno
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of `valve-twin`; returns the process exit status."""
+    if argv is None and sys.argv[1:2] == ['up']:    # a Ctrl-C before its graph starts
+        from valve_twin.nodes._child import stop_quietly
+        stop_quietly()
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] in NODE_VERBS:
         module = importlib.import_module(NODE_VERBS[argv[0]])

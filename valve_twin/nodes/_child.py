@@ -24,6 +24,15 @@ def _quiet_exit(_signum, _frame) -> None:
     os._exit(0)
 
 
+def stop_quietly() -> None:
+    """Until the command installs its own handlers: SIGINT and SIGTERM end this process at
+    once, quietly, with status 0 (`valve-twin up` while it imports and checks its options:
+    nothing has started that needs stopping; a KeyboardInterrupt raised into an import
+    printed a traceback and exited -2)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _quiet_exit)
+
+
 def main() -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _quiet_exit)
