@@ -36,7 +36,8 @@ from valve_twin.nodes._convert import telemetry_array
 from valve_twin.nodes._spin import cleanup_timed_out
 from valve_twin.nodes.graph_topics import ALARM_QOS, TELEMETRY_QOS
 
-STOP_GRACE_S = 10.0
+STOP_GRACE_S = 10.0           # [s] of SIGINTs before SIGTERM
+STOP_REPEAT_S = 0.5           # [s] between two SIGINTs to a child that has not stopped
 STARTUP_TIMEOUT_S = 120.0     # [s] after compiling: the first telemetry must arrive by then
 STOP_ORDER = (('replay', 'dyno', 'sim'), ('monitor',), ('record', 'viz'))   # sinks last
 
@@ -66,11 +67,20 @@ def _die_with_parent(sig: int = signal.SIGTERM) -> None:
         pass
 
 
+def _start_node_process() -> None:
+    """In the child, before exec: SIGTERM when the launcher dies; SIGINT ignored until
+    `_child` installs its handlers (a KeyboardInterrupt while the interpreter imports its
+    site module is a fatal error: exit 1 and a stack; `_stop` repeats its SIGINT)."""
+    _die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _child(module: str, ros_args: list[str], env: dict[str, str]) -> subprocess.Popen:
     """A node process in a session of its own: a signal to the terminal's (the launcher's)
     process group reaches the launcher only, which then stops its children in order."""
     cmd = [sys.executable, '-m', 'valve_twin.nodes._child', module, '--ros-args', *ros_args]
-    return subprocess.Popen(cmd, env=env, preexec_fn=_die_with_parent, start_new_session=True)
+    return subprocess.Popen(cmd, env=env, preexec_fn=_start_node_process,
+                            start_new_session=True)
 
 
 def _compile_first(parts: list[str], env: dict[str, str], stop: dict) -> dict[str, int]:
@@ -100,10 +110,19 @@ def _stop_in_order(procs: dict[str, subprocess.Popen]) -> dict[str, int]:
 
 
 def _stop(procs: dict[str, subprocess.Popen]) -> dict[str, int]:
-    for proc in procs.values():
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
+    """SIGINT, repeated every STOP_REPEAT_S for STOP_GRACE_S (a child still starting its
+    interpreter ignores it, `_child`: the next one finds its handlers), then SIGTERM and,
+    2 s later, SIGKILL."""
     deadline = time.monotonic() + STOP_GRACE_S
+    while time.monotonic() < deadline:
+        running = [p for p in procs.values() if p.poll() is None]
+        if not running:
+            break
+        for proc in running:
+            proc.send_signal(signal.SIGINT)
+        until = min(deadline, time.monotonic() + STOP_REPEAT_S)
+        while time.monotonic() < until and any(p.poll() is None for p in running):
+            time.sleep(0.02)
     for sig in (signal.SIGTERM, signal.SIGKILL):
         for proc in procs.values():
             try:
