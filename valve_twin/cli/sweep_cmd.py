@@ -35,12 +35,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_json_option(parser)
 
 
-def _pairs(items: list[str], option: str) -> dict[str, str]:
+def _pairs(items: list[str], option: str, listed: bool = False) -> dict[str, str]:
+    """NAME=VALUE (listed: NAME=V1,V2,...) items, each value a number in its unit."""
+    from valve_twin.core.params import parse_value
     out = {}
     for item in items:
         name, sep, value = item.partition('=')
         if not sep or not name.strip() or not value.strip():
             raise ParameterError(f'{option} {item!r}: use NAME=VALUE')
+        for text in value.split(',') if listed else [value]:
+            if text.strip():
+                parse_value(name.strip(), text.strip())   # the name, a number in its unit
         out[name.strip()] = value.strip()
     return out
 
@@ -51,7 +56,7 @@ def build_spec(args: argparse.Namespace):
     data = load_spec(_checks.input_file(args.spec, '--spec')).as_dict() \
         if args.spec is not None else {}
     grid = dict(data.get('grid', {}))
-    for name, values in _pairs(args.grid, '--grid').items():
+    for name, values in _pairs(args.grid, '--grid', listed=True).items():
         grid[name] = [v.strip() for v in values.split(',')]
         if '' in grid[name]:
             raise ParameterError(f'--grid {name}={values}: an empty item; expected '
@@ -77,6 +82,8 @@ def run(args: argparse.Namespace) -> int:
                                  f'{args.scheduler} has its own workers (--workers is for '
                                  'the local cluster)')
     out = _checks.output_dir(args.out, '--out')
+    if args.spec is not None:
+        _checks.input_file(args.spec, '--spec')      # before the spec's module loads
     spec = build_spec(args)
     from valve_twin.studies.outputs import write_rows, write_summary
     from valve_twin.studies.sweep_engine import run_sweep
