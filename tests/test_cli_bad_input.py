@@ -64,7 +64,8 @@ CASES = [
     (['fixed-points', '--rtol', '0'], '--rtol = 0.0'),
     (['fixed-points', '--params', 'some.png'], '--params some.png'),
     # simulate
-    (['simulate', '--duration', '1e9', '--rate', '1e9'], '1e+18 output samples, more than the 5e+07'),
+    (['simulate', '--duration', '1e9', '--rate', '1e9'],
+     '1e+18 output samples, more than the 5e+07'),
     (['simulate', '--plot', 'x.jpgz'], "--plot x.jpgz: format 'jpgz' is unknown; use one of"),
     (['simulate', '--plot', 'noext'], '--plot noext: no format in the name'),
     (['simulate', '--plot', '/dev/null/x.png'], '--plot /dev/null/x.png: cannot write there'),
