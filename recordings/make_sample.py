@@ -3,8 +3,9 @@
 A heavy poppet (mass = 0.0205 kg, the paper's Tab. 1 row) at rest, the dyno stepping the
 flow from 0 to 100 L/min at t = 0.1 s, 0.6 s of sim time: the poppet opens, hits the
 upper stop and chatters; the monitor's alarm rises. The messages are what the live graph
-publishes (the sim's telemetry blocks per 20 ms chunk, its 1 kHz scalar topics and
-/clock, the dyno's 1 kHz flow commands, the monitor's /valve/chatter), computed offline
+publishes (the sim's telemetry blocks per 20 ms chunk, its envelope blocks, its 1 kHz
+low-passed scalar topics and /clock, the dyno's 1 kHz flow samples and its look-ahead
+command blocks, the monitor's /valve/chatter), computed offline
 with the same core and converters, stamped with sim time from 2026-01-01T00:00:00Z and
 serialized by mcap_ros2's CDR encoder (zero padding; rclpy's leaves the padding bytes
 uninitialised), so the file is the same bytes on every machine. The model parameters go into a
@@ -25,6 +26,7 @@ from mcap_ros2._dynamic import serialize_dynamic
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool, Float64
 
+from valve_twin.core.decimation import Decimator
 from valve_twin.core.flow_input import flow_at, table_flow
 from valve_twin.core.model import LPM, ValveModel
 from valve_twin.core.params import ValveParams
@@ -34,7 +36,8 @@ from valve_twin.io.mcap_writer import ChannelSpec, McapRecorder
 from valve_twin.io.msg_definitions import schema_text
 from valve_twin.monitor.config import MonitorConfig
 from valve_twin.monitor.online import OnlineMonitor
-from valve_twin.nodes._convert import scalar_messages, stamp, telemetry_block
+from valve_twin.nodes._convert import (command_block, envelope_block, scalar_messages, stamp,
+                                       telemetry_block)
 from valve_twin.nodes._qos_yaml import qos_to_yaml
 from valve_twin.nodes.graph_topics import GRAPH_TOPICS
 
@@ -47,8 +50,10 @@ DURATION = 0.6                            # [s] sim time
 CHUNK = 0.02                              # [s] sim time per telemetry block
 RATE_HZ = 20000.0
 SCALAR_EVERY = 20                         # 1 kHz scalar topics
+LOOKAHEAD = 0.25                          # [s] the dyno's command blocks (its default)
 TOPICS = ['/valve/telemetry', '/valve/displacement', '/valve/velocity', '/valve/pressure',
-          '/valve/joint_states', '/dyno/flow_rate', '/valve/chatter', '/clock']
+          '/valve/joint_states', '/valve/envelope', '/dyno/flow_rate', '/dyno/flow_command',
+          '/valve/chatter', '/clock']
 
 
 class _FixedClock:
@@ -84,6 +89,7 @@ def main(out: Path = OUT) -> Path:
             recorder.write(topic, encoders[topic](msg), ns, ns)
         pending.clear()
 
+    decimator = Decimator(RATE_HZ, SCALAR_EVERY, 4)
     write('/valve/chatter', Bool(data=False), 0.0)
     alarms = []
     n_chunks = int(round(DURATION / CHUNK))
@@ -91,12 +97,19 @@ def main(out: Path = OUT) -> Path:
         t_end = (k + 1) * CHUNK
         for i in range(k * int(CHUNK * 1000), (k + 1) * int(CHUNK * 1000)):
             write('/dyno/flow_rate', Float64(data=float(flow_at(i * 1e-3, spec))), i * 1e-3)
+        if k % 2 == 0:                        # a block every quarter of the look-ahead
+            ahead = np.arange(int(round(k * CHUNK * 1000)),
+                              int(round((k * CHUNK + LOOKAHEAD) * 1000)) + 1) / 1000
+            q_ahead = np.array([flow_at(float(ti), spec) for ti in ahead])
+            write('/dyno/flow_command', command_block(ahead, q_ahead), k * CHUNK)
         chunk = advance(session, t_end)
         write('/valve/telemetry', telemetry_block(chunk.t, chunk.y, chunk.q), t_end)
-        for i in range(0, chunk.t.size, SCALAR_EVERY):
-            msgs = scalar_messages(chunk.t[i], *chunk.y[i], model.net_force(chunk.y[i]))
+        low = decimator.push(chunk.t, np.column_stack([chunk.y, model.net_force(chunk.y.T)]))
+        write('/valve/envelope', envelope_block(low.t, low.low, low.high), t_end)
+        for i in range(low.t.size):
+            msgs = scalar_messages(low.t[i], *low.values[i])
             for topic, msg in zip(TOPICS[1:5], msgs, strict=True):
-                write(topic, msg, float(chunk.t[i]))
+                write(topic, msg, float(low.t[i]))
         write('/clock', Clock(clock=stamp(chunk.t[-1])), t_end)
         block = np.column_stack([chunk.t, chunk.y, chunk.q])
         for event in monitor.push(block):

@@ -148,7 +148,7 @@ def test_simulate_writes_an_rrd_and_refuses_a_bad_sink(tmp_path):
     series, _, _, _ = read_rrd(path)
     assert series['/signals/x'][0].size <= 2 * 21
     proc = run_cli('simulate', '--overview-hz', '-1', '--rerun', f'save:{path}', check=False)
-    assert proc.returncode == 2 and 'overview_hz' in proc.stderr
+    assert proc.returncode == 2 and '--overview-hz = -1 Hz' in proc.stderr
     proc = run_cli('simulate', '--rerun', 'bogus', check=False)
     assert proc.returncode == 2 and 'unknown Rerun sink' in proc.stderr
 

@@ -7,6 +7,7 @@ valve's lift x [m]); PSD in unit^2/Hz.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 from scipy import signal
@@ -28,15 +29,34 @@ class SpectrumSummary:
     rms: float
 
 
+@functools.lru_cache(maxsize=64)
+def _hann(n: int) -> tuple[np.ndarray, float]:
+    """The periodic Hann window of n samples (scipy's 'hann') and the sum of its squares."""
+    w = signal.get_window('hann', n)
+    w.setflags(write=False)
+    return w, float(np.sum(w * w))
+
+
 def welch_psd(x, rate_hz: float, *, segment: int = 1024) -> tuple[np.ndarray, np.ndarray]:
-    """Welch PSD of x (Hann, 50 % overlap, mean removed per segment): (f [Hz], psd)."""
+    """Welch PSD of x (Hann, 50 % overlap, mean removed per segment): (f [Hz], psd).
+
+    The same estimate as `scipy.signal.welch(x, fs, 'hann', nperseg, detrend='constant',
+    scaling='density')`, to rounding, without its per-call set-up (the monitor takes two
+    spectra every 5 ms of sim time)."""
     x = np.asarray(x, dtype=np.float64)
     if x.size < 8:
         raise ValueError(f'need at least 8 samples for a spectrum, got {x.size}')
     if not rate_hz > 0:
         raise ValueError(f'rate_hz = {rate_hz} must be positive')
-    return signal.welch(x, fs=rate_hz, window='hann', nperseg=min(segment, x.size),
-                        detrend='constant', scaling='density')
+    n = min(int(segment), x.size)
+    step = n - n // 2
+    count = (x.size - n // 2) // step
+    segs = np.lib.stride_tricks.sliding_window_view(x, n)[::step][:count]
+    win, power = _hann(n)
+    spec = np.fft.rfft((segs - segs.mean(axis=1, keepdims=True)) * win, axis=1)
+    psd = (spec.real ** 2 + spec.imag ** 2).mean(axis=0) / (rate_hz * power)
+    psd[1:-1 if n % 2 == 0 else None] *= 2.0          # one-sided: all but DC (and Nyquist)
+    return np.fft.rfftfreq(n, 1.0 / rate_hz), psd
 
 
 def dominant_frequency(freqs: np.ndarray, psd: np.ndarray, *, f_min: float = 0.0) -> float:

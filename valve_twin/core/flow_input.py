@@ -125,3 +125,47 @@ def flow_slope(t, spec):
         phase, omega = _chirp_phase(t, spec)
         return spec[2] * omega * np.cos(phase)
     return _table_position(t, spec)[1]
+
+
+STEP_RISE = 1e-6
+"""[s] a held table's jump, sent as samples, rises over this long (1/50 of a 20 kHz
+output period): sampled at the dyno's rate alone, a step would become a ramp over one
+sample period, and a heavy poppet opened by a 1 ms ramp can settle where a step makes
+it chatter."""
+
+
+def corners(spec: np.ndarray, t_from: float, t_to: float) -> np.ndarray:
+    """Times in (t_from, t_to] [s] where a TABLE spec jumps (hold) or bends (linear),
+    period repeats included; none for the smooth kinds."""
+    if int(spec[0]) != TABLE:
+        return np.empty(0)
+    n, period = int(spec[1]), float(spec[2])
+    times = spec[TABLE_HEADER:TABLE_HEADER + n]
+    if period <= 0.0:
+        return times[(times > t_from) & (times <= t_to)].copy()
+    first = math.floor((t_from - times[0]) / period)
+    last = math.floor((t_to - times[0]) / period)
+    if last - first > 10000:
+        raise ValueError(f'{last - first} periods of {period} s in ({t_from}, {t_to}] s')
+    out = np.concatenate([times + k * period for k in range(first, last + 1)])
+    return np.unique(out[(out > t_from) & (out <= t_to)])
+
+
+def samples_with_corners(spec: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Q at the grid times t [s] plus at the spec's corners between them: at a jump of a
+    held table, the value before it STEP_RISE earlier and the value after it at the jump;
+    linear interpolation through the result is the spec to within STEP_RISE."""
+    if t.size == 0:
+        return t, np.empty(0)
+    extra = corners(spec, float(t[0]), float(t[-1]))
+    hold = int(spec[0]) == TABLE and spec[3] > 0.0
+    before = extra - STEP_RISE if hold else np.empty(0)
+    if extra.size:                         # a grid time at a corner (to rounding) yields
+        near = np.abs(t[:, None] - np.concatenate([extra, before])[None, :]) < 1e-9
+        t = t[~near.any(axis=1)]
+    times = np.unique(np.concatenate([t, extra, before]))
+    q = np.array([flow_at(float(ti), spec) for ti in times])
+    if hold:                               # just before a jump: the old value
+        idx = np.searchsorted(times, before)
+        q[idx] = [flow_at(float(tb) - STEP_RISE, spec) for tb in extra]
+    return times, q

@@ -5,8 +5,9 @@ default of this node, it follows the simulation's /clock, whatever that clock's 
 Publishes:
 
 - /dyno/flow_command (std_msgs/Float64MultiArray, [n x 2] rows t [s sim time], q [m^3/s];
-  reliable + transient-local, depth 1): the samples from now to `lookahead` ahead, sent
-  again as time passes and at once when the profile changes. The sim applies each
+  reliable + transient-local, depth 1): the samples from now to `lookahead` ahead, with
+  the profile's jumps (a step rises within 1 us) and corners between them, sent again as
+  time passes and at once when the profile changes. The sim applies each
   sample at its own time (linear between samples), so the profile reaches the valve
   sample by sample, not one value per /clock tick.
 - /dyno/flow_rate (std_msgs/Float64, m^3/s; reliable, keep-last 10): every sample as its
@@ -25,7 +26,7 @@ from rclpy.node import Node
 
 from std_msgs.msg import Float64, Float64MultiArray
 
-from valve_twin.core.flow_input import flow_at
+from valve_twin.core.flow_input import flow_at, samples_with_corners
 from valve_twin.core.run_config import DynoConfig
 from valve_twin.io.profile_files import profile_from_config
 from valve_twin.nodes._convert import command_block
@@ -74,11 +75,11 @@ class DynoNode(Node):
         return float(flow_at(self.now_s(), self.spec))
 
     def samples(self, t_from: float, t_to: float) -> tuple[np.ndarray, np.ndarray]:
-        """The profile's grid samples k / rate in [t_from, t_to] [s]: (t [s], q [m^3/s])."""
+        """The profile's grid samples k / rate in [t_from, t_to] [s], and its jumps and
+        corners between them (`flow_input.samples_with_corners`): (t [s], q [m^3/s])."""
         rate = self.config.current.rate
         k = np.arange(math.ceil(t_from * rate - 1e-9), math.floor(t_to * rate + 1e-9) + 1)
-        t = k / rate
-        return t, np.array([flow_at(float(ti), self.spec) for ti in t])
+        return samples_with_corners(self.spec, k / rate)
 
     def publish_block(self, t: float) -> None:
         """The samples from t [s] to t + lookahead on /dyno/flow_command."""
