@@ -178,6 +178,7 @@ LIGHT = [
     ['simulate', '--plot', 'x.jpgz'],
     ['indicators', '--plot', '/dev/null/x'],
     ['sweep', '--spec', 'adir'],
+    ['sweep', '--q', '10', '--duration', 'nan'],
     ['sweep', '--q', '10', '--scheduler', 'tcp://256.1.1.1:1'],
     ['study', 'opening', '--quick', '--scheduler', 'tcp://256.1.1.1:1'],
     ['info', 'some.png'],

@@ -37,6 +37,7 @@ from valve_twin.core.flow_input import constant_flow
 from valve_twin.core.model import lpm_to_si, ValveModel
 from valve_twin.core.params import ValveParams
 from valve_twin.integrate.session import simulate_rodas
+from valve_twin.studies.defaults import DEFAULT_DURATION, DEFAULT_RTOL
 
 SUSTAINED_AMPLITUDE = 0.01     # of the stroke, peak-to-peak over the last quarter
 SUSTAINED_RATIO = 0.5          # last quarter / third quarter, peak-to-peak
@@ -51,8 +52,6 @@ compliance or noise."""
 SETTLE_BAND = 0.01             # of the stroke around the final lift
 PERIODIC_PEAK_FRACTION = 0.3
 RATE_HZ = 20000.0              # [Hz] output grid of a case
-DEFAULT_DURATION = 0.2         # [s] the paper's runs
-DEFAULT_RTOL = 1e-6
 
 
 def rebounds(x: np.ndarray, x2: float, depth: float) -> int:

@@ -6,3 +6,6 @@ SETTLE_RTOL = 1e-9
 SETTLE_RATE_HZ = 1000.0  # output rate of the fixed points' settling run [Hz]
 
 INDICATOR_SAMPLE_RATE_HZ = 20000.0   # output rate of the run the indicators analyse [Hz]
+
+DEFAULT_DURATION = 0.2         # [s] the paper's runs: each case of a sweep
+DEFAULT_RTOL = 1e-6

@@ -32,7 +32,7 @@ import yaml
 from valve_twin import __version__
 from valve_twin.core.params import ValveParams
 from valve_twin.errors import ParameterError
-from valve_twin.studies.case_metrics import DEFAULT_DURATION, DEFAULT_RTOL
+from valve_twin.studies.defaults import DEFAULT_DURATION, DEFAULT_RTOL
 
 PACKAGE = Path(__file__).resolve().parents[1]
 CODE_FILES = ('**/*.py',)
