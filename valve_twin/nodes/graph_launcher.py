@@ -218,7 +218,8 @@ def launch_graph(options: GraphOptions) -> dict:
     if compiled and options.replay_args is None:   # the sim holds t = 0 until the monitor,
         listeners = 2 + (options.record_args is not None) + (options.viz_args is not None)
         procs['sim'] = _child('sim_node', options.sim_args +
-                              ['-p', f'wait_subscribers:={float(listeners)}'], env)
+                              ['-p', f'wait_subscribers:={float(listeners)}',
+                               '-p', 'wait_commands:=1.0'], env)
         procs['dyno'] = _child('dyno_node', options.dyno_args, env)
     started = time.monotonic()
     replay_pending = compiled and options.replay_args is not None
