@@ -157,6 +157,11 @@ def run_node(factory: Callable[[], Node], argv: list[str], *, doc: str, name: st
         finally:
             signal.setitimer(signal.ITIMER_REAL, 0.0)
             faulthandler.cancel_dump_traceback_later()
+            # from here on a SIGINT is ignored: the interpreter's exit resets Python
+            # handlers to the default action, and a late SIGINT (a second Ctrl-C, the
+            # launcher repeating its stop) then killed a node that had stopped cleanly
+            # (exit -2 while Fast DDS's objects were destroyed at exit)
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
     return 0
 
 
