@@ -42,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--rerun', default='none', metavar='SINK',
                         help='start the viz node: save:PATH.rrd, spawn, connect[:URL], '
                         'serve[:PORT] (127.0.0.1) or none (default)')
-    parser.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID of the graph')
+    parser.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID of the graph (0-232)')
     parser.add_argument('--network', action='store_true', default=None,
                         help='DDS on every interface, discovery over the subnet (default: '
                         'loopback only; also VALVE_TWIN_NETWORK=1)')
