@@ -113,7 +113,6 @@ def run_sweep(cases: list[Case], cache_dir: str | Path, *, scheduler: str | None
               workers: int | None = None, progress: bool = True) -> SweepResult:
     """Compute every case not in the cache, on dask; rows in case order."""
     cache = Path(cache_dir)
-    cache.mkdir(parents=True, exist_ok=True)
     for stale in cache.glob('*.tmp*'):              # left by a crash between write and rename
         stale.unlink(missing_ok=True)
     code = code_version()
@@ -131,6 +130,7 @@ def run_sweep(cases: list[Case], cache_dir: str | Path, *, scheduler: str | None
         from dask.distributed import as_completed
         from tqdm import tqdm
         client, cluster = open_client(scheduler, workers)
+        cache.mkdir(parents=True, exist_ok=True)      # once a scheduler is reached
         try:
             client.run(_warm_up)
             n_workers = len(client.scheduler_info()['workers'])
