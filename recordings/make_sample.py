@@ -5,7 +5,7 @@ flow from 0 to 100 L/min at t = 0.1 s, 0.6 s of sim time: the poppet opens, hits
 upper stop and chatters; the monitor's alarm rises. The messages are what the live graph
 publishes (the sim's telemetry blocks per 20 ms chunk, its envelope blocks, its 1 kHz
 low-passed scalar topics and /clock, the dyno's 1 kHz flow samples and its look-ahead
-command blocks, the monitor's /valve/chatter), computed offline
+command blocks, the sim's /valve/model, the monitor's /valve/chatter), computed offline
 with the same core and converters, stamped with sim time from 2026-01-01T00:00:00Z and
 serialized by mcap_ros2's CDR encoder (zero padding; rclpy's leaves the padding bytes
 uninitialised), so the file is the same bytes on every machine. The model parameters go into a
@@ -29,15 +29,15 @@ from std_msgs.msg import Bool, Float64
 from valve_twin.core.decimation import Decimator
 from valve_twin.core.flow_input import flow_at, table_flow
 from valve_twin.core.model import LPM, ValveModel
-from valve_twin.core.params import ValveParams
+from valve_twin.core.params import field_names, ValveParams
 from valve_twin.integrate.session import advance, ValveSession
 from valve_twin.io.log_config import RecordConfig
 from valve_twin.io.mcap_writer import ChannelSpec, McapRecorder
 from valve_twin.io.msg_definitions import schema_text
 from valve_twin.monitor.config import MonitorConfig
 from valve_twin.monitor.online import OnlineMonitor
-from valve_twin.nodes._convert import (command_block, envelope_block, scalar_messages, stamp,
-                                       telemetry_block)
+from valve_twin.nodes._convert import (command_block, envelope_block, model_message,
+                                       scalar_messages, stamp, telemetry_block)
 from valve_twin.nodes._qos_yaml import qos_to_yaml
 from valve_twin.nodes.graph_topics import GRAPH_TOPICS
 
@@ -53,7 +53,7 @@ SCALAR_EVERY = 20                         # 1 kHz scalar topics
 LOOKAHEAD = 0.25                          # [s] the dyno's command blocks (its default)
 TOPICS = ['/valve/telemetry', '/valve/displacement', '/valve/velocity', '/valve/pressure',
           '/valve/joint_states', '/valve/envelope', '/dyno/flow_rate', '/dyno/flow_command',
-          '/valve/chatter', '/clock']
+          '/valve/chatter', '/valve/model', '/clock']
 
 
 class _FixedClock:
@@ -91,6 +91,8 @@ def main(out: Path = OUT) -> Path:
 
     decimator = Decimator(RATE_HZ, SCALAR_EVERY, 4)
     write('/valve/chatter', Bool(data=False), 0.0)
+    write('/valve/model', model_message({n: getattr(params, n) for n in field_names(ValveParams)}),
+          0.0)
     alarms = []
     n_chunks = int(round(DURATION / CHUNK))
     for k in range(n_chunks):

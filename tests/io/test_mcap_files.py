@@ -270,7 +270,8 @@ def test_the_sample_recording_is_what_its_script_makes(tmp_path):
     made = list(RecordingReader(fresh).messages())
     assert [(m.topic, m.log_time_ns) for m in shipped] == [(m.topic, m.log_time_ns) for m in made]
     for a, b in zip(shipped, made, strict=True):
-        if a.topic in ('/dyno/flow_rate', '/dyno/flow_command', '/valve/chatter', '/clock'):
+        if a.topic in ('/dyno/flow_rate', '/dyno/flow_command', '/valve/chatter',
+                       '/valve/model', '/clock'):
             assert a.data == b.data, a.topic
     ref, new = _telemetry_rows(SAMPLE), _telemetry_rows(fresh)
     np.testing.assert_array_equal(ref[:, 0], new[:, 0])

@@ -101,3 +101,29 @@ def test_malformed_telemetry_is_ignored(context, monitor):
     bad = Float64MultiArray(data=[1.0, 2.0, 3.0])
     monitor.on_telemetry(bad)
     assert monitor.monitor is None
+
+
+def test_the_monitor_follows_the_sims_model_live(context, monitor):
+    """The sim's /valve/model (latched) sets the monitor's model at start and on every
+    live change: a mass set on the sim reaches the model the exponents integrate."""
+    from valve_twin.nodes.sim_node import SimNode
+    sim = SimNode(context=context, parameter_overrides=[Parameter('real_time_factor', value=0.0),
+                                                        Parameter('pretension', value=60.0)])
+    sim._timer.cancel()
+    executor = SingleThreadedExecutor(context=context)
+    for node in (sim, monitor):
+        executor.add_node(node)
+
+    def spin_until(predicate):
+        for _ in range(1000):
+            if predicate():
+                return
+            executor.spin_once(timeout_sec=0.01)
+        raise AssertionError('the monitor did not take the model')
+    spin_until(lambda: monitor.model.params.pretension == 60.0)      # the latched start
+    assert monitor.get_parameter('pretension').value == 60.0
+    assert sim.set_parameters([Parameter('mass', value=0.0205)])[0].successful
+    spin_until(lambda: monitor.model.params.mass == 0.0205)
+    assert monitor.get_parameter('mass').value == 0.0205
+    assert monitor.model.params == sim.session.model.params
+    sim.destroy_node()

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import FluidPressure, JointState
-from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 
 TELEMETRY_COLUMNS = 't,x,v,p,q'
 """/valve/telemetry rows: t [s], x [m], v [m/s], p [Pa], q [m^3/s]."""
@@ -78,6 +80,19 @@ def received_block(msg: Float64MultiArray, logger) -> np.ndarray | None:
 def telemetry_array(msg: Float64MultiArray) -> np.ndarray:
     """Inverse of telemetry_block: an (n, 5) array."""
     return _array(msg, 5)
+
+
+def model_message(values: dict[str, float]) -> String:
+    """/valve/model: every ValveParams field [SI] as a JSON object."""
+    return String(data=json.dumps(values, sort_keys=True))
+
+
+def model_values(msg: String) -> dict:
+    """Inverse of model_message (ValueError if it is not a JSON object)."""
+    values = json.loads(msg.data)
+    if not isinstance(values, dict):
+        raise ValueError(f'/valve/model holds {type(values).__name__}, not an object')
+    return values
 
 
 def scalar_messages(t: float, x: float, v: float, p: float, force: float

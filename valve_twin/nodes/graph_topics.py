@@ -17,6 +17,9 @@ COMMAND_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 RTF 1), so the history holds a second of them."""
 ALARM_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+MODEL_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""The sim's model description: latched, a late subscriber gets the current one."""
 COMMAND_BLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """The dyno's look-ahead blocks: the latest one is all a late subscriber needs."""
@@ -35,6 +38,7 @@ JOINT_STATES = '/valve/joint_states'
 FLOW_RATE = '/dyno/flow_rate'
 FLOW_COMMAND = '/dyno/flow_command'
 CHATTER = '/valve/chatter'
+MODEL = '/valve/model'
 CLOCK = '/clock'
 DIAGNOSTICS = '/diagnostics'
 ROSOUT = '/rosout'
@@ -61,6 +65,7 @@ GRAPH_TOPICS = {t.name: t for t in [
     Topic(FLOW_RATE, 'std_msgs/msg/Float64', COMMAND_QOS),
     Topic(FLOW_COMMAND, 'std_msgs/msg/Float64MultiArray', COMMAND_BLOCK_QOS),
     Topic(CHATTER, 'std_msgs/msg/Bool', ALARM_QOS),
+    Topic(MODEL, 'std_msgs/msg/String', MODEL_QOS),
     Topic(CLOCK, 'rosgraph_msgs/msg/Clock', DEFAULT_QOS),
     Topic(DIAGNOSTICS, 'diagnostic_msgs/msg/DiagnosticArray', DEFAULT_QOS),
     Topic(ROSOUT, 'rcl_interfaces/msg/Log', ROSOUT_QOS),

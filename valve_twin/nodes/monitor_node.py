@@ -1,8 +1,9 @@
 """Monitor node: the online chatter alarm, from the streamed telemetry.
 
 Subscribes /valve/telemetry (Float64MultiArray blocks [n x 5]: t, x, v, p, q; reliable,
-keep-last 200; its q column is the flow the valve was given) and the sim's clock lock on
-/diagnostics.
+keep-last 200; its q column is the flow the valve was given), the sim's model on
+/valve/model (latched: it follows live parameter changes of the sim, and a replay's
+recorded model) and the sim's clock lock on /diagnostics.
 Publishes /valve/chatter (std_msgs/Bool, reliable + transient-local, depth 1: the alarm
 state, on change and once at start) and its figures on /diagnostics ('valve_monitor:
 chatter': dominant frequency, band shares, impacts/s, amplitude, finite-time lambda_1,
@@ -31,7 +32,8 @@ import numpy as np
 from rclpy.node import Node
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from std_msgs.msg import Bool, Float64MultiArray
+from rclpy.parameter import Parameter
+from std_msgs.msg import Bool, Float64MultiArray, String
 
 from valve_twin.core.model import ValveModel, si_to_lpm
 from valve_twin.core.params import ValveParams
@@ -42,11 +44,11 @@ from valve_twin.monitor.config import MonitorConfig
 from valve_twin.monitor.exponent_worker import ThreadedEstimator
 from valve_twin.monitor.online import OnlineMonitor
 from valve_twin.monitor.online_ftle import StreamedExponent
-from valve_twin.nodes._convert import received_block
+from valve_twin.nodes._convert import model_values, received_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
-from valve_twin.nodes.graph_topics import (ALARM_QOS, CHATTER, DIAGNOSTICS, TELEMETRY,
-                                           TELEMETRY_QOS)
+from valve_twin.nodes.graph_topics import (ALARM_QOS, CHATTER, DIAGNOSTICS, MODEL, MODEL_QOS,
+                                           TELEMETRY, TELEMETRY_QOS)
 
 DIAGNOSTICS_PERIOD = 0.5     # [s] wall
 SIM_TIMING = 'valve_sim: timing'
@@ -78,6 +80,7 @@ class MonitorNode(Node):
         self.create_subscription(Float64MultiArray, TELEMETRY, self.on_telemetry,
                                  TELEMETRY_QOS)
         self.create_subscription(DiagnosticArray, DIAGNOSTICS, self.on_diagnostics, 10)
+        self.create_subscription(String, MODEL, self.on_model, MODEL_QOS)
         self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics)
         self.create_timer(0.02, self._collect)
 
@@ -104,6 +107,26 @@ class MonitorNode(Node):
             self.monitor = None
             self.publish_diagnostics()
         self.monitor = None
+
+    def on_model(self, msg: String) -> None:
+        """The sim's model (/valve/model): take every field that differs as this node's own
+        parameter, so the exponents integrate the valve the sim integrates."""
+        try:
+            values = model_values(msg)
+        except ValueError as exc:
+            self.get_logger().warning(f'ignoring /valve/model: {exc}')
+            return
+        current = self.model_params.current
+        changed = [Parameter(k, value=float(v)) for k, v in values.items()
+                   if hasattr(current, k) and getattr(current, k) != v]
+        if not changed:
+            return
+        result = self.set_parameters_atomically(changed)
+        if result.successful:
+            self.get_logger().info('model from the sim: ' + ', '.join(
+                f'{p.name} = {p.value:g}' for p in changed))
+        else:
+            self.get_logger().error(f"refused the sim's model: {result.reason}")
 
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
         """The sim's clock lock: sample t is due at wall0 + (t - sim0) / rtf."""

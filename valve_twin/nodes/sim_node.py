@@ -6,7 +6,8 @@ sample t, x, v, p, q per chunk; reliable, keep-last 200), /valve/envelope (Float
 /valve/displacement and /valve/velocity (Float64), /valve/pressure (FluidPressure),
 /valve/joint_states (JointState 'poppet': x, v, net force) at `scalar_rate`, low-passed
 before decimation so that nothing aliases (`core.decimation`; sensor QoS), /clock, and
-/diagnostics (timing, commands, integrator status).
+/diagnostics (timing, commands, integrator status), and /valve/model (std_msgs/String, a
+JSON object of every ValveParams field; latched; again on every live change).
 
 Follows /dyno/flow_command (Float64MultiArray [n x 2]: t [s], q [m^3/s], the dyno's samples
 ahead of time; each applies at its own time, linear between) and, while no block stream
@@ -31,25 +32,25 @@ from rclpy.qos import qos_profile_sensor_data
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
-from std_msgs.msg import Float64, Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray, String
 
 from valve_twin.core.command_table import CommandTable
 from valve_twin.core.decimation import Decimator
 from valve_twin.core.flow_input import constant_flow
 from valve_twin.core.model import ValveModel
-from valve_twin.core.params import ValveParams
+from valve_twin.core.params import field_names, ValveParams
 from valve_twin.core.run_config import SimConfig
 from valve_twin.integrate.pacing import Pacer
 from valve_twin.integrate.session import advance, ValveSession, warm_up
 from valve_twin.integrate.status import Status
-from valve_twin.nodes._convert import (command_array, envelope_block, scalar_messages, stamp,
-                                       telemetry_block)
+from valve_twin.nodes._convert import (command_array, envelope_block, model_message,
+                                       scalar_messages, stamp, telemetry_block)
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
 from valve_twin.nodes.graph_topics import (CLOCK, COMMAND_BLOCK_QOS, COMMAND_QOS, DIAGNOSTICS,
                                            DISPLACEMENT, ENVELOPE, FLOW_COMMAND, FLOW_RATE,
-                                           JOINT_STATES, PRESSURE, TELEMETRY, TELEMETRY_QOS,
-                                           VELOCITY)
+                                           JOINT_STATES, MODEL, MODEL_QOS, PRESSURE, TELEMETRY,
+                                           TELEMETRY_QOS, VELOCITY)
 
 FAST_SPAN_CHUNKS = 5.0      # as fast as possible: sim time per chunk = 5 chunk periods
                             # (fewer, larger telemetry blocks for the subscribers)
@@ -88,6 +89,8 @@ class SimNode(Node):
         self.pub_joint = self.create_publisher(JointState, JOINT_STATES, qos_profile_sensor_data)
         self.pub_clock = self.create_publisher(Clock, CLOCK, 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
+        self.pub_model = self.create_publisher(String, MODEL, MODEL_QOS)
+        self._publish_model(self.model_params.current)
         self._plain_sub = None
         self._listen_plain(True)
         self.create_subscription(Float64MultiArray, FLOW_COMMAND, self._on_command_block,
@@ -121,6 +124,12 @@ class SimNode(Node):
     def _on_model(self, params: ValveParams) -> None:
         self.session.set_model(ValveModel(params))
         self.holding = False
+        self._publish_model(params)
+
+    def _publish_model(self, params: ValveParams) -> None:
+        """The model on /valve/model (latched): the monitor and recordings follow it."""
+        self.pub_model.publish(model_message({n: getattr(params, n)
+                                              for n in field_names(ValveParams)}))
 
     def _on_config(self, cfg: SimConfig) -> None:
         last = self.session.last_sample
