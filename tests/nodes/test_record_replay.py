@@ -125,6 +125,22 @@ def test_a_killed_recorder_loses_at_most_its_open_chunk(tmp_path):
     assert 'truncated' in played.stderr and f'{len(msgs)} messages published' in played.stderr
 
 
+def write_command_recording(path, count: int, period_s: float) -> None:
+    """A recording of `count` /dyno/flow_rate commands (data = their index), period_s apart."""
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64
+    from valve_twin.io.mcap_writer import ChannelSpec, McapRecorder
+    from valve_twin.io.msg_definitions import schema_text
+    rec = McapRecorder(path)
+    rec.add_channel(ChannelSpec('/dyno/flow_rate', 'std_msgs/msg/Float64',
+                                schema_text('std_msgs/msg/Float64')))
+    t0 = 1_797_210_000_123_456_896          # ns since the epoch; as a float it rounds up
+    for i in range(count):
+        rec.write('/dyno/flow_rate', serialize_message(Float64(data=float(i))),
+                  t0 + i * int(period_s * 1e9), t0)
+    rec.close()
+
+
 def _limit_file_size():
     resource.setrlimit(resource.RLIMIT_FSIZE, (150_000, 150_000))
 
@@ -157,24 +173,16 @@ def test_bad_paths_and_options_are_refused_clearly(tmp_path):
     assert proc.returncode == 2 and 'rate' in proc.stderr
 
 
-def test_replay_keeps_the_recorded_timing_within_one_percent(tmp_path, context):
-    """10 s of 100 Hz flow commands, played back; arrival times against log times."""
+def test_replay_plays_every_message_in_order_paced_by_the_log_times(tmp_path, context):
+    """10 s of 100 Hz flow commands, played back: every message once, in order, spread
+    over the recorded span (a load can only slow a replay down, so the lower bound holds
+    on a busy machine; how close it keeps the timing is bench/replay_timing.py's)."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.serialization import serialize_message
     from std_msgs.msg import Float64
-    from valve_twin.io.mcap_writer import ChannelSpec, McapRecorder
-    from valve_twin.io.msg_definitions import schema_text
     from valve_twin.nodes.graph_topics import COMMAND_QOS
     path = tmp_path / 'ten.mcap'
-    rec = McapRecorder(path)
-    rec.add_channel(ChannelSpec('/dyno/flow_rate', 'std_msgs/msg/Float64',
-                                schema_text('std_msgs/msg/Float64')))
-    t0 = 1_797_210_000_123_456_896          # ns since the epoch; as a float it rounds up
-    for i in range(1001):
-        rec.write('/dyno/flow_rate', serialize_message(Float64(data=float(i))),
-                  t0 + i * 10_000_000, t0)
-    rec.close()
+    write_command_recording(path, 1001, 0.01)
     node = rclpy.create_node('timing_listener', context=context)
     arrivals = []
     node.create_subscription(Float64, '/dyno/flow_rate',
@@ -185,19 +193,16 @@ def test_replay_keeps_the_recorded_timing_within_one_percent(tmp_path, context):
                             cwd=REPO,
                             env=_env(context.get_domain_id()), stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 120                   # a hang guard
     while proc.poll() is None and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.01)
-    for _ in range(20):
+    while len(arrivals) < 1001 and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.01)
     node.destroy_node()
     assert proc.returncode == 0, proc.stderr.read()
     index, wall = np.array(arrivals).T
-    assert index.size == 1001
-    span = wall[-1] - wall[0]
-    assert abs(span - 10.0) < 0.1, span                 # 1 % of 10 s
-    offsets = (wall - wall[0]) - (index - index[0]) * 0.01
-    assert np.max(np.abs(offsets)) < 0.05
+    np.testing.assert_array_equal(index, np.arange(1001))
+    assert wall[-1] - wall[0] >= 5.0                    # paced, not dumped at once
 
 
 def test_the_monitor_raises_the_same_alarms_on_a_replay_as_live(tmp_path):
