@@ -163,11 +163,11 @@ def test_a_full_disk_stops_the_recorder_with_a_message_and_a_readable_file(tmp_p
 
 def test_bad_paths_and_options_are_refused_clearly(tmp_path):
     proc = run_cli('record', '/proc/no/such/dir/x.mcap', check=False, timeout=60)
-    assert proc.returncode == 1 and 'cannot create' in proc.stderr
+    assert proc.returncode == 2 and 'cannot write in /proc' in proc.stderr
     proc = run_cli('record', str(tmp_path / 'x.mcap'), '--compression', 'rar', check=False)
     assert proc.returncode == 2
     proc = run_cli('replay', str(tmp_path / 'missing.mcap'), check=False, timeout=60)
-    assert proc.returncode == 2 and 'no recording at' in proc.stderr
+    assert proc.returncode == 2 and 'missing.mcap: no recording there' in proc.stderr
     assert 'Traceback' not in proc.stderr
     proc = run_cli('replay', str(SAMPLE), '--rate', '0', check=False)
     assert proc.returncode == 2 and 'rate' in proc.stderr
