@@ -50,7 +50,7 @@ DURATION = 0.6                            # [s] sim time
 CHUNK = 0.02                              # [s] sim time per telemetry block
 RATE_HZ = 20000.0
 SCALAR_EVERY = 20                         # 1 kHz scalar topics
-LOOKAHEAD = 0.25                          # [s] the dyno's command blocks (its default)
+LOOKAHEAD = 1.0                           # [s] the dyno's command blocks (its default)
 TOPICS = ['/valve/telemetry', '/valve/displacement', '/valve/velocity', '/valve/pressure',
           '/valve/joint_states', '/valve/envelope', '/dyno/flow_rate', '/dyno/flow_command',
           '/valve/chatter', '/valve/model', '/clock']
@@ -99,7 +99,7 @@ def main(out: Path = OUT) -> Path:
         t_end = (k + 1) * CHUNK
         for i in range(k * int(CHUNK * 1000), (k + 1) * int(CHUNK * 1000)):
             write('/dyno/flow_rate', Float64(data=float(flow_at(i * 1e-3, spec))), i * 1e-3)
-        if k % 2 == 0:                        # a block every quarter of the look-ahead
+        if k % 13 == 0:                       # a block once a quarter of the look-ahead passed
             ahead = np.arange(int(round(k * CHUNK * 1000)),
                               int(round((k * CHUNK + LOOKAHEAD) * 1000)) + 1) / 1000
             q_ahead = np.array([flow_at(float(ti), spec) for ti in ahead])

@@ -141,7 +141,10 @@ def test_the_dyno_samples_at_its_rate_and_phase_on_sim_time(context, dyno):
     q = np.array(got)                        # from the first tick's sample on: k = 20 ...
     np.testing.assert_allclose(q, sine((20 + np.arange(q.size)) / 1000), rtol=1e-12)
     last = blocks[-1]                        # the look-ahead block of the last tick
-    assert last[0, 0] == pytest.approx(0.5) and last[-1, 0] == pytest.approx(0.6)
+    ahead = dyno.config.current.lookahead
+    assert round(last[0, 0] / 0.02) * 0.02 == pytest.approx(last[0, 0])   # sent at a tick
+    assert 0.5 - 0.25 * ahead - 0.02 <= last[0, 0] <= 0.5                  # ... and recently
+    assert last[-1, 0] == pytest.approx(last[0, 0] + ahead)
     assert np.allclose(np.diff(last[:, 0]), 1e-3)
     np.testing.assert_allclose(last[:, 1], sine(last[:, 0]), rtol=1e-12)
     clock_node.destroy_node()

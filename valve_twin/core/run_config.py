@@ -80,7 +80,7 @@ class DynoConfig(CheckedFields):
     rate: float = param_field(1000.0, 'Hz', '', DYNO, 'sample rate of the profile in sim '
                               'time (/dyno/flow_rate and the rows of /dyno/flow_command)',
                               min=1.0, max=1e5)
-    lookahead: float = param_field(0.25, 's', '', DYNO, 'sim time ahead of the clock that '
+    lookahead: float = param_field(1.0, 's', '', DYNO, 'sim time ahead of the clock that '
                                    'each /dyno/flow_command block covers (more than the '
                                    "sim's chunk times its real-time factor)",
                                    min=0.0, max=10.0, min_open=True)

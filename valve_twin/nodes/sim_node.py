@@ -56,6 +56,7 @@ FAST_SPAN_CHUNKS = 5.0      # as fast as possible: sim time per chunk = 5 chunk 
                             # (fewer, larger telemetry blocks for the subscribers)
 FAST_BUDGET = 0.8           # ... and chunks back to back for 80 % of each timer period
 PLAIN_AFTER_S = 1.0         # [s] sim time past the last block's end: plain commands again
+FAST_WAIT_S = 1.0           # [s] wall: as fast as possible, wait this long for a block
 
 
 class SimNode(Node):
@@ -70,6 +71,7 @@ class SimNode(Node):
         self.last_rejection = ''
         self.superseded_commands = 0        # plain commands inside a block's time span
         self.commands = CommandTable()
+        self._last_block_wall = -math.inf             # time.monotonic() of the last block
         self._reported = {'rejected': 0, 'overruns': 0}    # as of the last diagnostics
         self.samples_published = 0
         self.failures = 0
@@ -197,6 +199,7 @@ class SimNode(Node):
             self._reject(f'flow command {worst:.6g} m^3/s clamped to '
                          f'{math.copysign(cfg.flow_limit, worst):.6g} m^3/s')
         self.commands.merge(block, t_keep=t_now)
+        self._last_block_wall = time.monotonic()
         self.session.set_flow(self.commands.spec())
         self._listen_plain(False)
 
@@ -242,10 +245,20 @@ class SimNode(Node):
         return False
 
     def run_chunk(self) -> bool:
-        """Advance to the pacer's target and publish the samples; False after a failure."""
+        """Advance to the pacer's target and publish the samples; False after a failure
+        or when nothing could be advanced.
+
+        As fast as possible (RTF 0) with a dyno streaming blocks, the target is also held
+        at the last command sample (the sim goes as fast as its input comes), unless no
+        block came for FAST_WAIT_S of wall time (then it runs on, holding the last one)."""
         cfg = self.config_params.current
         target = self.pacer.target(time.monotonic(), self.session.t_emitted,
                                    FAST_SPAN_CHUNKS * cfg.chunk_period)
+        if cfg.real_time_factor == 0 and self.commands.active and \
+                time.monotonic() - self._last_block_wall < FAST_WAIT_S:
+            target = min(target, self.commands.end)
+            if target <= self.session.t_emitted:
+                return False                           # wait for the dyno's next block
         t0 = time.perf_counter()
         t_before = self.session.t_emitted
         chunk = advance(self.session, target)
