@@ -14,10 +14,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from valve_twin.core import kernels as kn
-from valve_twin.core.params import DISCHARGE_LAWS, ValveParams
+from valve_twin.core.params import DISCHARGE_LAWS, LPM, ValveParams
 
-LPM = 1.0 / 60000.0
-"""One litre per minute in m^3/s."""
 
 Array = NDArray[np.float64]
 

@@ -12,6 +12,9 @@ from typing import Any, Iterator, Mapping, Self
 
 from valve_twin.errors import ParameterError
 
+LPM = 1.0 / 60000.0
+"""1 L/min in m^3/s: flows are SI everywhere but on command lines and in tables."""
+
 PAPER_VALVE = 'paper, App. A, Tab. A-1'
 PAPER_OIL = 'paper, App. A, Tab. A-2'
 PAPER_STOPS = 'paper, Sec. 3B (stops at x1 = 0 mm and x2 = 1.7 mm)'

@@ -8,8 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from valve_twin.core.model import LPM
-from valve_twin.core.params import CheckedFields, param_field
+from valve_twin.core.params import CheckedFields, LPM, param_field
 
 CHOICE = 'choice: docs/integrator.md and the design contract'
 
