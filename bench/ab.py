@@ -11,8 +11,9 @@ over the repeats of A and of B and the ratio B/A, with the run's wall time.
 
     e.g. bench/ab.py HEAD~1 HEAD bench/replay_timing.py --repeats 2 -- --seconds 2
 
-A worktree has its own paths, so numba compiles the integrators once in each (a minute
-or more per side with an empty cache); `--warmup 1` runs each side once unreported.
+Both sides are commits (commit work in progress first). A worktree has its own paths,
+so numba compiles the integrators once in each (a minute or more per side with an empty
+cache); `--warmup 1` runs each side once unreported.
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ def numbers(tree, prefix: str = '') -> dict[str, float]:
 def run_once(tree: Path, script: str, args: list[str], out: Path) -> dict[str, float]:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(tree)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
+    out.unlink(missing_ok=True)          # never read the previous run's figures
     start = time.perf_counter()
     proc = subprocess.run([sys.executable, script, *args, '--json', str(out)], cwd=tree,
                           env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
