@@ -21,10 +21,9 @@ from valve_twin.io.rerun_views import DashboardLogger, open_stream, SIGNALS
 FULL_RATE = VizConfig(sink='none', overview_hz=0.0)
 
 
-def read_rrd(path, static_bars=None):
+def read_rrd(path):
     """{entity: (sim times [s], values)} of the timed scalar entities, the static series
-    names, the other timed entities' row counts, the number of blueprints; static_bars (a
-    dict), if given, gets {entity: [(abscissa, values), ...]} of the static bar charts."""
+    names, the other timed entities' row counts, the number of blueprints."""
     from rerun.chunk import RrdReader
     reader = RrdReader(path)
     series: dict[str, list] = {}
@@ -34,12 +33,6 @@ def read_rrd(path, static_bars=None):
         batch = chunk.to_record_batch()
         columns = batch.schema.names
         if chunk.is_static:
-            if static_bars is not None and 'BarChart:values' in columns:
-                for values, abscissa in zip(batch.column('BarChart:values').to_pylist(),
-                                            batch.column('BarChart:abscissa').to_pylist(),
-                                            strict=True):
-                    static_bars.setdefault(chunk.entity_path, []).append(
-                        (_tensor(abscissa[0]), _tensor(values[0])))
             if 'SeriesLines:names' in columns:
                 names[chunk.entity_path] = batch.column('SeriesLines:names').to_pylist()[0][0]
             continue
@@ -55,14 +48,6 @@ def read_rrd(path, static_bars=None):
         order = np.argsort(t, kind='stable')
         out[entity] = (t[order], v[order])
     return out, names, rows, len(reader.blueprints())
-
-
-def _tensor(value) -> np.ndarray:
-    """A TensorData cell of a record batch as a flat array."""
-    kind, = [k for k, v in value['buffer'].items() if v is not None] if isinstance(
-        value['buffer'], dict) else [None]
-    data = value['buffer'][kind] if kind else value['buffer']
-    return np.asarray(data, dtype=float).ravel()
 
 
 @pytest.fixture(scope='module')
@@ -114,8 +99,7 @@ def test_the_overview_keeps_each_buckets_extremes_and_a_full_rate_recent_window(
     logger = DashboardLogger(open_stream(f'save:{path}'), config)
     logger.trajectory(traj.t, traj.y, traj.q)
     logger.close()
-    bars: dict = {}
-    series, _, _, blueprints = read_rrd(path, bars)
+    series, _, _, blueprints = read_rrd(path)
     assert blueprints == 1
     block = np.column_stack([traj.t, traj.y, traj.q])
     bucket = np.floor(traj.t * 1000.0 + 1e-9)
@@ -129,11 +113,16 @@ def test_the_overview_keeps_each_buckets_extremes_and_a_full_rate_recent_window(
             shown = v[np.floor(t * 1000.0 + 1e-9) == b]
             assert shown.min() == pytest.approx(values[inside].min(), rel=1e-12, abs=1e-12)
             assert shown.max() == pytest.approx(values[inside].max(), rel=1e-12, abs=1e-12)
-    abscissa, lift_mm = bars['/recent/x'][-1]      # static: the last window replaces the rest
-    n = int(round(0.01 * 20000)) + 1
-    assert lift_mm.size == n and abscissa[-1] == pytest.approx(0.0, abs=1e-6)
+    from valve_twin.io.rerun_views import padded_range, PlotFrame
+    drawn = np.array(_cells(path, '/recent', 'LineStrips2D:strips')[-1][-1])   # static: the
+    n = int(round(0.01 * 20000)) + 1                                        # last window
     end = np.flatnonzero(traj.t <= logger._next_spectrum - config.spectrum_period + 1e-12)[-1]
-    np.testing.assert_allclose(lift_mm, traj.y[end - n + 1:end + 1, 0] * 1e3, rtol=1e-6)
+    ms = (traj.t[end - n + 1:end + 1] - traj.t[end]) * 1e3
+    mm = traj.y[end - n + 1:end + 1, 0] * 1e3
+    frame = PlotFrame((ms[0], 0.0), padded_range(mm, 0.01), '', '')
+    assert drawn.shape == (n, 2)                   # every sample of the window, in order
+    np.testing.assert_allclose(drawn, frame.to_canvas(ms, mm), atol=1e-3)
+    assert 'ms before the latest sample' in _cells(path, '/recent', 'Points2D:labels')[-1]
 
 
 def test_simulate_writes_an_rrd_and_refuses_a_bad_sink(tmp_path):
@@ -194,7 +183,8 @@ def test_view_puts_a_recording_on_the_dashboard_even_a_truncated_one(tmp_path):
     assert out['integrity'] == 'truncated' and 0 < out['samples'] < 12001
     proc = run_cli('view', str(tmp_path / 'missing.mcap'), '--rerun', 'save:x.rrd',
                    check=False)
-    assert proc.returncode == 2 and 'no recording at' in proc.stderr
+    assert proc.returncode == 2 and 'missing.mcap' in proc.stderr and 'no recording' in \
+        proc.stderr
 
 
 def test_bad_sinks_are_refused_and_spawned_viewers_listen_on_localhost():
@@ -207,8 +197,8 @@ def test_bad_sinks_are_refused_and_spawned_viewers_listen_on_localhost():
     assert cmd[cmd.index('--bind') + 1] == '127.0.0.1' and '--memory-limit' in cmd
     proc = run_cli('simulate', '--duration', '0.01', '--rerun', 'save:/proc/nope/x.rrd',
                    check=False)
-    assert proc.returncode == 2 and 'cannot open' in proc.stderr and 'Traceback' not in \
-        proc.stderr
+    assert proc.returncode == 2 and 'save:/proc/nope/x.rrd: cannot' in proc.stderr and \
+        'Traceback' not in proc.stderr
 
 
 def test_time_going_back_restarts_the_phase_and_spectrum_windows(tmp_path):
@@ -240,3 +230,106 @@ def test_the_overview_flushes_its_last_bucket_when_time_goes_back(tmp_path):
     assert first_pass_last_bucket.size >= 1                  # flushed, not lost
     assert lift.max() == pytest.approx(block[:, 1].max() * 1e3, rel=1e-12)
     assert times.size <= 2 * (100 + 20)                      # min/max per bucket, both passes
+
+
+def _cells(path, entity: str, column: str) -> list:
+    """Every logged value of the component column of the entity (static and timed), in
+    logging order."""
+    from rerun.chunk import RrdReader
+    out = []
+    for chunk in RrdReader(path).stream().to_chunks():
+        if chunk.entity_path != entity:
+            continue
+        batch = chunk.to_record_batch()
+        if column in batch.schema.names:
+            out += [c for c in batch.column(column).to_pylist() if c is not None]
+    return out
+
+
+def test_the_drawn_plots_have_labelled_axes_the_bands_and_a_spectrogram(tmp_path, chatter_run):
+    from valve_twin.io.rerun_views import BANDS_HZ, CANVAS_H, CANVAS_W
+    traj = chatter_run                              # F_0 = 30 N: chatters at about 2.15 kHz
+    path = tmp_path / 'plots.rrd'
+    logger = DashboardLogger(open_stream(f'save:{path}'), FULL_RATE)
+    logger.trajectory(traj.t, traj.y, traj.q)
+    logger.close()
+    phase = _cells(path, '/phase', 'Points2D:labels')[-1]
+    assert 'lift x [mm]' in phase and 'velocity v [m/s]' in phase
+    strips = _cells(path, '/phase', 'LineStrips2D:strips')[-1]
+    orbit = np.array(strips[-1])                    # the orbit, last: inside the box
+    assert orbit.shape[0] > 100 and orbit[:, 0].min() >= 0 and orbit[:, 0].max() <= CANVAS_W
+    assert np.ptp(orbit[:, 0]) > 0.5 * CANVAS_W and np.ptp(orbit[:, 1]) > 0.5 * CANVAS_H
+    spectrum = _cells(path, '/spectrum', 'Points2D:labels')[-1]
+    assert {'100', '1000', '10000'} <= set(spectrum)            # decades: a log axis
+    assert 'f [Hz] (log)' in spectrum and any('dB' in label for label in spectrum)
+    for lo, hi in BANDS_HZ.values():
+        assert any(f'{lo:.0f}-{hi:.0f} Hz' in label for label in spectrum)
+    assert len(_cells(path, '/spectrum', 'Boxes2D:half_sizes')[-1]) == 2
+    image = _cells(path, '/spectrogram', 'Image:buffer')[-1][0]
+    fmt = _cells(path, '/spectrogram', 'Image:format')[-1][0]
+    assert fmt['width'] == CANVAS_W and fmt['height'] == CANVAS_H
+    pixels = np.array(image, dtype=np.uint8).reshape(int(CANVAS_H), int(CANVAS_W), 3)
+    brightest = int(np.argmax(pixels[:, -1].astype(int).sum(axis=1)))   # in the last column
+    f_top = (1 - brightest / (CANVAS_H - 1)) * 5000.0                    # rows: 5 kHz at top
+    assert 2000.0 <= f_top <= 2300.0
+    labels = _cells(path, '/spectrogram', 'Points2D:labels')[-1]
+    assert 'sim time [s]' in labels and 'f [Hz]' in labels
+    series, _, _, _ = read_rrd(path)
+    t, hz = series['/chatter/dominant_hz']
+    assert t.size >= 1 and np.all((hz[t > 0.05] > 2000.0) & (hz[t > 0.05] < 2300.0))
+
+
+def test_sali_is_shown_as_log10_beside_lambda_1(tmp_path):
+    path = tmp_path / 'chaos.rrd'
+    logger = DashboardLogger(open_stream(f'save:{path}'), FULL_RATE)
+    logger.figures(0.1, 120.0, 1e-9)
+    logger.figures(0.2, 80.0, 0.5)
+    logger.close()
+    series, names, _, _ = read_rrd(path)
+    np.testing.assert_allclose(series['/chaos/sali'][1], [-9.0, np.log10(0.5)])
+    np.testing.assert_allclose(series['/chaos/lambda_1'][1], [120.0, 80.0])
+    assert names['/chaos/sali'] == 'log10 SALI'
+
+
+def test_live_series_come_from_the_envelope_and_q_from_the_telemetry(tmp_path):
+    path = tmp_path / 'live.rrd'
+    logger = DashboardLogger(open_stream(f'save:{path}'),
+                             VizConfig(sink='none', overview_hz=1000.0),
+                             series_source='envelope', probe=True)
+    t = np.arange(1, 2001) / 20000.0               # 0.1 s of telemetry
+    block = np.column_stack([t, 1e-3 * (1 + np.sin(2 * np.pi * 700 * t)), np.cos(t),
+                             1e6 + t, np.full_like(t, 1e-3)])
+    ends = t[19::20]                                # the envelope: 1 ms intervals
+    env = np.column_stack([ends] + [g(block[:, c].reshape(-1, 20), axis=1)
+                                    for c in (1, 2, 3) for g in (np.min, np.max)])
+    for k in range(5):
+        logger.telemetry(block[400 * k:400 * (k + 1)])
+        logger.envelope(env[20 * k:20 * (k + 1)])
+    logger.close()
+    series, _, _, _ = read_rrd(path)
+    times, lift = series['/signals/x']
+    assert times.size == 2 * env.shape[0] and np.all(np.diff(times) > 0)
+    np.testing.assert_allclose(lift[0::2], env[:, 1] * 1e3)        # min, then max
+    np.testing.assert_allclose(lift[1::2], env[:, 2] * 1e3)
+    np.testing.assert_allclose(times[1::2], env[:, 0], atol=1e-9)  # max at the interval end
+    assert series['/signals/p'][1].max() == pytest.approx(env[:, 6].max() * 1e-6)
+    assert series['/signals/q'][0].size > 0                        # Q: the overview
+    assert logger.envelope_rows == env.shape[0] and logger.samples == t.size
+
+
+def test_the_lag_probe_reads_back_from_a_scaled_screenshot():
+    from valve_twin.io.rerun_views import lag_probe_image, read_lag_probe
+    for t in (0.0, 0.37, 12.34, 600.0):
+        image = np.kron(lag_probe_image(t), np.ones((9, 13, 1), dtype=np.uint8))
+        shot = np.zeros((300, 500, 3), dtype=np.int16)
+        shot[100:100 + image.shape[0], 40:40 + image.shape[1]] = image
+        assert read_lag_probe(shot) == pytest.approx(t, abs=1e-9)
+    assert read_lag_probe(np.zeros((100, 100, 3), dtype=np.int16)) is None
+
+
+def test_nice_ticks_are_round_and_inside():
+    from valve_twin.io.rerun_views import nice_ticks, PlotFrame
+    np.testing.assert_allclose(nice_ticks(0.0, 1.7), [0.0, 0.5, 1.0, 1.5])
+    np.testing.assert_allclose(nice_ticks(-0.03, 0.041), [-0.02, 0.0, 0.02, 0.04])
+    frame = PlotFrame((50.0, 10000.0), (0.0, 1.0), 'f', 'y', x_log=True)
+    assert frame.x_ticks().tolist() == [50, 100, 200, 500, 1000, 2000, 5000, 10000]

@@ -1,11 +1,16 @@
 """Viz node: the graph in a Rerun dashboard (valve_twin/io/rerun_views.py).
 
-Subscribes /valve/telemetry (every full-rate block, logged with send_columns on the
-`sim_time` timeline: x, v, p, Q, a trailing 3-D phase portrait, the spectrum of x) and
-/diagnostics (the monitor's finite-time lambda_1 and SALI as series; each alarm change at
-its exact sim time in a text log, WARN when raised). Sink by the `sink` parameter:
-spawn (default), save:PATH.rrd, connect[:URL], serve[:PORT] (bound to 127.0.0.1), none.
-Parameters: every field of VizConfig (read at start).
+Subscribes /valve/telemetry (every full-rate block: Q, the lift at full rate over a
+trailing window, the phase portrait, the spectrum and the spectrogram of x),
+/valve/envelope (the sim's per-millisecond min/max of x, v, p: their series, sent live
+without touching the 20 kHz samples) and /diagnostics (the monitor's finite-time lambda_1
+and SALI as series; each alarm change at its exact sim time in a text log, WARN when
+raised). A `save:` sink takes the series from the telemetry instead (every sample with
+overview_hz = 0), so a saved run holds what a viewer asks of it. Sink by the `sink`
+parameter: spawn (default), save:PATH.rrd, connect[:URL], serve[:PORT] (bound to
+127.0.0.1), none. Parameters: every field of VizConfig (read at start), and `lag_probe`
+(bool, default false: a static image of the latest sim time, for bench/viz.py to read the
+viewer's lag from a screenshot).
 """
 
 from __future__ import annotations
@@ -20,12 +25,13 @@ from std_msgs.msg import Float64MultiArray
 
 from valve_twin.core.params import ValveParams
 from valve_twin.io.log_config import VizConfig
-from valve_twin.io.rerun_views import (DashboardLogger, MONITOR_STATUS, MonitorFigures,
-                                       open_stream)
-from valve_twin.nodes._convert import received_block
+from valve_twin.io.rerun_sinks import parse_sink
+from valve_twin.io.rerun_views import (DashboardLogger, LIVE_DRAW_WALL_S, MONITOR_STATUS,
+                                       MonitorFigures, open_stream)
+from valve_twin.nodes._convert import envelope_array, received_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import NodeStopRequest, run_node
-from valve_twin.nodes.graph_topics import TELEMETRY_QOS
+from valve_twin.nodes.graph_topics import ENVELOPE, TELEMETRY_QOS
 
 STATUS_PERIOD = 1.0          # [s] wall
 
@@ -37,16 +43,23 @@ class VizNode(Node):
         super().__init__('valve_viz', **kwargs)
         self.config_params = DataclassParameters(self, VizConfig())
         cfg = self.config_params.current
+        probe = bool(self.declare_parameter('lag_probe', False).value)
+        live = parse_sink(cfg.sink)[0] != 'save'
         try:
             stream = open_stream(cfg.sink, lift_max=ValveParams().lift_max,
-                                 memory_limit=cfg.memory_limit)
+                                 memory_limit=cfg.memory_limit, live=live, probe=probe)
         except (OSError, RuntimeError, ValueError) as exc:
             raise NodeStopRequest(f'cannot open the Rerun sink {cfg.sink!r}: {exc}') from exc
-        self.logger = DashboardLogger(stream, cfg) if stream is not None else None
+        self.logger = None if stream is None else DashboardLogger(
+            stream, cfg, series_source='envelope' if live else 'telemetry', probe=probe,
+            draw_wall_s=LIVE_DRAW_WALL_S if live else 0.0)
         self.t_last = 0.0
         self.monitor = MonitorFigures(self.logger) if self.logger is not None else None
         self.create_subscription(Float64MultiArray, '/valve/telemetry', self.on_telemetry,
                                  TELEMETRY_QOS)
+        if self.logger is not None and self.logger.series_source == 'envelope':
+            self.create_subscription(Float64MultiArray, ENVELOPE, self.on_envelope,
+                                     TELEMETRY_QOS)
         self.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._cpu_mark: tuple[float, float] | None = None    # (wall, CPU) at the 1st block
@@ -61,6 +74,14 @@ class VizNode(Node):
             self.logger.telemetry(block)
             self.t_last = float(block[-1, 0])
 
+    def on_envelope(self, msg: Float64MultiArray) -> None:
+        try:
+            rows = envelope_array(msg)
+        except ValueError as exc:
+            self.get_logger().warning(f'ignoring a malformed envelope block: {exc}')
+            return
+        self.logger.envelope(rows)
+
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
         if self.monitor is None:
             return
@@ -73,10 +94,12 @@ class VizNode(Node):
         now, cpu = time.monotonic(), time.process_time()
         mark = self._cpu_mark or (now, cpu)
         samples = self.logger.samples if self.logger is not None else 0
+        envelope = self.logger.envelope_rows if self.logger is not None else 0
         status = DiagnosticStatus(level=DiagnosticStatus.OK, name='valve_viz: status',
                                   hardware_id='valve_twin', message='logging to Rerun')
         cpu_percent = 100.0 * (cpu - mark[1]) / max(now - mark[0], 1e-9)
         status.values = [KeyValue(key='samples', value=str(samples)),
+                         KeyValue(key='envelope_rows', value=str(envelope)),
                          KeyValue(key='cpu_percent', value=f'{cpu_percent:.1f}'),
                          KeyValue(key='sink', value=self.config_params.current.sink)]
         msg = DiagnosticArray(status=[status])
