@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from valve_twin.contract import RECOMPUTED_ON_REPLAY
 from valve_twin.cli._common import add_json_option, emit_json
 from valve_twin.cli._node_args import ros_params
 from valve_twin.core.params import field_names, parse_assignments, parse_value
@@ -14,7 +15,7 @@ from valve_twin.io.log_config import RecordConfig, ReplayConfig
 from valve_twin.io.mcap_reader import recording_files
 from valve_twin.monitor.config import MonitorConfig
 
-REPLAY_EXCLUDES = '/valve/chatter,/diagnostics,/rosout'   # what the live monitor recomputes
+REPLAY_EXCLUDES = ','.join(RECOMPUTED_ON_REPLAY)      # what the live monitor recomputes
 HELP = 'start the graph (sim, dyno, monitor) as separate processes; Ctrl-C stops it cleanly'
 
 

@@ -10,11 +10,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+
+from valve_twin.contract import N_TELEMETRY, T, TELEMETRY
 from mcap_ros2.decoder import DecoderFactory
 
 from valve_twin.io.mcap_reader import RecordingReader
 
-TELEMETRY_TOPIC = '/valve/telemetry'
+TELEMETRY_TOPIC = TELEMETRY
 MAX_LISTED_GAPS = 20
 
 
@@ -61,7 +63,7 @@ def summarize(path: str | Path) -> dict:
             if topic not in decoders:
                 decoders[topic] = factory.decoder_for('cdr', reader.schemas[msg.type_name])
             data = np.asarray(decoders[topic](msg.data).data, dtype=float)
-            blocks.append(data.reshape(-1, 5)[:, 0])
+            blocks.append(data.reshape(-1, N_TELEMETRY)[:, T])
         except Exception:                  # a block that does not decode: counted, skipped
             undecodable += 1
     start = min(first.values(), default=0)

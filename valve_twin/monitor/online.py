@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from valve_twin.contract import N_TELEMETRY, T, X
 from valve_twin.core.model import ValveModel
 from valve_twin.monitor.config import MonitorConfig
 from valve_twin.monitor.detector import AlarmEvent, ChatterDetector
@@ -42,20 +43,20 @@ class OnlineMonitor:
 
     def push(self, block: np.ndarray) -> list[AlarmEvent]:
         """Feed telemetry rows; returns the alarm changes they caused."""
-        block = np.asarray(block, dtype=np.float64).reshape(-1, 5)
-        block = block[np.isfinite(block[:, 0])]
+        block = np.asarray(block, dtype=np.float64).reshape(-1, N_TELEMETRY)
+        block = block[np.isfinite(block[:, T])]
         if block.size and np.isfinite(self.t_last):
-            block = block[block[:, 0] > self.t_last]
+            block = block[block[:, T] > self.t_last]
         if not block.shape[0]:
             return []
         self.samples += block.shape[0]
-        self.t_last = max(self.t_last, float(block[-1, 0]))
+        self.t_last = max(self.t_last, float(block[-1, T]))
         self.exponents.push(block)
-        events = self.detector.push(block[:, 0], block[:, 1])
+        events = self.detector.push(block[:, T], block[:, X])
         if any(e.active for e in events):
             self.next_exponent_t = -math.inf        # a new alarm: label it at once
         self.collect()
-        self._maybe_estimate(float(block[-1, 0]))
+        self._maybe_estimate(float(block[-1, T]))
         return events
 
     def collect(self) -> None:

@@ -18,6 +18,7 @@ import numpy as np
 from valve_twin.chaos.lyapunov import lyapunov_spectrum_of
 from valve_twin.chaos.sali import sali_of
 from valve_twin.core.flow_input import constant_flow, table_flow
+from valve_twin.contract import N_TELEMETRY, Q, T, X
 from valve_twin.core.model import ValveModel
 from valve_twin.integrate.valve_tangent import RENORM_DT, valve_scale, valve_tangent_system
 
@@ -62,13 +63,13 @@ class StreamedExponent:
 
     def push(self, block: np.ndarray) -> None:
         """Append telemetry rows (t [s], x [m], v [m/s], p [Pa], q [m^3/s])."""
-        block = np.asarray(block, dtype=np.float64).reshape(-1, 5)
+        block = np.asarray(block, dtype=np.float64).reshape(-1, N_TELEMETRY)
         block = block[np.isfinite(block).all(axis=1)]
         if self._block.size and block.size:
-            block = block[block[:, 0] > self._block[-1, 0]]
+            block = block[block[:, T] > self._block[-1, T]]
         self._block = np.concatenate([self._block, block])
         if self._block.size:
-            self._block = self._block[self._block[:, 0] >= self._block[-1, 0] - self.keep]
+            self._block = self._block[self._block[:, T] >= self._block[-1, T] - self.keep]
 
     def recurrence_lag(self, period: float, max_cycles: float = 12.0) -> int | None:
         # period: the dominant period [s]; returns a lag in samples
@@ -86,7 +87,7 @@ class StreamedExponent:
         lags = np.arange(max(int(0.6 * per), 1), int(max_cycles * per) + 1)
         if lags.size == 0 or self._block.shape[0] < lags[-1] + per + 1:
             return None
-        y = self._block[:, 1:4] / valve_scale(self.model)
+        y = self._block[:, X:Q] / valve_scale(self.model)
         ref = y[-per:]
         dist = np.array([np.mean(np.sum((ref - y[-per - lag:y.shape[0] - lag]) ** 2, axis=1))
                          for lag in lags])
@@ -114,16 +115,16 @@ class StreamedExponent:
         if self._block.shape[0] < 2 * length + 1:
             return None
         rows = self._block[-(2 * length + 1):]
-        t0, t_mid, t_end = rows[0, 0], rows[length, 0], rows[-1, 0]
-        q = rows[:, 4]
+        t0, t_mid, t_end = rows[0, T], rows[length, T], rows[-1, T]
+        q = rows[:, Q]
         spec = (constant_flow(float(q[0])) if np.ptp(q) == 0.0
-                else table_flow(rows[:, 0], q))     # linear: as the sim follows commands
+                else table_flow(rows[:, T], q))     # linear: as the sim follows commands
         system = valve_tangent_system(self.model, spec, rtol=self.rtol)
         renorm = min(RENORM_DT, (t_end - t_mid) / 4.0)
-        lyap = lyapunov_spectrum_of(system, rows[0, 1:4], t_end - t_mid,
+        lyap = lyapunov_spectrum_of(system, rows[0, X:Q], t_end - t_mid,
                                     t_transient=t_mid - t0, renorm_dt=renorm, n_exponents=1,
                                     t0=t0, rtol=self.rtol)
-        sal = sali_of(system, rows[length, 1:4], t_end - t_mid, renorm_dt=renorm, t0=t_mid,
+        sal = sali_of(system, rows[length, X:Q], t_end - t_mid, renorm_dt=renorm, t0=t_mid,
                       rtol=self.rtol)
         lam = lyap.largest
         return ExponentEstimate(t_start=t_mid, t_end=t_end, lambda_1=lam,

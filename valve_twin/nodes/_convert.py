@@ -10,13 +10,11 @@ from builtin_interfaces.msg import Time
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 
-TELEMETRY_COLUMNS = 't,x,v,p,q'
-"""/valve/telemetry rows: t [s], x [m], v [m/s], p [Pa], q [m^3/s]."""
-COMMAND_COLUMNS = 't,q'
-"""/dyno/flow_command rows: t [s], q [m^3/s]."""
-ENVELOPE_COLUMNS = 't,x_min,x_max,v_min,v_max,p_min,p_max'
-"""/valve/envelope rows: end t [s] of the interval, then min and max of x [m], v [m/s] and
-p [Pa] over the full-rate samples of the interval."""
+from valve_twin import contract
+
+TELEMETRY_COLUMNS = ','.join(contract.TELEMETRY_COLUMNS)     # the dimension labels
+COMMAND_COLUMNS = ','.join(contract.COMMAND_COLUMNS)
+ENVELOPE_COLUMNS = ','.join(contract.ENVELOPE_COLUMNS)
 
 
 def stamp(t: float) -> Time:
@@ -53,7 +51,7 @@ def command_block(t: np.ndarray, q: np.ndarray) -> Float64MultiArray:
 
 def command_array(msg: Float64MultiArray) -> np.ndarray:
     """Inverse of command_block: an (n, 2) array (ValueError if the size is not 2 n)."""
-    return _array(msg, 2)
+    return _array(msg, len(contract.COMMAND_COLUMNS))
 
 
 def envelope_block(t: np.ndarray, low: np.ndarray, high: np.ndarray) -> Float64MultiArray:
@@ -64,7 +62,7 @@ def envelope_block(t: np.ndarray, low: np.ndarray, high: np.ndarray) -> Float64M
 
 def envelope_array(msg: Float64MultiArray) -> np.ndarray:
     """Inverse of envelope_block: an (n, 7) array."""
-    return _array(msg, 7)
+    return _array(msg, len(contract.ENVELOPE_COLUMNS))
 
 
 def received_block(msg: Float64MultiArray, logger) -> np.ndarray | None:
@@ -79,7 +77,7 @@ def received_block(msg: Float64MultiArray, logger) -> np.ndarray | None:
 
 def telemetry_array(msg: Float64MultiArray) -> np.ndarray:
     """Inverse of telemetry_block: an (n, 5) array."""
-    return _array(msg, 5)
+    return _array(msg, contract.N_TELEMETRY)
 
 
 def model_message(values: dict[str, float]) -> String:

@@ -1,7 +1,8 @@
 """The graph's topics: name, message type and QoS, in one table (the table in docs/topics.md).
 
-The nodes publish and subscribe with these profiles; the recorder subscribes to them and
-writes them into the MCAP channel metadata; the replay node republishes with them.
+The names come from `valve_twin.contract` (pure, importable without rclpy). The nodes
+publish and subscribe with these profiles; the recorder subscribes to them and writes
+them into the MCAP channel metadata; the replay node republishes with them.
 """
 
 from __future__ import annotations
@@ -10,6 +11,10 @@ import dataclasses
 
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data, QoSProfile,
                        ReliabilityPolicy)
+
+from valve_twin.contract import (CHATTER, CLOCK, DIAGNOSTICS, DISPLACEMENT,  # noqa: F401
+                                 ENVELOPE, FLOW_COMMAND, FLOW_RATE, JOINT_STATES, MODEL,
+                                 PRESSURE, ROSOUT, SCALAR_TOPICS, TELEMETRY, VELOCITY)
 
 TELEMETRY_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -27,23 +32,6 @@ DEFAULT_QOS = QoSProfile(depth=10)          # rclpy's `create_publisher(..., 10)
 ROSOUT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL,
                         history=HistoryPolicy.KEEP_LAST)
-
-
-TELEMETRY = '/valve/telemetry'
-ENVELOPE = '/valve/envelope'
-DISPLACEMENT = '/valve/displacement'
-VELOCITY = '/valve/velocity'
-PRESSURE = '/valve/pressure'
-JOINT_STATES = '/valve/joint_states'
-FLOW_RATE = '/dyno/flow_rate'
-FLOW_COMMAND = '/dyno/flow_command'
-CHATTER = '/valve/chatter'
-MODEL = '/valve/model'
-CLOCK = '/clock'
-DIAGNOSTICS = '/diagnostics'
-ROSOUT = '/rosout'
-SCALAR_TOPICS = (DISPLACEMENT, VELOCITY, PRESSURE, JOINT_STATES)
-"""The sim's low-rate topics, anti-aliased (`core.decimation`), in this order."""
 
 
 @dataclasses.dataclass(frozen=True)

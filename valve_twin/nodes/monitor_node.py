@@ -35,10 +35,10 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.parameter import Parameter
 from std_msgs.msg import Bool, Float64MultiArray, String
 
+from valve_twin.contract import LOCK_KEYS, Q, STATUS_MONITOR, STATUS_SIM, T
 from valve_twin.core.model import ValveModel, si_to_lpm
 from valve_twin.core.params import ValveParams
 from valve_twin.core.run_config import SimConfig
-from valve_twin.io.rerun_views import MONITOR_STATUS
 from valve_twin.io.telemetry import TelemetryCounter
 from valve_twin.monitor.config import MonitorConfig
 from valve_twin.monitor.exponent_worker import ThreadedEstimator
@@ -51,7 +51,6 @@ from valve_twin.nodes.graph_topics import (ALARM_QOS, CHATTER, DIAGNOSTICS, MODE
                                            TELEMETRY, TELEMETRY_QOS)
 
 DIAGNOSTICS_PERIOD = 0.5     # [s] wall
-SIM_TIMING = 'valve_sim: timing'
 LAG_KEEP = 3000              # blocks of lag kept for the percentiles (a minute at 50/s)
 
 
@@ -131,11 +130,10 @@ class MonitorNode(Node):
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
         """The sim's clock lock: sample t is due at wall0 + (t - sim0) / rtf."""
         for status in msg.status:
-            if status.name == SIM_TIMING:
+            if status.name == STATUS_SIM:
                 values = {kv.key: kv.value for kv in status.values}
                 try:
-                    lock = tuple(float(values[k]) for k in
-                                 ('lock_wall0', 'lock_sim0', 'real_time_factor'))
+                    lock = tuple(float(values[k]) for k in LOCK_KEYS)
                 except (KeyError, ValueError):
                     continue
                 self.lock = lock if lock[2] > 0 and all(map(math.isfinite, lock)) else None
@@ -144,15 +142,15 @@ class MonitorNode(Node):
         block = received_block(msg, self.get_logger())
         if block is None:
             return
-        block = block[np.isfinite(block[:, 0])]
+        block = block[np.isfinite(block[:, T])]
         if block.shape[0] == 0:
             return
-        if self.monitor is not None and block[0, 0] < self.monitor.t_last:
+        if self.monitor is not None and block[0, T] < self.monitor.t_last:
             self._drop_monitor()          # time went back: a replay or a reset
         if self.monitor is None:
             self._restart(block)
         self.received += block.shape[0]
-        self.commanded_flow = float(block[-1, 4])
+        self.commanded_flow = float(block[-1, Q])
         self.counter.add(block)
         failures = len(self.monitor.exponent_failures)
         try:
@@ -165,8 +163,8 @@ class MonitorNode(Node):
         self.analysed += block.shape[0]
         if self.lock is not None:
             wall0, sim0, rtf = self.lock
-            if block[-1, 0] >= sim0:
-                self.lags.append(time.monotonic() - (wall0 + (block[-1, 0] - sim0) / rtf))
+            if block[-1, T] >= sim0:
+                self.lags.append(time.monotonic() - (wall0 + (block[-1, T] - sim0) / rtf))
         for event in events:
             self.alarm_times.append((event.t, event.active, event.label))
             self.pub_alarm.publish(Bool(data=event.active))
@@ -178,7 +176,7 @@ class MonitorNode(Node):
             self.get_logger().warning(f'finite-time exponent failed at {text}')
 
     def _restart(self, block: np.ndarray) -> None:
-        dt = np.diff(block[:, 0])
+        dt = np.diff(block[:, T])
         dt = dt[dt > 0]
         rate_hz = float(1.0 / np.median(dt)) if dt.size else SimConfig().output_rate
         if self.counter is not None:
@@ -232,7 +230,7 @@ class MonitorNode(Node):
         level = DiagnosticStatus.WARN if active else DiagnosticStatus.OK
         message = (f"chatter ({figures.get('label')}, {figures.get('dominant_hz', 0):.0f} Hz)"
                    if active else 'no chatter')
-        status = DiagnosticStatus(level=level, name=MONITOR_STATUS,
+        status = DiagnosticStatus(level=level, name=STATUS_MONITOR,
                                   hardware_id='valve_twin', message=message)
         status.values = [KeyValue(key=k, value=v if isinstance(v, str) else repr(float(v)))
                          for k, v in figures.items()]

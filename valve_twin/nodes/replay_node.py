@@ -20,6 +20,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
+from valve_twin.contract import CLOCK, TELEMETRY
 from valve_twin.errors import RecordingError
 from valve_twin.io.log_config import ReplayConfig
 from valve_twin.io.mcap_reader import RecordedMessage, RecordingReader
@@ -28,7 +29,6 @@ from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node, NodeStopRequest
 from valve_twin.nodes.graph_topics import GRAPH_TOPICS, message_class
 
-TELEMETRY = '/valve/telemetry'
 ACK_TIMEOUT_S = 2.0
 REORDER_WINDOW_NS = 1_000_000_000
 TICK = 0.001                 # [s] wall: publishing timer
@@ -110,7 +110,7 @@ class ReplayNode(Node):
 
     def _selected(self, topic: str) -> bool:
         cfg = self.config_params.current
-        return cfg.selects(topic) and (cfg.clock == 'true' or topic != '/clock')
+        return cfg.selects(topic) and (cfg.clock == 'true' or topic != CLOCK)
 
     def _publisher(self, topic: str):
         type_name = self.plan[topic]

@@ -34,6 +34,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 
+from valve_twin.contract import STATUS_SIM
 from valve_twin.core.command_table import CommandTable
 from valve_twin.core.decimation import Decimator
 from valve_twin.core.flow_input import constant_flow
@@ -351,7 +352,7 @@ class SimNode(Node):
         else:
             level, message = DiagnosticStatus.OK, 'running'
         self._reported = {'rejected': self.rejected_commands, 'overruns': stats['overruns']}
-        status = DiagnosticStatus(level=level, name='valve_sim: timing', hardware_id='valve_twin',
+        status = DiagnosticStatus(level=level, name=STATUS_SIM, hardware_id='valve_twin',
                                   message=message)
         status.values = [KeyValue(key=k, value=repr(float(v))) for k, v in stats.items()]
         msg = DiagnosticArray(status=[status])

@@ -1,0 +1,54 @@
+"""The graph's contract in one place: topic names, the telemetry layout, rates, status names.
+
+Pure module (no imports): nodes, io, studies, bench and tests import these names instead
+of writing them out. QoS profiles and message classes, which need rclpy, live beside
+the names in `valve_twin.nodes.graph_topics`; docs/topics.md is the table for readers.
+"""
+
+from __future__ import annotations
+
+# -- topics ---------------------------------------------------------------------------
+TELEMETRY = '/valve/telemetry'
+ENVELOPE = '/valve/envelope'
+DISPLACEMENT = '/valve/displacement'
+VELOCITY = '/valve/velocity'
+PRESSURE = '/valve/pressure'
+JOINT_STATES = '/valve/joint_states'
+MODEL = '/valve/model'
+CHATTER = '/valve/chatter'
+FLOW_RATE = '/dyno/flow_rate'
+FLOW_COMMAND = '/dyno/flow_command'
+CLOCK = '/clock'
+DIAGNOSTICS = '/diagnostics'
+ROSOUT = '/rosout'
+SCALAR_TOPICS = (DISPLACEMENT, VELOCITY, PRESSURE, JOINT_STATES)
+"""The sim's low-rate topics, anti-aliased (`core.decimation`), in this order."""
+RECOMPUTED_ON_REPLAY = (CHATTER, DIAGNOSTICS, ROSOUT)
+"""What a live monitor recomputes, so a replay into it leaves these out."""
+
+# -- the telemetry block ----------------------------------------------------------------
+TELEMETRY_COLUMNS = ('t', 'x', 'v', 'p', 'q')
+"""/valve/telemetry rows: t [s], x [m], v [m/s], p [Pa], q [m^3/s]."""
+T, X, V, P, Q = range(5)
+"""Column indexes of a telemetry row."""
+N_TELEMETRY = len(TELEMETRY_COLUMNS)
+COMMAND_COLUMNS = ('t', 'q')
+"""/dyno/flow_command rows: t [s], q [m^3/s]."""
+ENVELOPE_COLUMNS = ('t', 'x_min', 'x_max', 'v_min', 'v_max', 'p_min', 'p_max')
+"""/valve/envelope rows: end t [s] of the interval, then min and max of x [m], v [m/s] and
+p [Pa] over the full-rate samples of the interval."""
+
+# -- rates ------------------------------------------------------------------------------
+OUTPUT_RATE_HZ = 20000.0
+"""[Hz] default sample rate of the telemetry (sim time): the sim's `output_rate`."""
+SCALAR_RATE_HZ = 1000.0
+"""[Hz] default rate of the low-rate topics (sim time): the sim's `scalar_rate`."""
+
+# -- diagnostics ------------------------------------------------------------------------
+STATUS_SIM = 'valve_sim: timing'
+STATUS_MONITOR = 'valve_monitor: chatter'
+STATUS_RECORD = 'valve_record: status'
+STATUS_VIZ = 'valve_viz: status'
+LOCK_KEYS = ('lock_wall0', 'lock_sim0', 'real_time_factor')
+"""Keys of the sim's status that give its wall-clock lock: sample t is due at
+lock_wall0 + (t - lock_sim0) / real_time_factor (time.monotonic, every process)."""
