@@ -31,7 +31,7 @@ def lorenz():
 
 
 def test_lorenz_spectrum_matches_sprott(lorenz):
-    """The issue's target: the largest exponent within 1 % of the published value."""
+    """The largest exponent within 1 % of the published value (Sprott's 0.9056)."""
     assert lorenz.exponents[0] == pytest.approx(0.9056, rel=0.01)
     assert lorenz.exponents[2] == pytest.approx(-14.5723, rel=0.01)
     assert abs(lorenz.exponents[1]) < 0.005

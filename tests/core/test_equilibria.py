@@ -57,7 +57,8 @@ def test_paper_cubic_agrees_with_the_full_model_root(variant, q_lpm):
 
 
 def test_reference_equilibria_of_the_calibrated_valve():
-    """physics.md section 5 (S = 0.226 m): 0.0591 mm / 4.98 kPa at 2 L/min, 1.003 mm at 20."""
+    """The closed form (Eqs. 2A-14 to 2A-18) at S = 0.226 m: 0.0591 mm / 4.98 kPa at 2 L/min,
+    1.003 mm at 20."""
     model = ValveModel()
     low = analytic_equilibrium(model, lpm_to_si(2.0))
     high = analytic_equilibrium(model, lpm_to_si(20.0))
@@ -117,7 +118,7 @@ def test_table_2_stability_pattern_by_linearisation():
 
 
 def test_hopf_criterion_agrees_with_the_jacobian_eigenvalues():
-    """a2 a1 < a3 a0 for the characteristic cubic of the partly-open valve (physics.md)."""
+    """a2 a1 < a3 a0 for the characteristic cubic of the partly-open valve (Routh-Hurwitz)."""
     for f0, q_lpm in [(30.0, 50.0), (30.0, 100.0), (90.0, 10.0), (0.35, 8.0)]:
         model = ValveModel(ValveParams(pretension=f0))
         eq = primary_equilibrium(solve_equilibria(model, lpm_to_si(q_lpm)))
@@ -136,7 +137,8 @@ def test_seated_valve_under_zero_and_negative_flow(model):
 
 
 def test_tanh_law_equilibria_differ_from_constant_law():
-    """physics.md 2.3: with lambda_crit = 1000 the 2 L/min lift rises to about 0.31 mm."""
+    """With lambda_crit = 1000 (laminar to far higher flows) the 2 L/min lift rises to about
+    0.31 mm."""
     tanh = ValveModel(ValveParams(discharge_law='tanh'))
     eq = primary_equilibrium(solve_equilibria(tanh, lpm_to_si(2.0)))
     assert eq.x == pytest.approx(0.308e-3, rel=0.02)

@@ -25,7 +25,7 @@ def test_settled_state_matches_the_analytic_equilibrium(model, q_lpm):
 
 def test_opening_at_50_lpm_reaches_the_stop_once_and_pins(model):
     traj = simulate_radau(model, lpm_to_si(50.0), 0.02)
-    # physics.md section 6: the baseline valve reaches 1.7 mm after about 3.9 ms at 50 L/min
+    # the baseline valve reaches 1.7 mm after about 3.9 ms at 50 L/min
     assert traj.t_first_stop == pytest.approx(3.9e-3, rel=0.05)
     assert np.max(traj.x) <= model.params.lift_max + 1e-6
     assert traj.x[-1] == pytest.approx(model.params.lift_max, abs=1e-8)

@@ -19,7 +19,7 @@ def test_fixed_points_study_puts_closed_form_root_and_settled_state_together(tmp
         assert abs(row['analytic']['x'] - row['equilibrium']['x']) < 1e-9 * 1.7e-3
         assert row['stable'] and not row['on_stop']
     assert flows[2.0]['settled_rel_error']['x'] < 1e-6     # fast focus: settled in 0.1 s
-    assert abs(flows[2.0]['equilibrium']['x'] - 5.91e-5) < 1e-7    # physics.md REC value
+    assert abs(flows[2.0]['equilibrium']['x'] - 5.91e-5) < 1e-7    # the closed form's value
     for name in ('fixed_points.png', 'fixed_points.parquet', 'summary.json'):
         assert (tmp_path / name).stat().st_size > 1000
 
@@ -31,7 +31,7 @@ def test_opening_study_reaches_the_stop_sooner_at_higher_flow(tmp_path):
     first = [r['t_first_stop_ms'] for r in rows]
     assert [r['q_lpm'] for r in rows] == [50.0, 500.0, 1000.0]
     assert all(f is not None for f in first) and first[0] > first[1] > first[2] > 0
-    assert 3.0 < first[0] < 5.0                   # 3.9 ms at 50 L/min (physics.md)
+    assert 3.0 < first[0] < 5.0                   # 3.9 ms at 50 L/min
     for name in ('opening.png', 'opening.parquet', 'summary.json'):
         assert (tmp_path / name).stat().st_size > 500
 

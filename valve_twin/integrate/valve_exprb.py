@@ -49,12 +49,11 @@ which interpolates the remainder over the whole step, is less accurate than a st
 there: at micro-bounce lift-offs cut at theta < 1/4 the velocity differed from the
 redo's by up to 1.6 of its scale, and the heavy poppets' cells at 50-100 L/min moved to
 1.5-3e-5 of the stroke from the reference. On the seat, where the lift's scale is its
-absolute tolerance, the fit limits the step: a quartic through the quarters (sessions
-7-9) held it to omega h ~ 0.75, six attempts per seat contact of the full-stroke
-chatter; the sextic to omega h ~ 2, two. Cutting with the quartic (session 9) kept a
-2 nm micro-bounce alive at the upper stop of T1_m0.0105_Q100 (3 900 -> 86 000 steps);
-the sextic does not. A step is also never asked for beyond OMEGA_H_MAX of the
-oscillator.
+absolute tolerance, the fit limits the step: a quartic through the quarters holds it to
+omega h ~ 0.75, six attempts per seat contact of the full-stroke chatter; the sextic to
+omega h ~ 2, two. Cutting with the quartic kept a 2 nm micro-bounce alive at the upper
+stop of T1_m0.0105_Q100 (3 900 -> 86 000 steps); the sextic does not. A step is also
+never asked for beyond OMEGA_H_MAX of the oscillator.
 """
 
 from __future__ import annotations

@@ -2,7 +2,8 @@
 
 Version 8 writes the policies as integers (the rmw enum values). A file without a
 `rosbag2` metadata record is read by rosbag2 as version 8, so integers are what a
-hand-written recording must carry (see ../shared/research/ecosystem.md, section 3).
+hand-written recording must carry (rosbag2's `qos.cpp` reads version 8 and earlier as
+integers, later versions as names).
 """
 
 from __future__ import annotations
