@@ -8,9 +8,11 @@ two on a small machine, the monitor's tangent integrator about as long; afterwar
 load from the cache in about a second. A line on stderr says what is compiled, and every
 PROGRESS_PERIOD seconds how long it has taken so far.
 
-numba writes each compiled function to its cache as it is finished (to a temporary file,
-then renamed): a compile that is killed leaves the functions finished so far cached and
-nothing half-written, so the next run only compiles the rest. No ROS import.
+numba writes a compiled function to its cache when it is finished (to a temporary file,
+then renamed; the index after the data): a compile that is killed leaves nothing
+half-written, only functions finished before it (for the sim's integrator, none until
+its last seconds), so the next run compiles as a first run does, never slower. No ROS
+import.
 """
 
 from __future__ import annotations
