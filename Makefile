@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test lint bench clean
+.PHONY: run test check lint bench clean
 
 $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -36,6 +36,13 @@ test: $(STAMP)
 	      apt-get install -y -q --no-install-recommends chromium fonts-dejavu-core >/dev/null 2>&1; }; }; } || \
 	  echo "make test: Chromium could not be installed; the web-viewer test will skip"
 	$(BIN)/python -m pytest
+
+# The fast loop while developing: lint plus the pure unit tests (no ROS graph, no
+# subprocesses); the whole suite stays `make test`.
+check: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/python -m pytest -q -m "not slow" tests/core tests/chaos tests/monitor \
+	    tests/integrate tests/test_purity.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
