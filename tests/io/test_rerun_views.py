@@ -333,3 +333,23 @@ def test_nice_ticks_are_round_and_inside():
     np.testing.assert_allclose(nice_ticks(-0.03, 0.041), [-0.02, 0.0, 0.02, 0.04])
     frame = PlotFrame((50.0, 10000.0), (0.0, 1.0), 'f', 'y', x_log=True)
     assert frame.x_ticks().tolist() == [50, 100, 200, 500, 1000, 2000, 5000, 10000]
+
+
+def test_the_live_envelope_merges_into_coarser_intervals(tmp_path):
+    path = tmp_path / 'merged.rrd'
+    logger = DashboardLogger(open_stream(f'save:{path}'), VizConfig(sink='none'),
+                             series_source='envelope', envelope_hz=100.0, send_s=0.05)
+    ends = np.arange(1, 101) / 1000.0                   # 0.1 s of 1 ms rows
+    rng = np.random.default_rng(1)
+    low = rng.uniform(0, 1e-3, (100, 3))
+    env = np.column_stack([ends] + [c for k in range(3) for c in (low[:, k],
+                                                                  low[:, k] + 1e-4)])
+    for k in range(5):
+        logger.envelope(env[20 * k:20 * (k + 1)])
+    logger.close()
+    series, _, _, _ = read_rrd(path)
+    times, lift = series['/signals/x']
+    assert times.size == 2 * 10                          # 10 ms intervals: min and max each
+    np.testing.assert_allclose(times[1::2], np.arange(1, 11) / 100.0, atol=1e-9)
+    np.testing.assert_allclose(lift[0::2], env[:, 1].reshape(10, 10).min(axis=1) * 1e3)
+    np.testing.assert_allclose(lift[1::2], env[:, 2].reshape(10, 10).max(axis=1) * 1e3)

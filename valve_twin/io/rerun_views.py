@@ -9,7 +9,7 @@ One dashboard for every source (the viz node live, `simulate --rerun`, recording
   axes with the paper's two chatter bands, and a spectrogram of x (frequency against sim
   time), each a 2-D plot with its own axes, ticks and units (`PlotFrame`: Rerun's plot
   views have no log axis and no x-y plot);
-- the dominant frequency of x against sim time (the chatter frequency, where x moves);
+- the dominant frequency of x against sim time (the chatter frequency, where x chatters);
 - the monitor's finite-time exponent and log10 SALI, each in its own view;
 - the alarms as a text log.
 Units are in the series names and axis titles; the axes are scaled for reading (x in mm,
@@ -45,10 +45,17 @@ SPECTROGRAM_MAX_HZ = 5000.0  # the paper's chatter bands lie below 3 kHz
 SPECTROGRAM_STEP_S = 0.05    # [s sim] one spectrogram column per step, of the step's samples
 SPECTROGRAM_COLUMNS = 160    # columns shown (8 s of sim time); older ones are dropped
 SPECTROGRAM_DB = 60.0        # colour range below the image's peak [dB]
-MOVING_MM = 1e-3             # the dominant frequency is shown where x spans more [mm]
+CHATTER_MIN_HZ = 200.0       # the dominant frequency of x above this is shown where the
+CHATTER_RMS_MM = 1e-3        # rms of x above it exceeds this [mm] (1 um): a chatter, not
+                             # the valve following the flow
 BAND_COLORS = {'heavy_poppet': (80, 200, 255), 'pretension': (255, 120, 200)}
 LIVE_TRAILING_S = 10.0       # live views of series show the trailing 10 s of sim time
-LIVE_DRAW_WALL_S = 0.5       # live: the drawn views at most twice a second (wall time)
+LIVE_DRAW_WALL_S = 1.0       # live: the drawn views at most once a second (wall time),
+LIVE_SEND_S = 0.5            # the series in columns of 0.5 s of sim time: a web viewer under
+                             # software rendering keeps up with a few chunks a second, not
+                             # with dozens (docs/views.md: the lag measured)
+LIVE_SERIES_HZ = 100.0       # live: the envelope merged to 10 ms intervals (2 points each;
+                             # 10 s in a plot of some 500 pixels: 4 points per pixel)
 MONITOR_STATUS = 'valve_monitor: chatter'   # the monitor's DiagnosticStatus name
 FULL_RATE_MAX_SAMPLES = 1_200_000   # offline runs up to this many samples (60 s of sim
                                     # time at 20 kHz): every sample by default
@@ -368,7 +375,8 @@ class DashboardLogger:
     memory measured). The spectrogram is always one image that replaces itself.
 
     series_source 'envelope': x, v and p come from `envelope` (the sim's per-millisecond
-    min/max, what the live graph sends), Q and the other views from the telemetry.
+    min/max, what the live graph sends; envelope_hz > 0: merged into intervals of
+    1/envelope_hz), Q and the other views from the telemetry.
     probe: a static image of the sim time of the latest series point sent
     (`lag_probe_image`), to measure how far a viewer lags behind. draw_wall_s: the drawn
     views (phase portrait, spectrum, spectrogram, recent window) are redrawn at most this
@@ -380,6 +388,8 @@ class DashboardLogger:
     series_source: str = 'telemetry'
     probe: bool = False
     draw_wall_s: float = 0.0
+    envelope_hz: float = 0.0
+    send_s: float = OVERVIEW_SEND_S
     samples: int = 0
     envelope_rows: int = 0
     _recent: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 5)))
@@ -416,6 +426,13 @@ class DashboardLogger:
         return self.config.overview_hz > 0
 
     @property
+    def _overview_hz(self) -> float:
+        """The telemetry's overview buckets [Hz]: envelope_hz for Q beside an envelope."""
+        if self.series_source == 'envelope' and self.envelope_hz > 0:
+            return self.envelope_hz
+        return self.config.overview_hz
+
+    @property
     def _series_signals(self) -> tuple[Signal, ...]:
         """The signals whose series come from the telemetry."""
         return SIGNALS if self.series_source == 'telemetry' else SIGNALS[3:]
@@ -439,9 +456,10 @@ class DashboardLogger:
             self._next_phase = self._next_spectrum = self._next_column = -np.inf
         if self.decimates:
             rows = np.concatenate([self._pending, block])
-            if (rows[-1, 0] - rows[0, 0] >= OVERVIEW_SEND_S
-                    or time.monotonic() - self._last_send >= OVERVIEW_SEND_WALL_S):
-                bucket = np.floor(rows[:, 0] * self.config.overview_hz + 1e-9)
+            if (rows[-1, 0] - rows[0, 0] >= self.send_s
+                    or time.monotonic() - self._last_send >= max(OVERVIEW_SEND_WALL_S,
+                                                                 self.send_s)):
+                bucket = np.floor(rows[:, 0] * self._overview_hz + 1e-9)
                 done = bucket < bucket[-1]           # the last bucket may still grow
                 self._pending = rows[~done]
                 self._send_series(rows[done], bucket[done])
@@ -485,8 +503,8 @@ class DashboardLogger:
         self.envelope_rows += rows.shape[0]
         self._pending_env = np.concatenate([self._pending_env, rows])
         span = self._pending_env[-1, 0] - self._pending_env[0, 0]
-        if span >= OVERVIEW_SEND_S or time.monotonic() - self._last_env_send >= \
-                OVERVIEW_SEND_WALL_S:
+        if span >= self.send_s or time.monotonic() - self._last_env_send >= \
+                max(OVERVIEW_SEND_WALL_S, self.send_s):
             self._flush_envelope()
 
     def _flush_envelope(self) -> None:
@@ -496,9 +514,15 @@ class DashboardLogger:
         self._last_env_send = time.monotonic()
         if rows.shape[0] == 0:
             return
+        if self.envelope_hz > 0:                     # coarser intervals: merged
+            bucket = np.ceil(rows[:, 0] * self.envelope_hz - 1e-6)
+            starts = np.flatnonzero(np.r_[True, bucket[1:] != bucket[:-1]])
+            merged = np.maximum.reduceat(rows, starts, axis=0)     # t: the interval end
+            merged[:, 1::2] = np.minimum.reduceat(rows[:, 1::2], starts, axis=0)
+            rows = merged
         t = rows[:, 0]
         dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0 / max(
-            self.config.overview_hz, 1.0)
+            self.envelope_hz or self.config.overview_hz, 1.0)
         times = np.column_stack([t - 0.5 * dt, t]).ravel()
         for s, col in zip(SIGNALS[:3], (1, 3, 5), strict=True):
             values = rows[:, col:col + 2].ravel() * s.scale
@@ -539,7 +563,7 @@ class DashboardLogger:
     def _flush_overview(self) -> None:
         if self._pending.shape[0]:
             rows = self._pending
-            self._send_series(rows, np.floor(rows[:, 0] * self.config.overview_hz + 1e-9))
+            self._send_series(rows, np.floor(rows[:, 0] * self._overview_hz + 1e-9))
             self._pending = rows[:0]
 
     def _window(self, t: float, span: float) -> np.ndarray:
@@ -593,7 +617,7 @@ class DashboardLogger:
 
     def _column(self, t: float) -> None:
         """One spectrogram column: the PSD of x over the trailing SPECTROGRAM_STEP_S, on
-        rows of 0..SPECTROGRAM_MAX_HZ; and the dominant frequency where x moves."""
+        rows of 0..SPECTROGRAM_MAX_HZ; and the dominant frequency where x chatters."""
         w = self._window(t, SPECTROGRAM_STEP_S)
         if w.shape[0] < 64:
             return
@@ -604,8 +628,10 @@ class DashboardLogger:
         index = np.clip(np.searchsorted(freqs, rows), 0, freqs.size - 1)
         self._columns.append((t, 10.0 * np.log10(np.maximum(power[index], 1e-30))))
         del self._columns[:-SPECTROGRAM_COLUMNS]
-        if np.ptp(mm) > MOVING_MM:
-            self._dominant.append((t, dominant_frequency(freqs, power, f_min=100.0)))
+        fast = freqs > CHATTER_MIN_HZ                # the rms of x above 200 Hz
+        if np.sqrt(power[fast].sum() * (freqs[1] - freqs[0])) > CHATTER_RMS_MM:
+            self._dominant.append((t, dominant_frequency(freqs, power,
+                                                         f_min=CHATTER_MIN_HZ)))
 
     def _spectrogram(self) -> None:
         """The spectrogram image (newest column right, high frequencies up), with its

@@ -8,9 +8,11 @@ and SALI as series; each alarm change at its exact sim time in a text log, WARN 
 raised). A `save:` sink takes the series from the telemetry instead (every sample with
 overview_hz = 0), so a saved run holds what a viewer asks of it. Sink by the `sink`
 parameter: spawn (default), save:PATH.rrd, connect[:URL], serve[:PORT] (bound to
-127.0.0.1), none. Parameters: every field of VizConfig (read at start), and `lag_probe`
-(bool, default false: a static image of the latest sim time, for bench/viz.py to read the
-viewer's lag from a screenshot).
+127.0.0.1), none. Parameters: every field of VizConfig (read at start), `live_series_hz`
+(default 100: the live series are the envelope merged to intervals of 1/live_series_hz
+s, min and max each; 0 = every 1 ms row) and `lag_probe` (bool, default false: a static
+image of the latest sim time sent, for bench/viz.py to read the viewer's lag from a
+screenshot).
 """
 
 from __future__ import annotations
@@ -26,8 +28,9 @@ from std_msgs.msg import Float64MultiArray
 from valve_twin.core.params import ValveParams
 from valve_twin.io.log_config import VizConfig
 from valve_twin.io.rerun_sinks import parse_sink
-from valve_twin.io.rerun_views import (DashboardLogger, LIVE_DRAW_WALL_S, MONITOR_STATUS,
-                                       MonitorFigures, open_stream)
+from valve_twin.io.rerun_views import (DashboardLogger, LIVE_DRAW_WALL_S, LIVE_SEND_S,
+                                       LIVE_SERIES_HZ, MONITOR_STATUS, MonitorFigures, open_stream,
+                                       OVERVIEW_SEND_S)
 from valve_twin.nodes._convert import envelope_array, received_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import NodeStopRequest, run_node
@@ -44,6 +47,10 @@ class VizNode(Node):
         self.config_params = DataclassParameters(self, VizConfig())
         cfg = self.config_params.current
         probe = bool(self.declare_parameter('lag_probe', False).value)
+        series_hz = float(self.declare_parameter('live_series_hz', LIVE_SERIES_HZ).value)
+        if not 0.0 <= series_hz <= 1000.0:
+            raise NodeStopRequest(f'live_series_hz = {series_hz} Hz: 0 (every envelope row, '
+                                  '1 kHz) to 1000')
         live = parse_sink(cfg.sink)[0] != 'save'
         try:
             stream = open_stream(cfg.sink, lift_max=ValveParams().lift_max,
@@ -52,7 +59,8 @@ class VizNode(Node):
             raise NodeStopRequest(f'cannot open the Rerun sink {cfg.sink!r}: {exc}') from exc
         self.logger = None if stream is None else DashboardLogger(
             stream, cfg, series_source='envelope' if live else 'telemetry', probe=probe,
-            draw_wall_s=LIVE_DRAW_WALL_S if live else 0.0)
+            draw_wall_s=LIVE_DRAW_WALL_S if live else 0.0, envelope_hz=series_hz,
+            send_s=LIVE_SEND_S if live else OVERVIEW_SEND_S)
         self.t_last = 0.0
         self.monitor = MonitorFigures(self.logger) if self.logger is not None else None
         self.create_subscription(Float64MultiArray, '/valve/telemetry', self.on_telemetry,
