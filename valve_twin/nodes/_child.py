@@ -37,8 +37,8 @@ def main() -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _quiet_exit)
     module = importlib.import_module(f'valve_twin.nodes.{sys.argv[1]}')
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)     # run_node installs its own
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    # still quiet until run_node installs its own handlers, first thing it does (a
+    # KeyboardInterrupt in between ended a node with a traceback and -2: 1 in 23 Ctrl-Cs)
     return module.main([sys.argv[0], *sys.argv[2:]])
 
 
