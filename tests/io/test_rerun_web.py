@@ -1,7 +1,8 @@
 """The dashboard in Rerun's web viewer, served on 127.0.0.1 and opened in headless Chromium.
 
 The screenshot (kept in test-artifacts/rerun_dashboard.png) must show the four series in
-their colours, i.e. the plots hold data, not an empty layout. `make test` installs Chromium
+their colours, i.e. the plots hold data, not an empty layout, and the paper's two bands in
+theirs (drawn in the spectrum and the spectrogram). `make test` installs Chromium
 with apt where it runs as root (as on CI); elsewhere this test skips and says why.
 """
 
@@ -111,7 +112,7 @@ def dashboard_rrd(tmp_path):
 
 
 def test_the_web_viewer_shows_the_dashboard_with_data(tmp_path, dashboard_rrd):
-    from valve_twin.io.rerun_views import SIGNALS
+    from valve_twin.io.rerun_views import BAND_COLORS, SIGNALS
     web, grpc, cdp = _free_port(), _free_port(), _free_port()
     viewer = subprocess.Popen([str(VENV_BIN / 'rerun'), '--serve-web', '--bind', '127.0.0.1',
                                '--web-viewer-port', str(web), '--port', str(grpc),
@@ -144,6 +145,8 @@ def test_the_web_viewer_shows_the_dashboard_with_data(tmp_path, dashboard_rrd):
         assert _plotted(counts), \
             f'series colours in the screenshot (pixels): {counts}; see {ARTIFACTS}'
         assert float(image.std()) > 10.0                      # not a blank page
+        bands = {name: _pixels_of(image, rgb, tol=30) for name, rgb in BAND_COLORS.items()}
+        assert all(n > 100 for n in bands.values()), f'band colours (pixels): {bands}'
     finally:
         for proc in (chrome, viewer):          # the whole process group: Chromium's
             if proc is not None:               # renderers, the viewer binary under its

@@ -97,8 +97,9 @@ def dashboard_blueprint(lift_max: float = 1.7e-3, *, live: bool = False,
             TIMELINE, start=rrb.TimeRangeBoundary.cursor_relative(seconds=-LIVE_TRAILING_S),
             end=rrb.TimeRangeBoundary.cursor_relative())]
 
-    def series(origin: str, name: str, **kwargs):
-        return rrb.TimeSeriesView(origin=origin, name=name, time_ranges=trailing, **kwargs)
+    def series(origin: str, name: str, **kwargs):       # (the view's name is the legend)
+        return rrb.TimeSeriesView(origin=origin, name=name, time_ranges=trailing,
+                                  plot_legend=rrb.PlotLegend(visible=False), **kwargs)
 
     def plot(origin: str, name: str):
         return rrb.Spatial2DView(origin=origin, name=name, visual_bounds=PlotFrame(
@@ -409,9 +410,9 @@ class DashboardLogger:
         if self.series_source not in SERIES_SOURCES:
             raise ValueError(f'series_source = {self.series_source!r}: one of '
                              f'{", ".join(SERIES_SOURCES)}')
-        for s in SIGNALS:
-            self.stream.log(s.entity, rr.SeriesLines(names=s.label, colors=[s.color]),
-                            static=True)
+        for s in SIGNALS:                  # (min/max: Rerun averages the points that share
+            self.stream.log(s.entity, rr.SeriesLines(   # a pixel; a chatter band would vanish)
+                names=s.label, colors=[s.color], aggregation_policy='MinMax'), static=True)
         self.stream.log('chaos/lambda_1', rr.SeriesLines(names='finite-time lambda_1 [1/s]',
                                                          colors=[[170, 60, 200]]), static=True)
         self.stream.log('chaos/sali', rr.SeriesLines(names='log10 SALI',
@@ -623,6 +624,8 @@ class DashboardLogger:
             return
         rate = 1.0 / float(np.median(np.diff(w[:, 0])))
         mm = w[:, 1] * 1e3
+        s = w[:, 0] - w[-1, 0]                       # the slow motion (the valve following
+        mm = mm - np.polyval(np.polyfit(s, mm, 2), s)   # the flow) off: it leaks upwards
         freqs, power = welch_psd(mm, rate, segment=min(512, mm.size))
         rows = np.linspace(0.0, SPECTROGRAM_MAX_HZ, int(CANVAS_H))
         index = np.clip(np.searchsorted(freqs, rows), 0, freqs.size - 1)
