@@ -18,8 +18,14 @@ Not a test: one run of each part on this machine.
    /clock right after the capture is the viewer's lag. The resolution is the capture's
    own time (about a second under software rendering) plus the 10 ms code.
 
-    .venv/bin/python bench/viz.py [--parts logger,graph,recording,live] [--duration 60]
-        [--figures docs/figures] [--json FILE]
+5. fed: the same web viewer on a dashboard this process feeds at RTF 1 (a synthetic 743 Hz
+   chatter on an 8 Hz flow sine, 20 ms chunks and their envelope, served as the viz node
+   serves) without the ROS graph; `--before CHECKOUT` feeds the dashboard of that checkout
+   (its rerun_views.py, telemetry only as its viz node did, with the probe added), so both
+   are measured the same way. `--send-s`/`--draw-s` try other live settings.
+
+    .venv/bin/python bench/viz.py [--parts logger,graph,recording,live,fed] [--duration 60]
+        [--figures docs/figures] [--before DIR] [--json FILE]
 """
 
 from __future__ import annotations
