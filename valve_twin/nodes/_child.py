@@ -14,6 +14,7 @@ CI). Nothing needs cleaning up before the node has started.
 
 from __future__ import annotations
 
+import atexit
 import importlib
 import os
 import signal
@@ -21,16 +22,29 @@ import sys
 
 
 def _quiet_exit(_signum, _frame) -> None:
+    for stream in (sys.stdout, sys.stderr):     # what was printed (up's summary) stays
+        try:
+            stream.flush()
+        except (OSError, RuntimeError, ValueError):
+            pass
     os._exit(0)
 
 
+def _ignore_stops() -> None:
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
+
+
 def stop_quietly() -> None:
-    """Until the command installs its own handlers: SIGINT and SIGTERM end this process at
-    once, quietly, with status 0 (`valve-twin up` while it imports and checks its options:
-    nothing has started that needs stopping; a KeyboardInterrupt raised into an import
-    printed a traceback and exited -2)."""
+    """Until the command installs its own handlers, and again once they are restored:
+    SIGINT and SIGTERM end this process at once, quietly, with status 0 (`valve-twin up`
+    while it imports and checks its options: nothing has started that needs stopping; a
+    KeyboardInterrupt raised into an import printed a traceback and exited -2). At exit
+    both are ignored: the interpreter's exit resets Python handlers to the default action,
+    and a SIGINT then ended a run that had finished cleanly with -2."""
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _quiet_exit)
+    atexit.register(_ignore_stops)
 
 
 def main() -> int:
