@@ -77,8 +77,9 @@ def test_l_stability_damps_the_stiff_mode_at_large_steps():
     assert y1[1] == pytest.approx(np.exp(-1.0), rel=0.05)
 
 
-@pytest.mark.parametrize('overrides, q_lpm', [({}, 8.0), ({}, 500.0),
-                                              ({'pretension': 30.0}, 500.0)])
+@pytest.mark.parametrize('overrides, q_lpm', [
+    ({}, 8.0), pytest.param({}, 500.0, marks=pytest.mark.slow),        # Radau: ~17 s each
+    pytest.param({'pretension': 30.0}, 500.0, marks=pytest.mark.slow)])
 def test_accuracy_against_scipy_radau_reference(overrides, q_lpm):
     """A stable and two pinned cells: within 1e-5 of the stroke of a tight Radau run.
 
@@ -111,6 +112,7 @@ def test_chattering_cell_keeps_the_reference_frequency():
     assert 400 < hz < 1200                             # the paper's heavy-poppet band
 
 
+@pytest.mark.slow                              # a Radau reference at rtol 1e-10: ~17 s
 def test_stop_crossings_are_located_on_the_trajectory():
     model = ValveModel()
     ours = simulate_rodas(model, constant_flow(lpm_to_si(50.0)), 0.01)
