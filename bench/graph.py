@@ -5,9 +5,10 @@ scenario runs the graph at RTF 1 (sim, dyno, monitor as processes over DDS):
 
 - the baseline valve driven by the dyno's default 8 Hz sine (0-100 L/min): it does not
   chatter, so any alarm is a false alarm on the live input as it really arrives;
-- the heavy poppet (m = 0.0205 kg) stepped from 10 to 100 L/min: the alarm latency from
-  the step, live against the same profile streamed offline through the monitor's core
-  (`monitor.online.OnlineMonitor`, estimates inline);
+- the heavy poppet (m = 0.0205 kg) seated, stepped from 0 to 100 L/min: it opens into
+  full-stroke chatter (from an open valve at 10 L/min the same step pins it); the alarm
+  latency from the step, live against the same profile streamed offline through the
+  monitor's core (`monitor.online.OnlineMonitor`, estimates inline);
 - the periodic chatter of m = 0.0305 kg at 100 L/min (645 Hz) and the chaotic chatter of
   F_0 = 30 N at 10 L/min (2.1-2.9 kHz), where the exponent estimates run.
 
@@ -39,16 +40,16 @@ from valve_twin.monitor.online import OnlineMonitor
 from valve_twin.nodes.graph_launcher import GraphOptions, launch_graph
 
 LPM = 1.0 / 60000.0
-T_STEP = 3.0                     # [s] sim time of the heavy poppet's flow step
+T_STEP = 2.0                     # [s] sim time of the heavy poppet's flow step
 SCENARIOS = {
     'baseline, dyno sine (no chatter)': dict(
         model={}, dyno=[], flow=build_profile('sine', amplitude=50 * LPM, frequency=8.0,
                                               offset=50 * LPM)),
-    'm=0.0205 step 10->100 L/min': dict(
+    'm=0.0205 step 0->100 L/min': dict(
         model={'mass': 0.0205},
-        dyno=['-p', 'profile:=step', '-p', f'q0:={10 * LPM}', '-p', f'q1:={100 * LPM}',
+        dyno=['-p', 'profile:=step', '-p', 'q0:=0.0', '-p', f'q1:={100 * LPM}',
               '-p', f't_step:={T_STEP}'],
-        flow=table_flow([0.0, T_STEP], [10 * LPM, 100 * LPM], hold=True), step=T_STEP),
+        flow=table_flow([0.0, T_STEP], [0.0, 100 * LPM], hold=True), step=T_STEP),
     'm=0.0305 @ 100 L/min (645 Hz)': dict(
         model={'mass': 0.0305}, dyno=['-p', 'profile:=constant', '-p', f'q:={100 * LPM}'],
         flow=constant_flow(100 * LPM)),
