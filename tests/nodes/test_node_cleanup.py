@@ -65,10 +65,9 @@ raise SystemExit(run_node(BuildsForAMinute, ['x'], doc='', name='builds'))
 
 @pytest.mark.parametrize('signame', ['SIGINT', 'SIGTERM'])
 def test_a_stop_signal_while_the_node_is_built_ends_the_process_at_once(signame):
-    """Session 11's fresh-clone CI runs: a KeyboardInterrupt raised into numba's compile
-    left llvmlite objects half-built (a finalizer's traceback once, a SIGSEGV once). A
-    stop signal during the build now ends the process in its handler, with status 0,
-    without raising into the build."""
+    """A KeyboardInterrupt raised into numba's compile can leave llvmlite objects
+    half-built (a finalizer's traceback, a SIGSEGV). A stop signal during the build ends
+    the process in its handler, with status 0, without raising into the build."""
     t0 = time.monotonic()
     proc = subprocess.run([sys.executable, '-c', BUILDING_NODE, signame], cwd=REPO,
                           capture_output=True, text=True, timeout=50)
@@ -107,10 +106,9 @@ raise SystemExit(run_node(TakesAMessage, ['x'], doc='', name='takes'))
 
 
 def test_a_stop_that_rclpy_turns_into_a_runtime_error_is_a_clean_stop():
-    """The CI failure of test_up_monitor_raises_the_chatter_alarm_of_a_chattering_valve in
-    session 9: `up` stopped the monitor with SIGINT while the executor took a message, and
-    the monitor exited 1 with that RuntimeError. After a stop signal it is a clean stop;
-    without one it stays an error."""
+    """A SIGINT that lands while rclpy's executor takes a message surfaces as a
+    RuntimeError ('Unable to convert call argument'). After a stop signal it is a clean
+    stop; without one it stays an error."""
     stopped = subprocess.run([sys.executable, '-c', SWALLOWED_STOP_NODE, 'signal'], cwd=REPO,
                              capture_output=True, text=True, timeout=60)
     assert stopped.returncode == 0, stopped.stderr
