@@ -15,7 +15,8 @@ scenario runs the graph at RTF 1 (sim, dyno, monitor as processes over DDS):
 Reported per scenario: the sim's achieved RTF and overruns, the telemetry the observer
 received and lost, the monitor's own counts (samples received, lost, analysed, skipped;
 exponent windows estimated and skipped) and its lag behind the sim's clock lock (p50,
-p99, max, measured in the monitor after each block), CPU per process, alarms.
+p99, max, measured in the monitor after each block), CPU per process while the graph
+ran (from its first telemetry to the stop: start-up and compile left out), alarms.
 `--fast` adds the as-fast-as-possible runs with the bare integrator's RTF for the ratio.
 
     .venv/bin/python bench/graph.py [--duration 60] [--fast] [--json FILE]
@@ -88,10 +89,9 @@ def run(name: str, sc: dict, rtf: float, duration: float) -> dict:
     summary = launch_graph(GraphOptions(
         duration=duration, sim_args=args + ['-p', f'real_time_factor:={rtf}'],
         dyno_args=sc['dyno'], monitor_args=args, domain_id=77))
-    wall = summary['duration_s']
     mon = summary['monitor']
     row = {'scenario': name, 'rtf_set': rtf, **summary,
-           'cpu_percent': {k: 100 * v / wall for k, v in summary['cpu_s'].items()},
+           'cpu_percent': summary['cpu_percent_running'],     # from the first telemetry on
            'monitor_counts': {k: _f(mon, k) for k in (
                'samples_received', 'samples_lost', 'samples_analysed', 'samples_skipped',
                'exponent_estimates', 'exponent_windows_skipped', 'exponent_cpu_s',

@@ -226,6 +226,7 @@ def launch_graph(options: GraphOptions) -> dict:
     finished_replay = False
     wall0 = None
     timed_out = False
+    cpu_at_start: dict[str, float] = {}       # CPU s of each child when the graph ran
     try:
         while compiled and stop['signal'] is None:
             now = time.monotonic()
@@ -234,6 +235,7 @@ def launch_graph(options: GraphOptions) -> dict:
                 replay_pending = False
             if wall0 is None and counter.received:
                 wall0 = now                       # the graph runs: the duration starts
+                cpu_at_start = _cpu_seconds(procs)
             if wall0 is None and now - started > STARTUP_TIMEOUT_S:
                 crashed = {'sim': f'no telemetry within {STARTUP_TIMEOUT_S:.0f} s of the start'}
                 timed_out = True
@@ -252,6 +254,8 @@ def launch_graph(options: GraphOptions) -> dict:
         wall = time.monotonic() - (wall0 if wall0 is not None else started) if compiled \
             else 0.0
         cpu = _cpu_seconds(procs)
+        cpu_running = {n: c - cpu_at_start.get(n, 0.0) for n, c in cpu.items()} \
+            if cpu_at_start else {}
         codes = _stop_in_order(procs)
         for _ in range(10 if compiled else 0):    # drain what is still in flight
             executor.spin_once(timeout_sec=0.02)
@@ -284,6 +288,8 @@ def launch_graph(options: GraphOptions) -> dict:
                         'p99': float(np.percentile(lat, 99)) * 1e3,
                         'max': float(lat.max()) * 1e3} if lat.size else None),
         'cpu_s': cpu,
+        'cpu_percent_running': {n: 100.0 * c / wall for n, c in cpu_running.items()}
+        if wall > 0 else {},
         'alarms': alarms,
         'monitor': chatter,
         'recorder': last_diag.get('valve_record: status', {}),
