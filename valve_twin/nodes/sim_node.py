@@ -243,6 +243,7 @@ class SimNode(Node):
         self._waiting_since = None
         self.pacer.rebase(self.session.t_emitted, now)
         self._wall0, self._sim0 = now, self.session.t_emitted
+        self.publish_diagnostics()            # the lock, at once: the monitor's lag needs it
         return False
 
     def run_chunk(self) -> bool:
@@ -320,6 +321,7 @@ class SimNode(Node):
     # -- diagnostics -----------------------------------------------------------------------
     def timing(self) -> dict[str, float]:
         """Achieved RTF since the last (re)start, chunk compute times [ms], counters."""
+        waiting = self._waiting_since is not None
         sim = self.session.t_emitted - self._sim0
         wall = time.monotonic() - self._wall0
         ms = self._chunk_ms or [0.0]
@@ -332,8 +334,10 @@ class SimNode(Node):
                 'samples_published': self.samples_published, 'failures': self.failures,
                 'sim_time': self.session.t_emitted,
                 # the wall-clock lock (time.monotonic, the same clock in every process):
-                # sample t is due at lock_wall0 + (t - lock_sim0) / real_time_factor
-                'lock_wall0': self.pacer.wall0, 'lock_sim0': self.pacer.t_sim0,
+                # sample t is due at lock_wall0 + (t - lock_sim0) / real_time_factor;
+                # none while sim time is held at its start (nan: no sample is due yet)
+                'lock_wall0': math.nan if waiting else self.pacer.wall0,
+                'lock_sim0': math.nan if waiting else self.pacer.t_sim0,
                 'real_time_factor': self.pacer.rtf}
 
     def publish_diagnostics(self) -> None:
