@@ -158,7 +158,7 @@ def test_the_sweep_command_writes_its_files_and_refuses_bad_options(tmp_path):
     import pyarrow.parquet as pq
     table = pq.read_table(tmp_path / 's' / 'cases.parquet').to_pydict()
     assert table['param.pretension'] == [30.0] and table['q_lpm'] == [50.0]
-    for bad, words in ((['--grid', 'mass=abc', '--q', '1'], 'sweep spec'),
+    for bad, words in ((['--grid', 'mass=abc', '--q', '1'], "mass = 'abc' is not a number"),
                        (['--grid', 'mass', '--q', '1'], 'NAME=VALUE'),
                        (['--q', '1', '--workers', '0'], 'workers'),
                        (['--q', '1', '--scheduler', 'localhost:1'], 'tcp://')):
