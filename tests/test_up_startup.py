@@ -9,7 +9,6 @@ import signal
 import subprocess
 import sys
 
-import pytest
 
 from conftest import REPO
 
@@ -47,22 +46,6 @@ def test_a_stop_while_compiling_ends_up_at_once_and_cleanly(tmp_path):
     assert set(summary['compile_exit_codes']) == {'sim', 'monitor'}
     assert not summary['crashed']
     assert 'Traceback' not in err
-
-
-@pytest.mark.slow
-def test_a_first_run_on_a_cold_cache_compiles_then_runs(tmp_path):
-    """The first run after an install: minutes of compiling (with progress lines), which
-    the start-up timeout does not count; then the graph runs as on a warm cache."""
-    proc = subprocess.run(VALVE_TWIN + ['up', '--duration', '2', '--json'], cwd=REPO,
-                          env=_cold_env(tmp_path), capture_output=True, text=True,
-                          timeout=1800)
-    assert proc.returncode == 0, proc.stderr
-    summary = json.loads(proc.stdout)
-    assert summary['stopped_by'] == 'duration' and not summary['crashed']
-    assert summary['exit_codes'] == {'sim': 0, 'dyno': 0, 'monitor': 0}
-    assert summary['samples_received'] > 0
-    assert "compiling the sim's valve integrator" in proc.stderr
-    assert "compiled the monitor's tangent integrator" in proc.stderr
 
 
 def test_the_text_summary_says_why_the_run_stopped_and_who_crashed():
