@@ -52,7 +52,8 @@ def workspace(tmp_path_factory):
 
 def ros2_run(ws: Path, executable: str, *args: str) -> subprocess.CompletedProcess:
     script = ws / 'resolve.py'
-    script.write_text(RESOLVE)
+    if not script.exists() or script.read_text() != RESOLVE:
+        script.write_text(RESOLVE)
     argv = ' '.join([executable, *args])
     cmd = (f'source install/setup.bash && export PATH={VENV_BIN}:$PATH && '
            f'python {script} {argv}')
@@ -129,7 +130,10 @@ def test_installed_sim_runs_with_a_params_file_and_stops_cleanly_on_sigint(works
 
 
 def test_every_installed_node_answers_help(workspace):
-    for name in EXECUTABLES:
-        proc = ros2_run(workspace, name, '--help')
+    from concurrent.futures import ThreadPoolExecutor
+    (workspace / 'resolve.py').write_text(RESOLVE)
+    with ThreadPoolExecutor(len(EXECUTABLES)) as pool:     # the imports side by side
+        procs = list(pool.map(lambda n: ros2_run(workspace, n, '--help'), EXECUTABLES))
+    for name, proc in zip(EXECUTABLES, procs, strict=True):
         assert proc.returncode == 0, (name, proc.stderr)
         assert f'ros2 run valve_twin {name}' in proc.stdout, name
