@@ -8,24 +8,25 @@ import subprocess
 
 from conftest import REPO
 
-HISTORY = re.compile(r'\bsessions? [0-9]+|\bissues? #?[0-9]+|\(issue [0-9]', re.IGNORECASE)
+OUTSIDE = ('..' + '/shared', 'DESIGN' + '.md')    # written in parts: this file is tracked too
+HISTORY = re.compile(r'\bsessions?' r' [0-9]+|\bissues?' r' #?[0-9]+|\(issue' r' [0-9]',
+                     re.IGNORECASE)
 TEXT = ('.py', '.md', '.txt', '.yaml', '.yml', '.xml', '.cfg', '.toml', '.ini', '.msg')
 
 
 def _tracked_text_files():
     names = subprocess.run(['git', 'ls-files'], cwd=REPO, capture_output=True, text=True,
                            check=True).stdout.split()
-    return [REPO / n for n in names if n.endswith(TEXT) or n in ('Makefile', '.ci/run')
-            and (REPO / n).is_file()]
+    return [REPO / n for n in names if n.endswith(TEXT) or n in ('Makefile', '.ci/run')]
 
 
 def test_nothing_points_outside_the_repository_or_narrates_its_history():
     offenders = []
     for path in _tracked_text_files():
-        if path.name == 'test_house.py' or not path.is_file():
+        if not path.is_file():
             continue
         for i, line in enumerate(path.read_text(errors='replace').splitlines(), 1):
-            if '../shared' in line or 'DESIGN.md' in line or HISTORY.search(line):
+            if any(o in line for o in OUTSIDE) or HISTORY.search(line):
                 offenders.append(f'{path.relative_to(REPO)}:{i}: {line.strip()[:80]}')
     assert offenders == []
 
