@@ -248,6 +248,18 @@ def workers(value: int | None, option: str = '--workers') -> int | None:
     return value
 
 
+def cluster(scheduler: str | None, n_workers: int | None) -> None:
+    """--scheduler and --workers of a verb that runs on dask: a valid address, a valid
+    worker count, and not both (a scheduler has its own workers)."""
+    workers(n_workers)
+    if scheduler is None:
+        return
+    scheduler_address(scheduler)
+    if n_workers is not None:
+        raise ParameterError(f'--workers {n_workers}: the scheduler {scheduler} has its own '
+                             'workers (--workers is for the local cluster)')
+
+
 def topic_list(text: str | None, option: str) -> str | None:
     """Comma-separated topic names with no empty item (None: the option not given)."""
     if text is None:

@@ -55,12 +55,7 @@ def run(args: argparse.Namespace) -> int:
         if args.name not in SWEEP_BASED:
             raise ParameterError(f'{option}: study {args.name} runs in this process (only '
                                  f'{", ".join(SWEEP_BASED)} run on dask)')
-    if args.scheduler is not None:
-        _checks.scheduler_address(args.scheduler)
-        if args.workers is not None:
-            raise ParameterError(f'--workers {args.workers}: the scheduler '
-                                 f'{args.scheduler} has its own workers (--workers is for '
-                                 'the local cluster)')
+    _checks.cluster(args.scheduler, args.workers)
     if args.rrd is not None and args.name not in (*PARAMETRIC, 'chaos'):
         raise ParameterError(f'--rrd: study {args.name} has no curves over time to log '
                              '(its results are maps and tables: see its PNG)')

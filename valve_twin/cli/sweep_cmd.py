@@ -74,13 +74,7 @@ def build_spec(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    _checks.workers(args.workers)
-    if args.scheduler is not None:
-        _checks.scheduler_address(args.scheduler)
-        if args.workers is not None:
-            raise ParameterError(f'--workers {args.workers}: the scheduler '
-                                 f'{args.scheduler} has its own workers (--workers is for '
-                                 'the local cluster)')
+    _checks.cluster(args.scheduler, args.workers)
     out = _checks.output_dir(args.out, '--out')
     if args.spec is not None:
         _checks.input_file(args.spec, '--spec')      # before the spec's module loads
