@@ -31,9 +31,7 @@ Not a test: one run of each part on this machine.
 from __future__ import annotations
 
 import argparse
-import base64
 import contextlib
-import io
 import json
 import os
 import shutil
@@ -49,6 +47,9 @@ import urllib.request
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tests'))
+from devtools import DevTools, pixels_of  # noqa: E402  (the tests' Chromium helper)
 
 
 def logger_throughput(seconds_sim: float = 20.0) -> dict:
@@ -150,7 +151,7 @@ def web_viewer(grpc_url: str | None = None, rrd: Path | None = None,
                  f'--remote-debugging-port={cdp}', f'--window-size={size[0]},{size[1]}',
                  'about:blank'],
                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-            page = DevTools(cdp)
+            page = DevTools(cdp, timeout=120.0)
             source = urllib.parse.quote(grpc_url or f'rerun+http://127.0.0.1:{grpc}/proxy',
                                         safe='')
             page.call('Page.enable')
@@ -162,47 +163,6 @@ def web_viewer(grpc_url: str | None = None, rrd: Path | None = None,
                     _stop_group(proc)
 
 
-class DevTools:
-    """The Chrome DevTools protocol over a websocket: a command, its reply; screenshots."""
-
-    def __init__(self, port: int) -> None:
-        import websocket
-        deadline = time.monotonic() + 30
-        while True:
-            try:
-                with urllib.request.urlopen(f'http://127.0.0.1:{port}/json') as reply:
-                    pages = [p for p in json.load(reply) if p.get('type') == 'page']
-                if pages:
-                    break
-            except OSError:
-                pass
-            if time.monotonic() > deadline:
-                raise RuntimeError('Chromium gave no DevTools page')
-            time.sleep(0.3)
-        self.ws = websocket.create_connection(pages[0]['webSocketDebuggerUrl'], timeout=120,
-                                              suppress_origin=True)
-        self.next_id = 0
-
-    def call(self, method: str, **params) -> dict:
-        self.next_id += 1
-        self.ws.send(json.dumps({'id': self.next_id, 'method': method, 'params': params}))
-        while True:
-            reply = json.loads(self.ws.recv())
-            if reply.get('id') == self.next_id:
-                return reply.get('result', {})
-
-    def screenshot(self) -> tuple[bytes, np.ndarray]:
-        """The page as PNG bytes and as an (h, w, 3) int array."""
-        import matplotlib.image
-        data = base64.b64decode(self.call('Page.captureScreenshot', format='png')['data'])
-        image = matplotlib.image.imread(io.BytesIO(data), format='png')[..., :3]
-        return data, (image * 255).astype(np.int16)
-
-
-def _pixels_of(image: np.ndarray, rgb: tuple[int, int, int], tol: int = 40) -> int:
-    return int(np.sum(np.all(np.abs(image - np.array(rgb)) <= tol, axis=-1)))
-
-
 def wait_for_series(page: DevTools, timeout: float = 120.0, settle_s: float = 4.0
                     ) -> tuple[bytes, dict]:
     """Screenshots until x, v and p show (thousands of pixels of their colours), then one
@@ -212,12 +172,12 @@ def wait_for_series(page: DevTools, timeout: float = 120.0, settle_s: float = 4.
     while time.monotonic() < deadline:
         time.sleep(2.0)
         _, image = page.screenshot()
-        counts = {k: _pixels_of(image, c) for k, c in SERIES_COLORS.items()}
+        counts = {k: pixels_of(image, c) for k, c in SERIES_COLORS.items()}
         if all(n > 2000 for n in counts.values()):
             break
     time.sleep(settle_s)
     png, image = page.screenshot()
-    return png, {k: _pixels_of(image, c) for k, c in SERIES_COLORS.items()}
+    return png, {k: pixels_of(image, c) for k, c in SERIES_COLORS.items()}
 
 
 def recording_screenshot(mcap: Path, png: Path) -> dict:

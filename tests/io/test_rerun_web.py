@@ -8,9 +8,6 @@ with apt where it runs as root (as on CI); elsewhere this test skips and says wh
 
 from __future__ import annotations
 
-import base64
-import io
-import json
 import os
 import shutil
 import signal
@@ -20,10 +17,10 @@ import time
 import urllib.parse
 import urllib.request
 
-import numpy as np
 import pytest
 
 from conftest import REPO, VENV_BIN
+from devtools import DevTools, pixels_of
 
 CHROMIUM = shutil.which('chromium') or shutil.which('chromium-browser')
 ARTIFACTS = REPO / 'test-artifacts'
@@ -46,47 +43,6 @@ def _wait_for_port(port: int, timeout: float = 60.0) -> None:
                 return
         time.sleep(0.2)
     raise AssertionError(f'nothing listens on 127.0.0.1:{port}')
-
-
-class DevTools:
-    """The Chrome DevTools protocol over a websocket: send a command, wait for its reply."""
-
-    def __init__(self, port: int) -> None:
-        import websocket
-        deadline = time.monotonic() + 30
-        while True:
-            try:
-                with urllib.request.urlopen(f'http://127.0.0.1:{port}/json') as reply:
-                    pages = [p for p in json.load(reply) if p.get('type') == 'page']
-                if pages:
-                    break
-            except OSError:
-                pass
-            if time.monotonic() > deadline:
-                raise AssertionError('Chromium gave no DevTools page')
-            time.sleep(0.3)
-        self.ws = websocket.create_connection(pages[0]['webSocketDebuggerUrl'], timeout=60,
-                                              suppress_origin=True)
-        self.next_id = 0
-
-    def call(self, method: str, **params) -> dict:
-        self.next_id += 1
-        self.ws.send(json.dumps({'id': self.next_id, 'method': method, 'params': params}))
-        while True:
-            reply = json.loads(self.ws.recv())
-            if reply.get('id') == self.next_id:
-                return reply.get('result', {})
-
-    def screenshot(self) -> np.ndarray:
-        import matplotlib.image
-        data = base64.b64decode(self.call('Page.captureScreenshot', format='png')['data'])
-        self.last_png = data
-        return (matplotlib.image.imread(io.BytesIO(data), format='png')[..., :3] * 255
-                ).astype(np.int16)
-
-
-def _pixels_of(image: np.ndarray, rgb: tuple[int, int, int], tol: int = 40) -> int:
-    return int(np.sum(np.all(np.abs(image - np.array(rgb)) <= tol, axis=-1)))
 
 
 def _plotted(counts: dict[str, int]) -> bool:
@@ -136,16 +92,16 @@ def test_the_web_viewer_shows_the_dashboard_with_data(tmp_path, dashboard_rrd):
         deadline, counts = time.monotonic() + 90, {}
         while time.monotonic() < deadline:
             time.sleep(3)
-            image = tools.screenshot()
-            counts = {s.label: _pixels_of(image, s.color) for s in SIGNALS}
+            png, image = tools.screenshot()
+            counts = {s.label: pixels_of(image, s.color) for s in SIGNALS}
             if _plotted(counts):
                 break
         ARTIFACTS.mkdir(exist_ok=True)
-        (ARTIFACTS / 'rerun_dashboard.png').write_bytes(tools.last_png)
+        (ARTIFACTS / 'rerun_dashboard.png').write_bytes(png)
         assert _plotted(counts), \
             f'series colours in the screenshot (pixels): {counts}; see {ARTIFACTS}'
         assert float(image.std()) > 10.0                      # not a blank page
-        bands = {name: _pixels_of(image, rgb, tol=30) for name, rgb in BAND_COLORS.items()}
+        bands = {name: pixels_of(image, rgb, tol=30) for name, rgb in BAND_COLORS.items()}
         assert all(n > 100 for n in bands.values()), f'band colours (pixels): {bands}'
     finally:
         for proc in (chrome, viewer):          # the whole process group: Chromium's
