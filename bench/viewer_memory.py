@@ -24,7 +24,6 @@ import json
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -35,23 +34,10 @@ from pathlib import Path
 import numpy as np
 import psutil
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tests'))
+from devtools import free_port, wait_for_port  # noqa: E402  (the tests' helpers)
+
 VENV_BIN = Path(sys.executable).parent
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
-
-
-def _wait_for_port(port: int, timeout: float = 60.0) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        with socket.socket() as s:
-            if s.connect_ex(('127.0.0.1', port)) == 0:
-                return
-        time.sleep(0.2)
-    raise RuntimeError(f'nothing listens on 127.0.0.1:{port}')
 
 
 def _pss_mib(proc: subprocess.Popen) -> float:
@@ -111,7 +97,7 @@ def native_viewer_memory(minutes: float, overview_hz: float | None, limit: str,
                          settle_s: float) -> dict:
     """Stream the run into a headless native viewer (as `spawn` does); PSS [MiB]."""
     from valve_twin.io.rerun_views import viewer_command
-    port = _free_port()
+    port = free_port()
     viewer = subprocess.Popen(viewer_command(port, limit) + ['--headless'],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                               start_new_session=True)
@@ -128,7 +114,7 @@ def native_viewer_memory(minutes: float, overview_hz: float | None, limit: str,
             print(f'  {trace[-1][0]:4d} s wall, sim {trace[-1][1]} s: viewer '
                   f'{trace[-1][2]} MiB', flush=True)
     try:
-        _wait_for_port(port)
+        wait_for_port(port)
         run = write_run(f'connect:rerun+http://127.0.0.1:{port}/proxy', minutes, overview_hz,
                         sample)
         done = time.monotonic()
@@ -152,7 +138,7 @@ def viewer_memory(rrd: Path, limit: str, settle_s: float, profile: Path) -> dict
     chromium = shutil.which('chromium') or shutil.which('chromium-browser')
     if chromium is None:
         raise SystemExit('Chromium is needed (apt-get install chromium)')
-    web, grpc = _free_port(), _free_port()
+    web, grpc = free_port(), free_port()
     server = subprocess.Popen([str(VENV_BIN / 'rerun'), '--serve-web', '--bind', '127.0.0.1',
                                '--web-viewer-port', str(web), '--port', str(grpc),
                                '--server-memory-limit', limit, str(rrd)],
@@ -161,7 +147,7 @@ def viewer_memory(rrd: Path, limit: str, settle_s: float, profile: Path) -> dict
     browser = None
     trace = []
     try:
-        _wait_for_port(web)
+        wait_for_port(web)
         source = urllib.parse.quote(f'rerun+http://127.0.0.1:{grpc}/proxy', safe='')
         browser = subprocess.Popen(
             [chromium, '--headless', '--no-sandbox', '--disable-gpu', '--no-first-run',

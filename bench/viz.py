@@ -36,7 +36,6 @@ import json
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -49,7 +48,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tests'))
-from devtools import DevTools, pixels_of  # noqa: E402  (the tests' Chromium helper)
+from devtools import (DevTools, free_port, pixels_of,  # noqa: E402  (the tests' helpers)
+                      wait_for_port)
 
 
 def logger_throughput(seconds_sim: float = 20.0) -> dict:
@@ -97,22 +97,6 @@ CHROMIUM_FLAGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic
 SERIES_COLORS = {'x': (230, 80, 60), 'v': (60, 140, 230), 'p': (90, 180, 90)}
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
-
-
-def _wait_for_port(port: int, timeout: float = 180.0) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        with socket.socket() as s:
-            if s.connect_ex(('127.0.0.1', port)) == 0:
-                return
-        time.sleep(0.2)
-    raise RuntimeError(f'nothing listens on 127.0.0.1:{port}')
-
-
 def _stop_group(proc: subprocess.Popen) -> None:
     for sig in (signal.SIGTERM, signal.SIGKILL):
         try:
@@ -136,7 +120,7 @@ def web_viewer(grpc_url: str | None = None, rrd: Path | None = None,
     chromium = shutil.which('chromium') or shutil.which('chromium-browser')
     if chromium is None:
         raise RuntimeError('Chromium is not installed (apt-get install -y chromium)')
-    web, grpc, cdp = _free_port(), _free_port(), _free_port()
+    web, grpc, cdp = free_port(), free_port(), free_port()
     exe = str(Path(sys.executable).with_name('rerun'))
     viewer = subprocess.Popen([exe, '--serve-web', '--bind', '127.0.0.1', '--web-viewer-port',
                                str(web), '--port', str(grpc)] + ([str(rrd)] if rrd else []),
@@ -145,7 +129,7 @@ def web_viewer(grpc_url: str | None = None, rrd: Path | None = None,
     chrome = None
     with _tempfile.TemporaryDirectory() as profile:
         try:
-            _wait_for_port(web)
+            wait_for_port(web, timeout=180.0)
             chrome = subprocess.Popen(
                 [chromium, *CHROMIUM_FLAGS, f'--user-data-dir={profile}',
                  f'--remote-debugging-port={cdp}', f'--window-size={size[0]},{size[1]}',
@@ -234,14 +218,14 @@ def live_lag(duration: float, png: Path | None, label: str,
     samples, the screenshot at the end (png)."""
     from valve_twin.io.rerun_views import read_lag_probe
     from valve_twin.nodes.graph_launcher import GraphOptions, launch_graph
-    port = sink_port or _free_port()
+    port = sink_port or free_port()
     domain = 74
     samples: list[dict] = []
     result: dict = {'label': label}
 
     def watch() -> None:
         try:
-            _wait_for_port(port, timeout=300)
+            wait_for_port(port, timeout=300)
             clock = SimClock(domain)
             try:
                 with web_viewer(f'rerun+http://127.0.0.1:{port}/proxy') as page:
@@ -338,7 +322,7 @@ def fed_lag(duration: float, png: Path | None, before: Path | None = None,
     dashboard of that checkout instead (fed telemetry only, as its viz node was)."""
     from valve_twin.io import rerun_views as views
     from valve_twin.io.log_config import VizConfig
-    port = _free_port()
+    port = free_port()
     module = _old_logger_module(before) if before is not None else views
     stream = module.open_stream(f'serve:{port}', **({} if before else {'live': True,
                                                                       'probe': True}))

@@ -55,3 +55,23 @@ class DevTools:
 def pixels_of(image: np.ndarray, rgb: tuple[int, int, int], tol: int = 40) -> int:
     """Pixels of image within tol of the colour rgb in every channel."""
     return int(np.sum(np.all(np.abs(image - np.array(rgb)) <= tol, axis=-1)))
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on now."""
+    import socket
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def wait_for_port(port: int, timeout: float = 60.0) -> None:
+    """Until something listens on 127.0.0.1:port (RuntimeError after timeout [s])."""
+    import socket
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        with socket.socket() as s:
+            if s.connect_ex(('127.0.0.1', port)) == 0:
+                return
+        time.sleep(0.2)
+    raise RuntimeError(f'nothing listens on 127.0.0.1:{port}')

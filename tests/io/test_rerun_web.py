@@ -11,7 +11,6 @@ from __future__ import annotations
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import time
 import urllib.parse
@@ -20,29 +19,13 @@ import urllib.request
 import pytest
 
 from conftest import REPO, VENV_BIN
-from devtools import DevTools, pixels_of
+from devtools import DevTools, free_port, pixels_of, wait_for_port
 
 CHROMIUM = shutil.which('chromium') or shutil.which('chromium-browser')
 ARTIFACTS = REPO / 'test-artifacts'
 pytestmark = pytest.mark.skipif(
     CHROMIUM is None, reason='Chromium is not installed (make test installs it with apt when '
     'run as root; otherwise: apt-get install chromium)')
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
-
-
-def _wait_for_port(port: int, timeout: float = 60.0) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        with socket.socket() as s:
-            if s.connect_ex(('127.0.0.1', port)) == 0:
-                return
-        time.sleep(0.2)
-    raise AssertionError(f'nothing listens on 127.0.0.1:{port}')
 
 
 def _plotted(counts: dict[str, int]) -> bool:
@@ -69,7 +52,7 @@ def dashboard_rrd(tmp_path):
 
 def test_the_web_viewer_shows_the_dashboard_with_data(tmp_path, dashboard_rrd):
     from valve_twin.io.rerun_views import BAND_COLORS, SIGNALS
-    web, grpc, cdp = _free_port(), _free_port(), _free_port()
+    web, grpc, cdp = free_port(), free_port(), free_port()
     viewer = subprocess.Popen([str(VENV_BIN / 'rerun'), '--serve-web', '--bind', '127.0.0.1',
                                '--web-viewer-port', str(web), '--port', str(grpc),
                                str(dashboard_rrd)],
@@ -77,7 +60,7 @@ def test_the_web_viewer_shows_the_dashboard_with_data(tmp_path, dashboard_rrd):
                               start_new_session=True)   # the wrapper script starts the binary
     chrome = None
     try:
-        _wait_for_port(web)
+        wait_for_port(web)
         chrome = subprocess.Popen(
             [CHROMIUM, '--headless', '--no-sandbox', '--disable-gpu', '--disable-quic',
              '--no-first-run', '--disable-background-networking', '--disable-component-update',
