@@ -29,6 +29,11 @@ COMMAND_BLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """The dyno's look-ahead blocks: the latest one is all a late subscriber needs."""
 DEFAULT_QOS = QoSProfile(depth=10)          # rclpy's `create_publisher(..., 10)`
+FOREIGN_QOS = QoSProfile(depth=100)
+"""A topic outside the graph: what the recorder starts from before it reads the publishers'
+offer, and the replay's fallback where the recording holds none."""
+SCALAR_QOS = qos_profile_sensor_data
+"""The sim's low-rate scalar topics: best effort, as sensors publish."""
 ROSOUT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL,
                         history=HistoryPolicy.KEEP_LAST)
@@ -46,10 +51,10 @@ class Topic:
 GRAPH_TOPICS = {t.name: t for t in [
     Topic(TELEMETRY, 'std_msgs/msg/Float64MultiArray', TELEMETRY_QOS),
     Topic(ENVELOPE, 'std_msgs/msg/Float64MultiArray', TELEMETRY_QOS),
-    Topic(DISPLACEMENT, 'std_msgs/msg/Float64', qos_profile_sensor_data),
-    Topic(VELOCITY, 'std_msgs/msg/Float64', qos_profile_sensor_data),
-    Topic(PRESSURE, 'sensor_msgs/msg/FluidPressure', qos_profile_sensor_data),
-    Topic(JOINT_STATES, 'sensor_msgs/msg/JointState', qos_profile_sensor_data),
+    Topic(DISPLACEMENT, 'std_msgs/msg/Float64', SCALAR_QOS),
+    Topic(VELOCITY, 'std_msgs/msg/Float64', SCALAR_QOS),
+    Topic(PRESSURE, 'sensor_msgs/msg/FluidPressure', SCALAR_QOS),
+    Topic(JOINT_STATES, 'sensor_msgs/msg/JointState', SCALAR_QOS),
     Topic(FLOW_RATE, 'std_msgs/msg/Float64', COMMAND_QOS),
     Topic(FLOW_COMMAND, 'std_msgs/msg/Float64MultiArray', COMMAND_BLOCK_QOS),
     Topic(CHATTER, 'std_msgs/msg/Bool', ALARM_QOS),

@@ -47,8 +47,8 @@ from valve_twin.monitor.online_ftle import StreamedExponent
 from valve_twin.nodes._convert import model_values, received_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
-from valve_twin.nodes.graph_topics import (ALARM_QOS, CHATTER, DIAGNOSTICS, MODEL, MODEL_QOS,
-                                           TELEMETRY, TELEMETRY_QOS)
+from valve_twin.nodes.graph_topics import (ALARM_QOS, CHATTER, DEFAULT_QOS, DIAGNOSTICS, MODEL,
+                                           MODEL_QOS, TELEMETRY, TELEMETRY_QOS)
 
 DIAGNOSTICS_PERIOD = 0.5     # [s] wall
 LAG_KEEP = 3000              # blocks of lag kept for the percentiles (a minute at 50/s)
@@ -74,11 +74,12 @@ class MonitorNode(Node):
         self.lags: collections.deque[float] = collections.deque(maxlen=LAG_KEEP)
         self.estimator = ThreadedEstimator(self.config_params.current.ftle_budget)
         self.pub_alarm = self.create_publisher(Bool, CHATTER, ALARM_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DEFAULT_QOS)
         self.pub_alarm.publish(Bool(data=False))
         self.create_subscription(Float64MultiArray, TELEMETRY, self.on_telemetry,
                                  TELEMETRY_QOS)
-        self.create_subscription(DiagnosticArray, DIAGNOSTICS, self.on_diagnostics, 10)
+        self.create_subscription(DiagnosticArray, DIAGNOSTICS, self.on_diagnostics,
+                                 DEFAULT_QOS)
         self.create_subscription(String, MODEL, self.on_model, MODEL_QOS)
         self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics)
         self.create_timer(0.02, self._collect)

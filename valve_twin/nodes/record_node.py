@@ -30,6 +30,7 @@ from rclpy.serialization import deserialize_message
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Float64MultiArray
 
+from valve_twin.contract import STATUS_RECORD, T
 from valve_twin.errors import RecordingError
 from valve_twin.io.log_config import RecordConfig
 from valve_twin.io.mcap_writer import ChannelSpec, McapRecorder
@@ -38,11 +39,11 @@ from valve_twin.nodes._convert import telemetry_array
 from valve_twin.nodes._qos_yaml import qos_to_yaml
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node, NodeStopRequest
-from valve_twin.nodes.graph_topics import GRAPH_TOPICS, message_class
+from valve_twin.nodes.graph_topics import (DEFAULT_QOS, DIAGNOSTICS, FOREIGN_QOS, GRAPH_TOPICS,
+                                           message_class, TELEMETRY)
 
 DISCOVERY_PERIOD = 1.0       # [s] wall: look for requested topics not yet subscribed
 READER_DEPTH = 1000          # messages queued per topic before the recorder takes them
-TELEMETRY_TOPIC = '/valve/telemetry'   # its continuity is checked (samples lost here)
 STATUS_PERIOD = 1.0          # [s] wall: chunk/fsync timer and /diagnostics status
 
 
@@ -81,7 +82,7 @@ class RecordNode(Node):
         self.telemetry_lost = 0         # samples missing there
         self._telemetry_last: float | None = None
         self._telemetry_dt = 0.0
-        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DEFAULT_QOS)
         self._subscribe_known()
         self.create_timer(DISCOVERY_PERIOD, self._discover)
         self.create_timer(STATUS_PERIOD, self._tick)
@@ -108,7 +109,7 @@ class RecordNode(Node):
         """What every publisher of topic can serve: best effort if any offers only that,
         transient-local if all keep history for late joiners."""
         infos = self.get_publishers_info_by_topic(topic)
-        qos = QoSProfile(depth=100)
+        qos = copy.copy(FOREIGN_QOS)
         if any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos):
             qos.reliability = ReliabilityPolicy.BEST_EFFORT
         if infos and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
@@ -162,7 +163,7 @@ class RecordNode(Node):
         except RecordingError as exc:
             raise NodeStopRequest(f'recording stopped: {exc}') from exc
         self.counts[topic] += 1
-        if topic == TELEMETRY_TOPIC:
+        if topic == TELEMETRY:              # its continuity is checked (samples lost here)
             self._check_continuity(data)
 
     def _check_continuity(self, data: bytes) -> None:
@@ -173,14 +174,14 @@ class RecordNode(Node):
         if block.shape[0] == 0:
             return
         if block.shape[0] > 1:
-            self._telemetry_dt = float(block[1, 0] - block[0, 0])
+            self._telemetry_dt = float(block[1, T] - block[0, T])
         last, dt = self._telemetry_last, self._telemetry_dt
         if last is not None and dt > 0:
-            missing = int(round((float(block[0, 0]) - last) / dt)) - 1
+            missing = int(round((float(block[0, T]) - last) / dt)) - 1
             if missing > 0:
                 self.telemetry_gaps += 1
                 self.telemetry_lost += missing
-        self._telemetry_last = float(block[-1, 0])
+        self._telemetry_last = float(block[-1, T])
 
     def _tick(self) -> None:
         try:
@@ -205,7 +206,7 @@ class RecordNode(Node):
         missing = [t for t in self.wanted if t not in self._subscribed]
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if missing else DiagnosticStatus.OK,
-            name='valve_record: status', hardware_id='valve_twin',
+            name=STATUS_RECORD, hardware_id='valve_twin',
             message=f'waiting for {", ".join(missing)}' if missing else 'recording')
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         if self.telemetry_gaps:

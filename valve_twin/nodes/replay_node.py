@@ -18,7 +18,6 @@ from typing import Iterable, Iterator
 
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
 
 from valve_twin.contract import CLOCK, TELEMETRY
 from valve_twin.errors import RecordingError
@@ -27,12 +26,11 @@ from valve_twin.io.mcap_reader import RecordedMessage, RecordingReader
 from valve_twin.nodes._qos_yaml import qos_from_yaml
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node, NodeStopRequest
-from valve_twin.nodes.graph_topics import GRAPH_TOPICS, message_class
+from valve_twin.nodes.graph_topics import FOREIGN_QOS, GRAPH_TOPICS, message_class
 
 ACK_TIMEOUT_S = 2.0
 REORDER_WINDOW_NS = 1_000_000_000
 TICK = 0.001                 # [s] wall: publishing timer
-DEFAULT_QOS = QoSProfile(depth=100)
 
 
 def in_log_time_order(messages: Iterable[RecordedMessage],
@@ -123,13 +121,15 @@ class ReplayNode(Node):
             qos = GRAPH_TOPICS[topic].qos
         else:
             qos = qos_from_yaml(self.reader.channels[topic].metadata.get(
-                'offered_qos_profiles', ''), DEFAULT_QOS)
+                'offered_qos_profiles', ''), FOREIGN_QOS)
         return self.create_publisher(msg_type, topic, qos)
 
     # -- playing -------------------------------------------------------------------------
     def _restart(self) -> None:
         cfg = self.config_params.current
         self.plays += 1
+        if self.plays > 1:
+            self.get_logger().info(f'play {self.plays} (looping) from {cfg.start:g} s')
         self._rec0 = self.first_ns + int(round(cfg.start * 1e9))   # integers: a float
         self._stream = in_log_time_order(                           # ns since the epoch
             m for m in self.reader.messages(self.plan)              # is off by up to 256

@@ -27,14 +27,13 @@ import time
 
 import numpy as np
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 
-from valve_twin.contract import STATUS_SIM
+from valve_twin.contract import LOCK_KEYS, STATUS_SIM
 from valve_twin.core.command_table import CommandTable
 from valve_twin.core.decimation import Decimator
 from valve_twin.core.flow_input import constant_flow
@@ -48,10 +47,10 @@ from valve_twin.nodes._convert import (command_array, envelope_block, model_mess
                                        scalar_messages, stamp, telemetry_block)
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
-from valve_twin.nodes.graph_topics import (CLOCK, COMMAND_BLOCK_QOS, COMMAND_QOS, DIAGNOSTICS,
-                                           DISPLACEMENT, ENVELOPE, FLOW_COMMAND, FLOW_RATE,
-                                           JOINT_STATES, MODEL, MODEL_QOS, PRESSURE, TELEMETRY,
-                                           TELEMETRY_QOS, VELOCITY)
+from valve_twin.nodes.graph_topics import (CLOCK, COMMAND_BLOCK_QOS, COMMAND_QOS, DEFAULT_QOS,
+                                           DIAGNOSTICS, DISPLACEMENT, ENVELOPE, FLOW_COMMAND,
+                                           FLOW_RATE, JOINT_STATES, MODEL, MODEL_QOS, PRESSURE,
+                                           SCALAR_QOS, TELEMETRY, TELEMETRY_QOS, VELOCITY)
 
 FAST_SPAN_CHUNKS = 5.0      # as fast as possible: sim time per chunk = 5 chunk periods
                             # (fewer, larger telemetry blocks for the subscribers)
@@ -86,12 +85,12 @@ class SimNode(Node):
         self._wall0, self._sim0 = now, 0.0
         self.pub_telemetry = self.create_publisher(Float64MultiArray, TELEMETRY, TELEMETRY_QOS)
         self.pub_envelope = self.create_publisher(Float64MultiArray, ENVELOPE, TELEMETRY_QOS)
-        self.pub_x = self.create_publisher(Float64, DISPLACEMENT, qos_profile_sensor_data)
-        self.pub_v = self.create_publisher(Float64, VELOCITY, qos_profile_sensor_data)
-        self.pub_p = self.create_publisher(FluidPressure, PRESSURE, qos_profile_sensor_data)
-        self.pub_joint = self.create_publisher(JointState, JOINT_STATES, qos_profile_sensor_data)
-        self.pub_clock = self.create_publisher(Clock, CLOCK, 10)
-        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
+        self.pub_x = self.create_publisher(Float64, DISPLACEMENT, SCALAR_QOS)
+        self.pub_v = self.create_publisher(Float64, VELOCITY, SCALAR_QOS)
+        self.pub_p = self.create_publisher(FluidPressure, PRESSURE, SCALAR_QOS)
+        self.pub_joint = self.create_publisher(JointState, JOINT_STATES, SCALAR_QOS)
+        self.pub_clock = self.create_publisher(Clock, CLOCK, DEFAULT_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DEFAULT_QOS)
         self.pub_model = self.create_publisher(String, MODEL, MODEL_QOS)
         self._publish_model(self.model_params.current)
         self._plain_sub = None
@@ -336,9 +335,9 @@ class SimNode(Node):
                 # the wall-clock lock (time.monotonic, the same clock in every process):
                 # sample t is due at lock_wall0 + (t - lock_sim0) / real_time_factor;
                 # none while sim time is held at its start (nan: no sample is due yet)
-                'lock_wall0': math.nan if waiting else self.pacer.wall0,
-                'lock_sim0': math.nan if waiting else self.pacer.t_sim0,
-                'real_time_factor': self.pacer.rtf}
+                **dict(zip(LOCK_KEYS, (math.nan if waiting else self.pacer.wall0,
+                                       math.nan if waiting else self.pacer.t_sim0,
+                                       self.pacer.rtf), strict=True))}
 
     def publish_diagnostics(self) -> None:
         stats = self.timing()
