@@ -29,12 +29,14 @@ from rclpy.signals import SignalHandlerOptions
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Bool, Float64MultiArray
 
-from valve_twin.io.rerun_views import MONITOR_STATUS
+from valve_twin.contract import (LOCK_KEYS, OUTPUT_RATE_HZ, STATUS_MONITOR, STATUS_RECORD,
+                                 STATUS_SIM, STATUS_VIZ)
 from valve_twin.io.telemetry import latencies, TelemetryCounter
 from valve_twin.nodes import _dds
 from valve_twin.nodes._convert import telemetry_array
 from valve_twin.nodes._spin import cleanup_timed_out
-from valve_twin.nodes.graph_topics import ALARM_QOS, TELEMETRY_QOS
+from valve_twin.nodes.graph_topics import (ALARM_QOS, CHATTER, DEFAULT_QOS, DIAGNOSTICS,
+                                           TELEMETRY, TELEMETRY_QOS)
 
 STOP_GRACE_S = 10.0           # [s] of SIGINTs before SIGTERM
 STOP_REPEAT_S = 0.5           # [s] between two SIGINTs to a child that has not stopped
@@ -50,7 +52,7 @@ class GraphOptions:
     sim_args: list[str] = dataclasses.field(default_factory=list)    #: after --ros-args
     dyno_args: list[str] = dataclasses.field(default_factory=list)
     monitor_args: list[str] = dataclasses.field(default_factory=list)
-    output_rate: float = 20000.0
+    output_rate: float = OUTPUT_RATE_HZ
     domain_id: int | None = None
     record_args: list[str] | None = None    #: start the recorder with these --ros-args
     replay_args: list[str] | None = None    #: replay instead of sim + dyno, these args
@@ -177,7 +179,7 @@ def launch_graph(options: GraphOptions) -> dict:
                signal_handler_options=SignalHandlerOptions.NO)
     observer = rclpy.create_node('valve_twin_up', context=ctx)
     observer.create_subscription(
-        Float64MultiArray, '/valve/telemetry',
+        Float64MultiArray, TELEMETRY,
         lambda m: counter.add(telemetry_array(m), time.monotonic()), TELEMETRY_QOS)
 
     exact: list[dict] = []                      # alarm changes at the monitor's sim times
@@ -187,12 +189,12 @@ def launch_graph(options: GraphOptions) -> dict:
             values = {kv.key: kv.value for kv in status.values}
             last_diag[status.name] = values
             t = values.get('last_alarm_change_sim_time')
-            if status.name == MONITOR_STATUS and t is not None and \
+            if status.name == STATUS_MONITOR and t is not None and \
                     (not exact or float(t) != exact[-1]['sim_time_s']):
                 exact.append({'active': values.get('alarm') == 'true', 'sim_time_s': float(t),
                               'wall_s': time.monotonic() - started})
 
-    observer.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+    observer.create_subscription(DiagnosticArray, DIAGNOSTICS, on_diag, DEFAULT_QOS)
     alarms: list[dict] = []
 
     alarm_ready = {'seen': False}               # the monitor is up (its latched state)
@@ -203,7 +205,7 @@ def launch_graph(options: GraphOptions) -> dict:
             alarms.append({'active': bool(msg.data), 'sim_time_s': counter.t_last,
                            'wall_s': time.monotonic() - started})
 
-    observer.create_subscription(Bool, '/valve/chatter', on_alarm,
+    observer.create_subscription(Bool, CHATTER, on_alarm,
                                  QoSProfile(depth=100, durability=ALARM_QOS.durability,
                                             reliability=ALARM_QOS.reliability))
     executor = SingleThreadedExecutor(context=ctx)
@@ -265,11 +267,11 @@ def launch_graph(options: GraphOptions) -> dict:
         rclpy.try_shutdown(context=ctx)
         for s, handler in old.items():
             signal.signal(s, handler)
-    timing = last_diag.get('valve_sim: timing', {})
-    chatter = last_diag.get(MONITOR_STATUS, {})
+    timing = last_diag.get(STATUS_SIM, {})
+    chatter = last_diag.get(STATUS_MONITOR, {})
     if exact:                 # the monitor publishes its figures at once on every change
         alarms = exact        # (the Bool topic only has the observer's sim time)
-    lock = [float(timing.get(k, 'nan')) for k in ('lock_wall0', 'lock_sim0', 'real_time_factor')]
+    lock = [float(timing.get(k, 'nan')) for k in LOCK_KEYS]
     lat = latencies(counter.arrivals, *lock) if all(np.isfinite(lock)) else np.zeros(0)
     sim_span = (counter.t_last - counter.t_first) if counter.t_first is not None else 0.0
     return {
@@ -292,8 +294,8 @@ def launch_graph(options: GraphOptions) -> dict:
         if wall > 0 else {},
         'alarms': alarms,
         'monitor': chatter,
-        'recorder': last_diag.get('valve_record: status', {}),
-        'viz': last_diag.get('valve_viz: status', {}),
+        'recorder': last_diag.get(STATUS_RECORD, {}),
+        'viz': last_diag.get(STATUS_VIZ, {}),
         'files': [],
         'exit_codes': codes,
         'cleanup_timeouts': sorted(n for n, rc in codes.items() if cleanup_timed_out(rc)),
