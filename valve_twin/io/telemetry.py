@@ -6,10 +6,12 @@ import dataclasses
 
 import numpy as np
 
+from valve_twin.contract import T
+
 
 @dataclasses.dataclass
 class TelemetryCounter:
-    """Counts [n x 5] telemetry blocks (column 0 = sim time [s]) at a known sample rate."""
+    """Counts [n x 5] telemetry blocks (column T = sim time [s]) at a known sample rate."""
 
     rate_hz: float
     received: int = 0
@@ -24,8 +26,8 @@ class TelemetryCounter:
         if block.shape[0] == 0:
             return
         if received_at is not None:
-            self.arrivals.append((float(block[-1, 0]), received_at))
-        t = block[:, 0]
+            self.arrivals.append((float(block[-1, T]), received_at))
+        t = block[:, T]
         steps = np.diff(t) if self.t_last is None else np.diff(np.concatenate([[self.t_last], t]))
         self.gaps += int(np.sum(np.abs(steps * self.rate_hz - 1.0) > 1e-6))
         if self.t_first is None:
