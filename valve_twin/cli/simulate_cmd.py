@@ -9,6 +9,7 @@ from valve_twin.cli import _checks
 from valve_twin.cli._common import (add_json_option, add_param_options,
                                    check_flow_and_duration, emit_json, load_params)
 from valve_twin.cli._rerun import add_overview_option, finish, open_dashboard, sink_kind
+from valve_twin.contract import OUTPUT_RATE_HZ
 from valve_twin.errors import ParameterError
 
 HELP = 'integrate the valve from rest at a flow step and write Parquet/CSV and a PNG'
@@ -23,8 +24,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              'offset [L/min] (negative half-waves allowed)')
     parser.add_argument('--duration', type=float, default=0.05, metavar='S',
                         help='simulated time [s] (default 0.05)')
-    parser.add_argument('--rate', type=float, default=20000.0, metavar='HZ',
-                        help='output sample rate [Hz] (default 20000)')
+    parser.add_argument('--rate', type=float, default=OUTPUT_RATE_HZ, metavar='HZ',
+                        help=f'output sample rate [Hz] (default {OUTPUT_RATE_HZ:g})')
     parser.add_argument('--rtol', type=float, default=1e-6, help='relative tolerance')
     parser.add_argument('--solver', choices=SOLVERS, default=SOLVERS[0],
                         help='integrator: rodas4 (default, compiled; RODAS4 where the valve is '

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from valve_twin.chaos.spectra import summarize
+from valve_twin.contract import OUTPUT_RATE_HZ
 from valve_twin.core.equilibria import primary_equilibrium, solve_equilibria
 from valve_twin.core.flow_input import constant_flow
 from valve_twin.core.model import lpm_to_si, ValveModel
@@ -51,7 +52,7 @@ times the integrator's absolute x tolerance, so a flight off the stop, not conta
 compliance or noise."""
 SETTLE_BAND = 0.01             # of the stroke around the final lift
 PERIODIC_PEAK_FRACTION = 0.3
-RATE_HZ = 20000.0              # [Hz] output grid of a case
+RATE_HZ = OUTPUT_RATE_HZ       # [Hz] output grid of a case: the sim's telemetry rate
 
 
 def rebounds(x: np.ndarray, x2: float, depth: float) -> int:
