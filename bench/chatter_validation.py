@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from valve_twin.contract import OUTPUT_RATE_HZ
 from valve_twin.core.flow_input import constant_flow, table_flow
 from valve_twin.core.model import ValveModel, lpm_to_si
 from valve_twin.core.params import ValveParams
@@ -44,8 +45,8 @@ ONSET_WINDOW = 3e-3      # [s] rolling peak-to-peak window of the onset (> 1 per
 
 
 def stream(model: ValveModel, spec, duration: float):
-    traj = simulate_rodas(model, spec, duration, rate_hz=20000.0)
-    mon = OnlineMonitor(model, MonitorConfig(), 20000.0)
+    traj = simulate_rodas(model, spec, duration, rate_hz=OUTPUT_RATE_HZ)
+    mon = OnlineMonitor(model, MonitorConfig(), OUTPUT_RATE_HZ)
     rows = np.column_stack([traj.t, traj.y, traj.q])
     for i in range(0, rows.shape[0], BLOCK):
         mon.push(rows[i:i + BLOCK])

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from valve_twin.contract import OUTPUT_RATE_HZ
 from valve_twin.core.flow_input import constant_flow, table_flow
 from valve_twin.core.model import ValveModel
 from valve_twin.core.params import ValveParams
@@ -67,9 +68,9 @@ def _model_args(model: dict) -> list[str]:
 def offline_first_alarm(model_overrides: dict, flow, after: float, duration: float):
     """Sim time of the first alarm after `after` [s], the run streamed in 20 ms blocks."""
     model = ValveModel(ValveParams().replace(**model_overrides))
-    traj = simulate_rodas(model, flow, duration, rate_hz=20000.0)
+    traj = simulate_rodas(model, flow, duration, rate_hz=OUTPUT_RATE_HZ)
     rows = np.column_stack([traj.t, traj.y, traj.q])
-    mon = OnlineMonitor(model, MonitorConfig(), 20000.0)
+    mon = OnlineMonitor(model, MonitorConfig(), OUTPUT_RATE_HZ)
     for i in range(0, rows.shape[0], 400):
         for event in mon.push(rows[i:i + 400]):
             if event.active and event.t > after:

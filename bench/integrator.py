@@ -28,6 +28,7 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from valve_twin.contract import OUTPUT_RATE_HZ
 from valve_twin.core import compiled
 from valve_twin.core.flow_input import constant_flow
 from valve_twin.core.model import lpm_to_si, ValveModel
@@ -40,7 +41,7 @@ from valve_twin.studies.cases import stability_table_cells
 DURATION = 0.2        # s, from rest
 LONG_DURATION = 1.0   # s: irregular chatter, its centroid averaged over 0.1 s windows
 WINDOW = 0.1          # s
-RATE = 20000.0        # Hz output grid
+RATE = OUTPUT_RATE_HZ  # Hz output grid
 RTOL = 1e-6
 REF_RTOL = 1e-10
 SCIPY_HORIZON = 0.05  # s: opening transient and settling (scipy is too slow for 0.2 s)

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from valve_twin.contract import OUTPUT_RATE_HZ
 from valve_twin.core.flow_input import constant_flow
 from valve_twin.core.model import ValveModel, lpm_to_si
 from valve_twin.core.params import ValveParams
@@ -35,9 +36,9 @@ BLOCK = 400
 
 def run_case(overrides: dict, q_lpm: float, duration: float) -> dict:
     model = ValveModel(ValveParams(**overrides))
-    traj = simulate_rodas(model, constant_flow(lpm_to_si(q_lpm)), duration, rate_hz=20000.0)
+    traj = simulate_rodas(model, constant_flow(lpm_to_si(q_lpm)), duration, rate_hz=OUTPUT_RATE_HZ)
     rows = np.column_stack([traj.t, traj.y, traj.q])
-    mon = OnlineMonitor(model, MonitorConfig(), 20000.0)
+    mon = OnlineMonitor(model, MonitorConfig(), OUTPUT_RATE_HZ)
     cpu0, wall0 = time.process_time(), time.perf_counter()
     for i in range(0, rows.shape[0], BLOCK):
         mon.push(rows[i:i + BLOCK])

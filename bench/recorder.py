@@ -30,9 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
+from valve_twin.contract import (CLOCK, DIAGNOSTICS, FLOW_RATE, OUTPUT_RATE_HZ, ROSOUT,
+                                 SCALAR_TOPICS, TELEMETRY)
+
 REPO = Path(__file__).resolve().parents[1]
 CHUNK_S = 0.02
-RATE_HZ = 20000.0
+RATE_HZ = OUTPUT_RATE_HZ
 
 
 def _mix(k: int):
@@ -43,14 +46,12 @@ def _mix(k: int):
     n = int(CHUNK_S * RATE_HZ)
     t = k * CHUNK_S + np.arange(n) / RATE_HZ
     y = np.column_stack([np.sin(t) * 1e-3, np.cos(t), 1e5 + t])
-    out = [('/valve/telemetry', telemetry_block(t, y, np.full(n, 1e-3)))]
+    out = [(TELEMETRY, telemetry_block(t, y, np.full(n, 1e-3)))]
     for i in range(0, n, 20):
-        for topic, msg in zip(('/valve/displacement', '/valve/velocity', '/valve/pressure',
-                               '/valve/joint_states'), scalar_messages(t[i], *y[i], 0.1),
-                              strict=True):
+        for topic, msg in zip(SCALAR_TOPICS, scalar_messages(t[i], *y[i], 0.1), strict=True):
             out.append((topic, msg))
-    out.append(('/dyno/flow_rate', Float64(data=1e-3)))
-    out.append(('/clock', Clock(clock=stamp(t[-1]))))
+    out.append((FLOW_RATE, Float64(data=1e-3)))
+    out.append((CLOCK, Clock(clock=stamp(t[-1]))))
     return out
 
 
@@ -116,9 +117,9 @@ def sigkill_run(kill_after: float, chunk_size: int = 128 * 1024) -> dict:
         rclpy.init(context=ctx, domain_id=domain)
         node = rclpy.create_node('bench_publisher', context=ctx)
         pubs = {t: node.create_publisher(message_class(s.type_name), t, s.qos)
-                for t, s in GRAPH_TOPICS.items() if t not in ('/rosout', '/diagnostics')}
+                for t, s in GRAPH_TOPICS.items() if t not in (ROSOUT, DIAGNOSTICS)}
         deadline = time.monotonic() + 60
-        while pubs['/valve/telemetry'].get_subscription_count() < 1 and \
+        while pubs[TELEMETRY].get_subscription_count() < 1 and \
                 time.monotonic() < deadline:
             time.sleep(0.05)
         time.sleep(1.0)

@@ -34,7 +34,7 @@ def main() -> None:
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import Float64
     from test_record_replay import write_command_recording
-    from valve_twin.nodes.graph_topics import COMMAND_QOS
+    from valve_twin.nodes.graph_topics import COMMAND_QOS, FLOW_RATE
     count = int(args.seconds * 100) + 1
     domain = 150 + os.getpid() % 50
     with tempfile.TemporaryDirectory() as tmp:
@@ -44,7 +44,7 @@ def main() -> None:
         rclpy.init(context=ctx, domain_id=domain)
         node = rclpy.create_node('timing_listener', context=ctx)
         arrivals = []
-        node.create_subscription(Float64, '/dyno/flow_rate',
+        node.create_subscription(Float64, FLOW_RATE,
                                  lambda m: arrivals.append((m.data, time.monotonic())),
                                  COMMAND_QOS)
         executor = SingleThreadedExecutor(context=ctx)

@@ -34,6 +34,8 @@ from pathlib import Path
 import numpy as np
 import psutil
 
+from valve_twin.contract import OUTPUT_RATE_HZ
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tests'))
 from devtools import free_port, wait_for_port  # noqa: E402  (the tests' helpers)
 
@@ -78,7 +80,8 @@ def write_run(sink: str, minutes: float, overview_hz: float | None, on_chunk=Non
     warm_up()
     config = VizConfig(sink='none') if overview_hz is None else VizConfig(
         sink='none', overview_hz=overview_hz)
-    session = ValveSession(ValveModel(), sine_flow(50 * LPM, 8.0, 50 * LPM), rate_hz=20000.0)
+    session = ValveSession(ValveModel(), sine_flow(50 * LPM, 8.0, 50 * LPM),
+                           rate_hz=OUTPUT_RATE_HZ)
     logger = DashboardLogger(open_stream(sink), config)
     t0 = time.perf_counter()
     chunk_s = 0.02

@@ -47,6 +47,8 @@ from pathlib import Path
 
 import numpy as np
 
+from valve_twin.contract import CLOCK, N_TELEMETRY, OUTPUT_RATE_HZ, P, T, V, X
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tests'))
 from devtools import (DevTools, free_port, pixels_of,  # noqa: E402  (the tests' helpers)
                       wait_for_port)
@@ -60,7 +62,7 @@ def logger_throughput(seconds_sim: float = 20.0) -> dict:
         logger = DashboardLogger(open_stream(f'save:{path}'))
         start = time.process_time()
         for k in range(int(seconds_sim / 0.02)):
-            t = k * 0.02 + np.arange(n) / 20000.0
+            t = k * 0.02 + np.arange(n) / OUTPUT_RATE_HZ
             block = np.column_stack([t, 1e-3 * (1 + np.sin(2e4 * t)) * 0.8, np.cos(t),
                                      1e6 + t, np.full(n, 1e-3)])
             logger.telemetry(block)
@@ -183,11 +185,12 @@ class SimClock:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rosgraph_msgs.msg import Clock
+        from valve_twin.nodes.graph_topics import DEFAULT_QOS
         self.latest = None
         self.ctx = rclpy.context.Context()
         rclpy.init(context=self.ctx, domain_id=domain_id)
         self.node = rclpy.create_node('viz_bench_clock', context=self.ctx)
-        self.node.create_subscription(Clock, '/clock', self._on_clock, 10)
+        self.node.create_subscription(Clock, CLOCK, self._on_clock, DEFAULT_QOS)
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
@@ -263,7 +266,7 @@ def live_lag(duration: float, png: Path | None, label: str,
     return result
 
 
-def synthetic_chunk(k: int, n: int = 400, rate: float = 20000.0) -> np.ndarray:
+def synthetic_chunk(k: int, n: int = 400, rate: float = OUTPUT_RATE_HZ) -> np.ndarray:
     """Chunk k of a chattering valve's telemetry at 20 kHz (t, x, v, p, q in SI): a 743 Hz
     lift oscillation on an 8 Hz flow sine, the stream the live graph publishes."""
     t = (k * n + np.arange(1, n + 1)) / rate
@@ -277,8 +280,8 @@ def synthetic_chunk(k: int, n: int = 400, rate: float = 20000.0) -> np.ndarray:
 
 def envelope_of(chunk: np.ndarray, per: int = 20) -> np.ndarray:
     """The sim's /valve/envelope rows of a chunk: t (interval end), x, v, p min and max."""
-    m = chunk[:chunk.shape[0] // per * per].reshape(-1, per, 5)
-    return np.column_stack([m[:, -1, 0]] + [f(m[:, :, c], axis=1) for c in (1, 2, 3)
+    m = chunk[:chunk.shape[0] // per * per].reshape(-1, per, N_TELEMETRY)
+    return np.column_stack([m[:, -1, T]] + [f(m[:, :, c], axis=1) for c in (X, V, P)
                                             for f in (np.min, np.max)])
 
 
