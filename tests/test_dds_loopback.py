@@ -102,11 +102,11 @@ def test_the_graph_listens_on_loopback_only(context):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import Float64MultiArray
-    from valve_twin.nodes.graph_topics import TELEMETRY_QOS
+    from valve_twin.nodes.graph_topics import TELEMETRY, TELEMETRY_QOS
 
     listener = rclpy.create_node('socket_listener', context=context)
     seen = []
-    listener.create_subscription(Float64MultiArray, '/valve/telemetry', seen.append,
+    listener.create_subscription(Float64MultiArray, TELEMETRY, seen.append,
                                  TELEMETRY_QOS)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(listener)

@@ -11,12 +11,13 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
+from valve_twin.contract import CLOCK, FLOW_COMMAND, FLOW_RATE, Q, T, TELEMETRY
 from valve_twin.core.flow_input import flow_at
 from valve_twin.core.params import field_names
 from valve_twin.core.run_config import DynoConfig
 from valve_twin.nodes._convert import command_array, stamp, telemetry_array
 from valve_twin.nodes.dyno_node import DynoNode
-from valve_twin.nodes.graph_topics import COMMAND_BLOCK_QOS, COMMAND_QOS
+from valve_twin.nodes.graph_topics import COMMAND_BLOCK_QOS, COMMAND_QOS, DEFAULT_QOS
 from valve_twin.nodes.sim_node import SimNode, TELEMETRY_QOS
 
 
@@ -41,7 +42,7 @@ def test_every_field_is_a_parameter_and_bad_profiles_are_refused(dyno):
 
 def test_the_profile_runs_on_sim_time(context, dyno):
     clock_node = rclpy.create_node('clock_source', context=context)
-    pub = clock_node.create_publisher(Clock, '/clock', 10)
+    pub = clock_node.create_publisher(Clock, CLOCK, DEFAULT_QOS)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(dyno)
     executor.add_node(clock_node)
@@ -62,7 +63,7 @@ def _drive(context, dyno, seconds: float) -> tuple[np.ndarray, SimNode]:
     sim._timer.cancel()            # the test drives the chunks itself (run_chunk)
     listener = rclpy.create_node('listener', context=context)
     blocks = []
-    listener.create_subscription(Float64MultiArray, '/valve/telemetry',
+    listener.create_subscription(Float64MultiArray, TELEMETRY,
                                  lambda m: blocks.append(telemetry_array(m)), TELEMETRY_QOS)
     executor = SingleThreadedExecutor(context=context)
     for node in (sim, dyno, listener):
@@ -98,7 +99,7 @@ def test_the_profile_reaches_the_valve_sample_by_sample(context, profile):
         Parameter('use_sim_time', value=True), Parameter('lookahead', value=0.3),
         *[Parameter(k, value=v) for k, v in profile]])
     data, sim = _drive(context, dyno, 0.6)
-    t, q = data[:, 0], data[:, 4]
+    t, q = data[:, T], data[:, Q]
     near = np.array([[flow_at(ti + s, dyno.spec) for s in (-1e-3, -5e-4, 0.0, 5e-4, 1e-3)]
                      for ti in t])
     slack = 1e-9 + 1e-3 * np.ptp(near)
@@ -114,11 +115,11 @@ def test_the_dyno_samples_at_its_rate_and_phase_on_sim_time(context, dyno):
     with its phase (q = 50 L/min rising at t = 0); the block covers the look-ahead."""
     from std_msgs.msg import Float64
     clock_node = rclpy.create_node('clock_source', context=context)
-    pub = clock_node.create_publisher(Clock, '/clock', 10)
+    pub = clock_node.create_publisher(Clock, CLOCK, DEFAULT_QOS)
     got, blocks = [], []
-    clock_node.create_subscription(Float64, '/dyno/flow_rate', lambda m: got.append(m.data),
+    clock_node.create_subscription(Float64, FLOW_RATE, lambda m: got.append(m.data),
                                    COMMAND_QOS)
-    clock_node.create_subscription(Float64MultiArray, '/dyno/flow_command',
+    clock_node.create_subscription(Float64MultiArray, FLOW_COMMAND,
                                    lambda m: blocks.append(command_array(m).copy()),
                                    COMMAND_BLOCK_QOS)
     executor = SingleThreadedExecutor(context=context)

@@ -11,12 +11,15 @@ from rclpy.parameter import Parameter
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Bool, Float64MultiArray
 
+from valve_twin.contract import (CHATTER, DIAGNOSTICS, OUTPUT_RATE_HZ, STATUS_MONITOR,
+                                 TELEMETRY)
 from valve_twin.core.flow_input import constant_flow
 from valve_twin.core.model import ValveModel, lpm_to_si
 from valve_twin.core.params import ValveParams, field_names
 from valve_twin.integrate.session import simulate_rodas
 from valve_twin.monitor.config import MonitorConfig
 from valve_twin.nodes._convert import telemetry_block
+from valve_twin.nodes.graph_topics import DEFAULT_QOS
 from valve_twin.nodes.monitor_node import ALARM_QOS, MonitorNode, TELEMETRY_QOS
 
 
@@ -38,9 +41,9 @@ def test_every_detector_and_model_field_is_a_parameter(monitor):
 
 def test_streamed_chatter_raises_the_latched_alarm(context, monitor):
     model = ValveModel(ValveParams(pretension=30.0))
-    traj = simulate_rodas(model, constant_flow(lpm_to_si(50.0)), 0.3, rate_hz=20000.0)
+    traj = simulate_rodas(model, constant_flow(lpm_to_si(50.0)), 0.3, rate_hz=OUTPUT_RATE_HZ)
     source = rclpy.create_node('telemetry_source', context=context)
-    pub = source.create_publisher(Float64MultiArray, '/valve/telemetry', TELEMETRY_QOS)
+    pub = source.create_publisher(Float64MultiArray, TELEMETRY, TELEMETRY_QOS)
     executor = SingleThreadedExecutor(context=context)
     for node in (monitor, source):
         executor.add_node(node)
@@ -59,15 +62,15 @@ def test_streamed_chatter_raises_the_latched_alarm(context, monitor):
     # a late subscriber gets the latched state (transient local)
     late = rclpy.create_node('late_listener', context=context)
     got, diags = [], []
-    late.create_subscription(Bool, '/valve/chatter', lambda m: got.append(m.data), ALARM_QOS)
-    late.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
+    late.create_subscription(Bool, CHATTER, lambda m: got.append(m.data), ALARM_QOS)
+    late.create_subscription(DiagnosticArray, DIAGNOSTICS, diags.append, DEFAULT_QOS)
     executor.add_node(late)
     for _ in range(200):
         executor.spin_once(timeout_sec=0.02)
         if got and diags:
             break
     assert got == [True]
-    status = next(s for d in diags for s in d.status if s.name == 'valve_monitor: chatter')
+    status = next(s for d in diags for s in d.status if s.name == STATUS_MONITOR)
     values = {kv.key: kv.value for kv in status.values}
     assert values['alarm'] == 'true' and values['label'] == 'periodic'
     assert 2100.0 <= float(values['dominant_hz']) <= 2900.0
@@ -80,7 +83,7 @@ def test_streamed_chatter_raises_the_latched_alarm(context, monitor):
 
 def test_stable_cell_with_nan_samples_and_a_gap_raises_nothing(context, monitor):
     model = ValveModel(ValveParams(pretension=30.0))
-    traj = simulate_rodas(model, constant_flow(lpm_to_si(100.0)), 0.3, rate_hz=20000.0)
+    traj = simulate_rodas(model, constant_flow(lpm_to_si(100.0)), 0.3, rate_hz=OUTPUT_RATE_HZ)
     y = traj.y.copy()
     y[500:520, 0] = np.nan                           # NaN lift samples
     keep = np.ones(traj.t.size, dtype=bool)

@@ -11,6 +11,7 @@ from rclpy.parameter import Parameter
 
 from std_msgs.msg import Float64, Float64MultiArray
 
+from valve_twin.contract import N_TELEMETRY, OUTPUT_RATE_HZ, P, Q, T, TELEMETRY, X
 from valve_twin.core.params import field_names, ValveParams
 from valve_twin.core.run_config import SimConfig
 from valve_twin.nodes._convert import telemetry_array
@@ -74,7 +75,7 @@ def test_clamping_policy(node):
 def test_telemetry_blocks_are_continuous_and_follow_a_flow_step(context, node):
     listener = rclpy_node(context)
     blocks = []
-    listener.create_subscription(Float64MultiArray, '/valve/telemetry',
+    listener.create_subscription(Float64MultiArray, TELEMETRY,
                                  lambda m: blocks.append(telemetry_array(m)), TELEMETRY_QOS)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
@@ -87,11 +88,11 @@ def test_telemetry_blocks_are_continuous_and_follow_a_flow_step(context, node):
     for _ in range(20):
         executor.spin_once(timeout_sec=0.05)
     data = np.concatenate(blocks)
-    dt = np.diff(data[:, 0])
-    assert data.shape[1] == 5 and len(blocks) >= 30
-    np.testing.assert_allclose(dt, 1 / 20000, rtol=1e-6)          # no sample lost or repeated
-    assert data[0, 4] == 0.0 and data[-1, 4] == pytest.approx(50 / 60000)
-    assert data[-1, 3] > 1e3 and data[:100, 3].max() < 1.0         # pressure follows the step
+    dt = np.diff(data[:, T])
+    assert data.shape[1] == N_TELEMETRY and len(blocks) >= 30
+    np.testing.assert_allclose(dt, 1 / OUTPUT_RATE_HZ, rtol=1e-6)  # no sample lost or repeated
+    assert data[0, Q] == 0.0 and data[-1, Q] == pytest.approx(50 / 60000)
+    assert data[-1, P] > 1e3 and data[:100, P].max() < 1.0         # pressure follows the step
     listener.destroy_node()
 
 
@@ -117,7 +118,7 @@ def test_the_scalar_topics_come_at_scalar_rate_without_aliasing(context):
     listener.create_subscription(Float64, DISPLACEMENT, lambda m: x_low.append(m.data), burst)
     listener.create_subscription(Float64MultiArray, ENVELOPE,
                                  lambda m: env.append(envelope_array(m).copy()), TELEMETRY_QOS)
-    listener.create_subscription(Float64MultiArray, '/valve/telemetry',
+    listener.create_subscription(Float64MultiArray, TELEMETRY,
                                  lambda m: blocks.append(telemetry_array(m)), TELEMETRY_QOS)
     executor = SingleThreadedExecutor(context=context)
     for n in (sim, listener):
@@ -135,14 +136,14 @@ def test_the_scalar_topics_come_at_scalar_rate_without_aliasing(context):
             if len(env) == k and len(x_low) >= 20 * k + 1:
                 break
     data, env = np.concatenate(blocks), np.concatenate(env)
-    t, x = data[:, 0], data[:, 1]
+    t, x = data[:, T], data[:, X]
     assert len(x_low) == env.shape[0] == 30 * 20 + 1           # 1 kHz of sim time, from t = 0
     np.testing.assert_allclose(np.diff(env[:, 0]), 1e-3, atol=1e-12)
     j = 100                                                    # the interval ending at 0.1 s
     sel = (t > env[j - 1, 0] + 1e-9) & (t <= env[j, 0] + 1e-9)
     assert env[j, 1] == x[sel].min() and env[j, 2] == x[sel].max()
     late = t > 0.3                                             # the chatter
-    freq = np.fft.rfftfreq(int(late.sum()), 1 / 20000)
+    freq = np.fft.rfftfreq(int(late.sum()), 1 / OUTPUT_RATE_HZ)
     spec = np.abs(np.fft.rfft(x[late] - x[late].mean()))
     f_chatter = freq[np.argmax(spec)]
     assert 550 < f_chatter < 750                               # above the 500 Hz Nyquist
