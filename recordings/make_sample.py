@@ -26,6 +26,8 @@ from mcap_ros2._dynamic import serialize_dynamic
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool, Float64
 
+from valve_twin.contract import (CHATTER, CLOCK, ENVELOPE, FLOW_COMMAND, FLOW_RATE, MODEL,
+                                 OUTPUT_RATE_HZ, SCALAR_TOPICS, TELEMETRY)
 from valve_twin.core.decimation import Decimator
 from valve_twin.core.flow_input import flow_at, table_flow
 from valve_twin.core.model import LPM, ValveModel
@@ -48,12 +50,10 @@ Q_STEP = 100.0 * LPM                      # [m^3/s]
 T_STEP = 0.1                              # [s]
 DURATION = 0.6                            # [s] sim time
 CHUNK = 0.02                              # [s] sim time per telemetry block
-RATE_HZ = 20000.0
+RATE_HZ = OUTPUT_RATE_HZ
 SCALAR_EVERY = 20                         # 1 kHz scalar topics
 LOOKAHEAD = 1.0                           # [s] the dyno's command blocks (its default)
-TOPICS = ['/valve/telemetry', '/valve/displacement', '/valve/velocity', '/valve/pressure',
-          '/valve/joint_states', '/valve/envelope', '/dyno/flow_rate', '/dyno/flow_command',
-          '/valve/chatter', '/valve/model', '/clock']
+TOPICS = [TELEMETRY, *SCALAR_TOPICS, ENVELOPE, FLOW_RATE, FLOW_COMMAND, CHATTER, MODEL, CLOCK]
 
 
 class _FixedClock:
@@ -90,32 +90,32 @@ def main(out: Path = OUT) -> Path:
         pending.clear()
 
     decimator = Decimator(RATE_HZ, SCALAR_EVERY, 4)
-    write('/valve/chatter', Bool(data=False), 0.0)
-    write('/valve/model', model_message({n: getattr(params, n) for n in field_names(ValveParams)}),
+    write(CHATTER, Bool(data=False), 0.0)
+    write(MODEL, model_message({n: getattr(params, n) for n in field_names(ValveParams)}),
           0.0)
     alarms = []
     n_chunks = int(round(DURATION / CHUNK))
     for k in range(n_chunks):
         t_end = (k + 1) * CHUNK
         for i in range(k * int(CHUNK * 1000), (k + 1) * int(CHUNK * 1000)):
-            write('/dyno/flow_rate', Float64(data=float(flow_at(i * 1e-3, spec))), i * 1e-3)
+            write(FLOW_RATE, Float64(data=float(flow_at(i * 1e-3, spec))), i * 1e-3)
         if k % 13 == 0:                       # a block once a quarter of the look-ahead passed
             ahead = np.arange(int(round(k * CHUNK * 1000)),
                               int(round((k * CHUNK + LOOKAHEAD) * 1000)) + 1) / 1000
             q_ahead = np.array([flow_at(float(ti), spec) for ti in ahead])
-            write('/dyno/flow_command', command_block(ahead, q_ahead), k * CHUNK)
+            write(FLOW_COMMAND, command_block(ahead, q_ahead), k * CHUNK)
         chunk = advance(session, t_end)
-        write('/valve/telemetry', telemetry_block(chunk.t, chunk.y, chunk.q), t_end)
+        write(TELEMETRY, telemetry_block(chunk.t, chunk.y, chunk.q), t_end)
         low = decimator.push(chunk.t, np.column_stack([chunk.y, model.net_force(chunk.y.T)]))
-        write('/valve/envelope', envelope_block(low.t, low.low, low.high), t_end)
+        write(ENVELOPE, envelope_block(low.t, low.low, low.high), t_end)
         for i in range(low.t.size):
             msgs = scalar_messages(low.t[i], *low.values[i])
-            for topic, msg in zip(TOPICS[1:5], msgs, strict=True):
+            for topic, msg in zip(SCALAR_TOPICS, msgs, strict=True):
                 write(topic, msg, float(low.t[i]))
-        write('/clock', Clock(clock=stamp(chunk.t[-1])), t_end)
+        write(CLOCK, Clock(clock=stamp(chunk.t[-1])), t_end)
         block = np.column_stack([chunk.t, chunk.y, chunk.q])
         for event in monitor.push(block):
-            write('/valve/chatter', Bool(data=event.active), max(event.t, t_end))
+            write(CHATTER, Bool(data=event.active), max(event.t, t_end))
             alarms.append([float(event.t), bool(event.active)])
         flush()
     recorder.add_metadata('valve_twin', {

@@ -15,6 +15,9 @@ from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import serialize_message
 
 from conftest import REPO, run_cli, VENV_BIN
+from valve_twin.contract import (CHATTER, CLOCK, DIAGNOSTICS, FLOW_COMMAND, FLOW_RATE, MODEL,
+                                 N_TELEMETRY, OUTPUT_RATE_HZ, P, Q, ROSOUT, SCALAR_TOPICS,
+                                 STATUS_SIM, T, TELEMETRY, X)
 from valve_twin.errors import RecordingError
 from valve_twin.io.log_config import RecordConfig
 from valve_twin.io.mcap_reader import RecordingReader, recording_files
@@ -37,22 +40,21 @@ def _graph_messages(n_blocks: int = 40):
     rng = np.random.default_rng(1)
     out = []
     for k in range(n_blocks):
-        t = k * 0.02 + np.arange(400) / 20000.0
+        t = k * 0.02 + np.arange(400) / OUTPUT_RATE_HZ
         y = rng.normal(size=(400, 3))
         ns = T0_NS + k * 20_000_000
-        out.append(('/valve/telemetry', telemetry_block(t, y, rng.normal(size=400)), ns + 7,
+        out.append((TELEMETRY, telemetry_block(t, y, rng.normal(size=400)), ns + 7,
                     ns))
-        for i, topic in enumerate(['/valve/displacement', '/valve/velocity', '/valve/pressure',
-                                   '/valve/joint_states']):
+        for i, topic in enumerate(SCALAR_TOPICS):
             out.append((topic, scalar_messages(t[0], *y[0], 1.5)[i], ns + 11 + i, ns + 3))
-        out.append(('/dyno/flow_rate', Float64(data=float(k)), ns + 20, ns + 19))
-        out.append(('/clock', Clock(clock=stamp(t[-1])), ns + 21, ns + 21))
-    status = DiagnosticStatus(level=DiagnosticStatus.WARN, name='valve_sim: timing',
+        out.append((FLOW_RATE, Float64(data=float(k)), ns + 20, ns + 19))
+        out.append((CLOCK, Clock(clock=stamp(t[-1])), ns + 21, ns + 21))
+    status = DiagnosticStatus(level=DiagnosticStatus.WARN, name=STATUS_SIM,
                               message='overruns', hardware_id='valve_twin',
                               values=[KeyValue(key='achieved_rtf', value='0.99')])
-    out.append(('/diagnostics', DiagnosticArray(status=[status]), T0_NS + 5, T0_NS + 4))
-    out.append(('/valve/chatter', Bool(data=True), T0_NS + 6, T0_NS + 6))
-    out.append(('/rosout', Log(level=Log.WARN, name='valve_sim', msg='hello', file='f.py',
+    out.append((DIAGNOSTICS, DiagnosticArray(status=[status]), T0_NS + 5, T0_NS + 4))
+    out.append((CHATTER, Bool(data=True), T0_NS + 6, T0_NS + 6))
+    out.append((ROSOUT, Log(level=Log.WARN, name='valve_sim', msg='hello', file='f.py',
                                function='g', line=7), T0_NS + 8, T0_NS + 8))
     return out
 
@@ -245,9 +247,10 @@ def test_a_full_disk_stops_with_a_clear_error_and_keeps_what_was_written(tmp_pat
 def _telemetry_rows(path: Path) -> np.ndarray:
     """Every /valve/telemetry row (t, x, v, p, q) of a recording, in order."""
     reader = RecordingReader(path)
-    messages = list(reader.messages(['/valve/telemetry']))
+    messages = list(reader.messages([TELEMETRY]))
     decode = DecoderFactory().decoder_for('cdr', reader.schemas['std_msgs/msg/Float64MultiArray'])
-    return np.concatenate([np.asarray(decode(m.data).data).reshape(-1, 5) for m in messages])
+    return np.concatenate([np.asarray(decode(m.data).data).reshape(-1, N_TELEMETRY)
+                           for m in messages])
 
 
 SAMPLE_EXACT_UNTIL = 0.109
@@ -270,23 +273,22 @@ def test_the_sample_recording_is_what_its_script_makes(tmp_path):
     made = list(RecordingReader(fresh).messages())
     assert [(m.topic, m.log_time_ns) for m in shipped] == [(m.topic, m.log_time_ns) for m in made]
     for a, b in zip(shipped, made, strict=True):
-        if a.topic in ('/dyno/flow_rate', '/dyno/flow_command', '/valve/chatter',
-                       '/valve/model', '/clock'):
+        if a.topic in (FLOW_RATE, FLOW_COMMAND, CHATTER, MODEL, CLOCK):
             assert a.data == b.data, a.topic
     ref, new = _telemetry_rows(SAMPLE), _telemetry_rows(fresh)
-    np.testing.assert_array_equal(ref[:, 0], new[:, 0])
-    np.testing.assert_array_equal(ref[:, 4], new[:, 4])            # the commanded flow
-    early = ref[:, 0] <= SAMPLE_EXACT_UNTIL
-    np.testing.assert_allclose(new[early, 1:4], ref[early, 1:4], rtol=1e-9, atol=1e-12)
-    late = ref[:, 0] > 0.3                                         # the chatter
-    for k in range(1, 4):                                          # x, v, p ranges
+    np.testing.assert_array_equal(ref[:, T], new[:, T])
+    np.testing.assert_array_equal(ref[:, Q], new[:, Q])            # the commanded flow
+    early = ref[:, T] <= SAMPLE_EXACT_UNTIL
+    np.testing.assert_allclose(new[early, X:Q], ref[early, X:Q], rtol=1e-9, atol=1e-12)
+    late = ref[:, T] > 0.3                                         # the chatter
+    for k in range(X, Q):                                          # x, v, p ranges
         assert np.ptp(new[late, k]) == pytest.approx(np.ptp(ref[late, k]), rel=0.01), k
-    assert abs(new[late, 3].mean() - ref[late, 3].mean()) <= 1e-3 * abs(ref[late, 3].mean())
+    assert abs(new[late, P].mean() - ref[late, P].mean()) <= 1e-3 * abs(ref[late, P].mean())
     freq = np.fft.rfftfreq(int(late.sum()), 1.0 / make_sample.RATE_HZ)
 
     def dominant(x):
         return freq[1 + np.argmax(np.abs(np.fft.rfft(x - x.mean()))[1:])]
-    assert dominant(new[late, 1]) == pytest.approx(dominant(ref[late, 1]), rel=1e-3)
+    assert dominant(new[late, X]) == pytest.approx(dominant(ref[late, X]), rel=1e-3)
 
 
 def test_a_flipped_bit_in_the_first_chunk_keeps_the_channels_of_the_summary(tmp_path):
