@@ -5,11 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from valve_twin.contract import OUTPUT_RATE_HZ
+from valve_twin.core.params import ValveParams
 from valve_twin.monitor.config import MonitorConfig
 from valve_twin.monitor.detector import ChatterDetector
 
-RATE = 20000.0
-X2 = 1.7e-3
+RATE = OUTPUT_RATE_HZ
+X2 = ValveParams.lift_max           # the baseline stroke [m]
 
 
 def feed(det, t, x, block=400):

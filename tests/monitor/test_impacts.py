@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from valve_twin.contract import OUTPUT_RATE_HZ
+from valve_twin.core.params import ValveParams
 from valve_twin.monitor.impacts import ImpactCounter
 
-X2 = 1.7e-3
+X2 = ValveParams.lift_max           # the baseline stroke [m]
 
 
-def bouncing(n_cycles=20, f_hz=500.0, rate=20000.0):
+def bouncing(n_cycles=20, f_hz=500.0, rate=OUTPUT_RATE_HZ):
     t = np.arange(int(n_cycles / f_hz * rate)) / rate
     x = 0.5 * X2 * (1 - np.cos(2 * np.pi * f_hz * t))      # seat -> upper stop -> seat
     return t, x
@@ -25,7 +27,7 @@ def test_full_stroke_chatter_counts_two_impacts_per_cycle():
 
 
 def test_ringing_inside_the_band_counts_once():
-    t = np.arange(400) / 20000.0
+    t = np.arange(400) / OUTPUT_RATE_HZ
     x = np.full_like(t, 0.5 * X2)
     x[100:300] = X2 - 1e-6 * (1 + np.sin(2 * np.pi * 5000 * t[100:300]))   # ringing at stop
     counter = ImpactCounter(0.0, X2, 0.002, 0.005)
@@ -42,6 +44,6 @@ def test_blocks_give_the_same_impacts_as_one_pass():
 
 
 def test_small_oscillation_away_from_the_stops_has_no_impacts():
-    t = np.arange(4000) / 20000.0
+    t = np.arange(4000) / OUTPUT_RATE_HZ
     x = 0.5 * X2 + 0.1 * X2 * np.sin(2 * np.pi * 800 * t)
     assert ImpactCounter(0.0, X2, 0.002, 0.005).push(t, x).size == 0

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from valve_twin.contract import OUTPUT_RATE_HZ, V, X
 from valve_twin.core.flow_input import constant_flow, table_flow
 from valve_twin.core.model import ValveModel, lpm_to_si
 from valve_twin.core.params import ValveParams
@@ -19,8 +20,8 @@ from valve_twin.monitor.online import OnlineMonitor
 
 def stream(overrides, spec, duration):
     model = ValveModel(ValveParams(**overrides))
-    traj = simulate_rodas(model, spec, duration, rate_hz=20000.0)
-    mon = OnlineMonitor(model, MonitorConfig(), 20000.0)
+    traj = simulate_rodas(model, spec, duration, rate_hz=OUTPUT_RATE_HZ)
+    mon = OnlineMonitor(model, MonitorConfig(), OUTPUT_RATE_HZ)
     rows = np.column_stack([traj.t, traj.y, traj.q])
     for i in range(0, rows.shape[0], 400):
         mon.push(rows[i:i + 400])
@@ -71,19 +72,19 @@ def test_gaps_nan_rows_and_a_restart_in_the_stream_do_not_break_the_monitor():
     """Lost blocks, NaN rows and time running backwards (a replay starting over) are
     absorbed: no exception, no false alarm on a settled valve, and chatter still found."""
     model = ValveModel(ValveParams(pretension=30.0))
-    quiet = simulate_rodas(model, constant_flow(lpm_to_si(100.0)), 0.2, rate_hz=20000.0)
+    quiet = simulate_rodas(model, constant_flow(lpm_to_si(100.0)), 0.2, rate_hz=OUTPUT_RATE_HZ)
     rows = np.column_stack([quiet.t, quiet.y, quiet.q])
-    rows[1000:1010, 1] = np.nan                      # NaN samples
+    rows[1000:1010, X] = np.nan                      # NaN samples
     rows = np.delete(rows, np.s_[2000:2800], axis=0)  # a 40 ms gap
-    mon = OnlineMonitor(model, MonitorConfig(), 20000.0)
+    mon = OnlineMonitor(model, MonitorConfig(), OUTPUT_RATE_HZ)
     for i in range(0, rows.shape[0], 400):
         mon.push(rows[i:i + 400])
     mon.push(rows[:400])                             # time goes backwards: ignored here
     assert mon.detector.events == [] and not mon.exponent_failures
-    loud = simulate_rodas(model, constant_flow(lpm_to_si(50.0)), 0.3, rate_hz=20000.0)
+    loud = simulate_rodas(model, constant_flow(lpm_to_si(50.0)), 0.3, rate_hz=OUTPUT_RATE_HZ)
     rows = np.column_stack([loud.t, loud.y, loud.q])
-    rows[::97, 2] = np.inf
-    mon = OnlineMonitor(model, MonitorConfig(), 20000.0)
+    rows[::97, V] = np.inf
+    mon = OnlineMonitor(model, MonitorConfig(), OUTPUT_RATE_HZ)
     for i in range(0, rows.shape[0], 400):
         mon.push(rows[i:i + 400])
     assert mon.detector.active and mon.detector.label == 'periodic'
