@@ -1,0 +1,101 @@
+"""The graph's contract (`valve_twin.contract`) pinned: the one test that writes it out.
+
+Every node, io module, bench script and other test imports the names; this file states
+their values (a change here changes the graph's interface: docs/topics.md, recordings,
+other tools), checks that the sim node and the topic table publish what the contract
+says, and that the copies which cannot import it agree with it (the defaults in sources
+numba compiles, where any edit starts a fresh compile cache, and the Rerun views).
+"""
+
+from __future__ import annotations
+
+import inspect
+import re
+
+import numpy as np
+
+from conftest import REPO
+from valve_twin import contract
+from valve_twin.core.params import ValveParams
+
+TOPICS = {name: getattr(contract, name) for name in (
+    'TELEMETRY', 'ENVELOPE', 'DISPLACEMENT', 'VELOCITY', 'PRESSURE', 'JOINT_STATES', 'MODEL',
+    'CHATTER', 'FLOW_RATE', 'FLOW_COMMAND', 'CLOCK', 'DIAGNOSTICS', 'ROSOUT')}
+
+
+def test_the_contract_values():
+    assert TOPICS == {
+        'TELEMETRY': '/valve/telemetry', 'ENVELOPE': '/valve/envelope',
+        'DISPLACEMENT': '/valve/displacement', 'VELOCITY': '/valve/velocity',
+        'PRESSURE': '/valve/pressure', 'JOINT_STATES': '/valve/joint_states',
+        'MODEL': '/valve/model', 'CHATTER': '/valve/chatter',
+        'FLOW_RATE': '/dyno/flow_rate', 'FLOW_COMMAND': '/dyno/flow_command',
+        'CLOCK': '/clock', 'DIAGNOSTICS': '/diagnostics', 'ROSOUT': '/rosout'}
+    assert contract.SCALAR_TOPICS == ('/valve/displacement', '/valve/velocity',
+                                      '/valve/pressure', '/valve/joint_states')
+    assert contract.RECOMPUTED_ON_REPLAY == ('/valve/chatter', '/diagnostics', '/rosout')
+    assert contract.TELEMETRY_COLUMNS == ('t', 'x', 'v', 'p', 'q')
+    assert (contract.T, contract.X, contract.V, contract.P, contract.Q) == (0, 1, 2, 3, 4)
+    assert contract.N_TELEMETRY == 5
+    assert contract.COMMAND_COLUMNS == ('t', 'q')
+    assert contract.ENVELOPE_COLUMNS == ('t', 'x_min', 'x_max', 'v_min', 'v_max', 'p_min',
+                                         'p_max')
+    assert (contract.OUTPUT_RATE_HZ, contract.SCALAR_RATE_HZ) == (20000.0, 1000.0)
+    assert (contract.STATUS_SIM, contract.STATUS_MONITOR, contract.STATUS_RECORD,
+            contract.STATUS_VIZ) == ('valve_sim: timing', 'valve_monitor: chatter',
+                                     'valve_record: status', 'valve_viz: status')
+    assert contract.LOCK_KEYS == ('lock_wall0', 'lock_sim0', 'real_time_factor')
+    assert ValveParams.lift_max == 1.7e-3          # the baseline stroke [m] (x_2)
+
+
+def test_the_contract_imports_nothing():
+    source = (REPO / 'valve_twin' / 'contract.py').read_text()
+    assert not re.search(r'^\s*(import|from) (?!__future__)', source, re.M)
+
+
+def test_the_topic_table_and_its_doc_hold_exactly_the_contract_topics():
+    from valve_twin.nodes.graph_topics import GRAPH_TOPICS
+    assert set(GRAPH_TOPICS) == set(TOPICS.values())
+    doc = (REPO / 'docs' / 'topics.md').read_text()
+    rows = dict(re.findall(r'^\| `(/[^`]+)` \| `([^`]+)` \|', doc, re.M))
+    assert rows == {name: t.type_name.replace('/msg/', '/') for name, t in GRAPH_TOPICS.items()}
+    for status in (contract.STATUS_SIM, contract.STATUS_MONITOR, contract.STATUS_RECORD,
+                   contract.STATUS_VIZ):
+        assert f'`{status}`' in doc, status
+
+
+def test_the_sim_publishes_the_contract_topics_columns_and_lock(context):
+    from rclpy.parameter import Parameter
+    from valve_twin.nodes._convert import envelope_block, telemetry_block
+    from valve_twin.nodes.sim_node import SimNode
+    sim = SimNode(context=context, parameter_overrides=[Parameter('real_time_factor',
+                                                                  value=0.0)])
+    sim._timer.cancel()
+    try:
+        published = {p.topic_name for p in sim.publishers} - {'/parameter_events', '/rosout'}
+        assert published == {contract.TELEMETRY, contract.ENVELOPE, *contract.SCALAR_TOPICS,
+                             contract.CLOCK, contract.DIAGNOSTICS, contract.MODEL}
+        subscribed = {s.topic_name for s in sim.subscriptions}
+        assert {contract.FLOW_COMMAND} <= subscribed <= {contract.FLOW_COMMAND,
+                                                         contract.FLOW_RATE}
+        assert set(contract.LOCK_KEYS) <= set(sim.timing())
+    finally:
+        sim.destroy_node()
+    t, y = np.zeros(2), np.zeros((2, 3))
+    assert telemetry_block(t, y, t).layout.dim[1].label == 't,x,v,p,q'
+    assert envelope_block(t, y, y).layout.dim[1].label == 't,x_min,x_max,v_min,v_max,p_min,p_max'
+
+
+def test_the_copies_that_cannot_import_the_contract_agree_with_it():
+    """SimConfig and the integrators' defaults live in sources numba's cache key hashes
+    (valve_twin/_numba_cache.py): they keep their literals, held equal here."""
+    from valve_twin.core.run_config import SimConfig
+    from valve_twin.integrate.reference import simulate_radau
+    from valve_twin.integrate.session import simulate_rodas, ValveSession
+    from valve_twin.io import rerun_views
+    assert SimConfig().output_rate == contract.OUTPUT_RATE_HZ
+    assert SimConfig().scalar_rate == contract.SCALAR_RATE_HZ
+    for fn in (ValveSession, simulate_rodas, simulate_radau):
+        assert inspect.signature(fn).parameters['rate_hz'].default == contract.OUTPUT_RATE_HZ
+    assert getattr(rerun_views, 'MONITOR_STATUS', contract.STATUS_MONITOR) == \
+        contract.STATUS_MONITOR
