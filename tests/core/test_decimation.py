@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from valve_twin.contract import OUTPUT_RATE_HZ, SCALAR_RATE_HZ
 from valve_twin.core.decimation import Decimator
 
-RATE = 20000.0
-FACTOR = 20                     # 20 kHz -> 1 kHz
+RATE = OUTPUT_RATE_HZ
+FACTOR = round(OUTPUT_RATE_HZ / SCALAR_RATE_HZ)   # 20 kHz -> 1 kHz, as the sim decimates
 
 
 def _stream(x: np.ndarray, block: int = 400):

@@ -148,7 +148,7 @@ def test_tanh_law_equilibria_differ_from_constant_law():
 def test_pressure_for_flow_inverts_the_orifice_laws():
     for law in ('constant', 'tanh'):
         model = ValveModel(ValveParams(discharge_law=law))
-        x = np.linspace(-1e-6, 1.7e-3, 50)
+        x = np.linspace(-1e-6, ValveParams.lift_max, 50)
         for q in (lpm_to_si(7.0), -lpm_to_si(30.0), 1e-9):
             p = pressure_for_flow(model, x, q)
             q_v, q_b = model.flows(np.stack([x, np.zeros_like(x), p]))
@@ -161,7 +161,7 @@ def test_the_pressure_for_a_flow_is_within_a_few_ulps_of_the_root():
     """The flow balance changes sign within 16 ulps of p, for lifts from closed to full."""
     for law in ('constant', 'tanh'):
         model = ValveModel(ValveParams(discharge_law=law))
-        x = np.concatenate([[-1e-6, 0.0], np.geomspace(1e-9, 1.7e-3, 40)])
+        x = np.concatenate([[-1e-6, 0.0], np.geomspace(1e-9, ValveParams.lift_max, 40)])
         for q in (lpm_to_si(500.0), lpm_to_si(7.0), -lpm_to_si(30.0), 1e-9):
             p = pressure_for_flow(model, x, q)
             band = 16.0 * np.spacing(np.abs(p))

@@ -12,7 +12,7 @@ from valve_twin.core import kernels as kn
 from valve_twin.core.model import lpm_to_si, ValveModel
 from valve_twin.core.params import ValveParams
 
-X1, X2 = 0.0, 1.7e-3
+X1, X2 = ValveParams.lift_min, ValveParams.lift_max     # the baseline stops [m]
 P_R = ValveParams().pressure_regularisation
 LIFTS = [1e-4, 5e-4, 1.2e-3,                      # inside the stroke
          X1 + 1e-8, X1 - 1e-9, X1 - 1e-7,         # just open / pressed onto the seat

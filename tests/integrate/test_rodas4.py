@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
+from valve_twin.contract import OUTPUT_RATE_HZ
 from valve_twin.core.flow_input import constant_flow, sine_flow
 from valve_twin.core.model import lpm_to_si, ValveModel
 from valve_twin.core.params import ValveParams
@@ -108,7 +109,7 @@ def test_chattering_cell_keeps_the_reference_frequency():
 
     f_ours, f_ref = frequency(ours.x), frequency(ref.x)
     assert abs(f_ours - f_ref) / f_ref < 0.01
-    hz = f_ref / (16 * np.sum(ours.t > 0.02)) * 20000.0
+    hz = f_ref / (16 * np.sum(ours.t > 0.02)) * OUTPUT_RATE_HZ
     assert 400 < hz < 1200                             # the paper's heavy-poppet band
 
 
@@ -206,7 +207,7 @@ def test_a_new_flow_command_applies_from_the_next_sample():
     fresh = ValveSession(model, constant_flow(lpm_to_si(50.0)), y0=first.y[-1],
                          t0=first.t[-1])
     ref = advance(fresh, 0.02)
-    np.testing.assert_allclose(second.y[:, 0], ref.y[1:, 0], atol=1e-5 * 1.7e-3)
+    np.testing.assert_allclose(second.y[:, 0], ref.y[1:, 0], atol=1e-5 * ValveParams.lift_max)
     assert second.y[-1, 2] > first.y[-1, 2]                      # more flow, more pressure
 
 

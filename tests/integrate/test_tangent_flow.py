@@ -20,7 +20,7 @@ def system():
     return valve_tangent_system(model, constant_flow(lpm_to_si(100.0)))
 
 
-@pytest.mark.parametrize('y', [[1.0e-3, 2.4, 2.15e4], [1.7e-3 + 1e-6, -1.0, 1e6],
+@pytest.mark.parametrize('y', [[1.0e-3, 2.4, 2.15e4], [ValveParams.lift_max + 1e-6, -1.0, 1e6],
                                [-2e-7, 0.3, 4e5], [5e-4, 1.0, 5.0]])
 def test_augmented_jacobian_matches_differences_of_the_augmented_rhs(system, y):
     """Away from the kinks the engine's exact augmented Jacobian (with the second

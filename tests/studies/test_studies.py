@@ -7,6 +7,7 @@ import json
 import pytest
 
 from conftest import run_cli
+from valve_twin.core.params import ValveParams
 
 
 def test_fixed_points_study_puts_closed_form_root_and_settled_state_together(tmp_path):
@@ -16,7 +17,7 @@ def test_fixed_points_study_puts_closed_form_root_and_settled_state_together(tmp
     assert sorted(flows) == [2.0, 4.0, 8.0, 14.0, 20.0]
     assert out['max_residual'] < 1e-10                        # f(y_e) = 0
     for row in flows.values():
-        assert abs(row['analytic']['x'] - row['equilibrium']['x']) < 1e-9 * 1.7e-3
+        assert abs(row['analytic']['x'] - row['equilibrium']['x']) < 1e-9 * ValveParams.lift_max
         assert row['stable'] and not row['on_stop']
     assert flows[2.0]['settled_rel_error']['x'] < 1e-6     # fast focus: settled in 0.1 s
     assert abs(flows[2.0]['equilibrium']['x'] - 5.91e-5) < 1e-7    # the closed form's value

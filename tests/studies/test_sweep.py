@@ -12,6 +12,7 @@ import time
 import pytest
 
 from conftest import REPO, run_cli, VENV_BIN
+from valve_twin.core.params import ValveParams
 from valve_twin.errors import ParameterError
 from valve_twin.studies.case_metrics import run_case
 from valve_twin.studies.sweep_engine import evaluate, run_sweep, science
@@ -46,7 +47,7 @@ def test_a_case_classes_a_settling_and_a_chattering_valve():
     assert settled['class'] == 'stable' and settled['motion'] == 'steady'
     assert 0 < settled['settling_time_s'] < 0.05
     assert settled['equilibrium']['stable'] and settled['equilibrium']['on_stop'] is None
-    assert abs(settled['final']['x'] - settled['equilibrium']['x']) < 1e-3 * 1.7e-3
+    assert abs(settled['final']['x'] - settled['equilibrium']['x']) < 1e-3 * ValveParams.lift_max
     chatter = run_case({'pretension': 30.0}, 50.0, duration=0.05)     # ~2.15 kHz
     assert chatter['class'] == 'unstable' and chatter['motion'] == 'periodic'
     assert 2000 < chatter['dominant_hz'] < 2300 and chatter['amplitude'] > 0.01
