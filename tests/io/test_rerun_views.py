@@ -11,6 +11,7 @@ import psutil
 import pytest
 
 from conftest import run_cli
+from valve_twin.contract import OUTPUT_RATE_HZ, P, T, V, X
 from valve_twin.core.flow_input import constant_flow
 from valve_twin.core.model import LPM, ValveModel
 from valve_twin.core.params import ValveParams
@@ -115,7 +116,7 @@ def test_the_overview_keeps_each_buckets_extremes_and_a_full_rate_recent_window(
             assert shown.max() == pytest.approx(values[inside].max(), rel=1e-12, abs=1e-12)
     from valve_twin.io.rerun_views import padded_range, PlotFrame
     drawn = np.array(_cells(path, '/recent', 'LineStrips2D:strips')[-1][-1])   # static: the
-    n = int(round(0.01 * 20000)) + 1                                        # last window
+    n = int(round(0.01 * OUTPUT_RATE_HZ)) + 1                               # last window
     end = np.flatnonzero(traj.t <= logger._next_spectrum - config.spectrum_period + 1e-12)[-1]
     ms = (traj.t[end - n + 1:end + 1] - traj.t[end]) * 1e3
     mm = traj.y[end - n + 1:end + 1, 0] * 1e3
@@ -204,13 +205,13 @@ def test_bad_sinks_are_refused_and_spawned_viewers_listen_on_localhost():
 def test_time_going_back_restarts_the_phase_and_spectrum_windows(tmp_path):
     path = tmp_path / 'loop.rrd'
     logger = DashboardLogger(open_stream(f'save:{path}'), FULL_RATE)
-    t = np.arange(4000) / 20000.0
+    t = np.arange(4000) / OUTPUT_RATE_HZ
     block = np.column_stack([t, 1e-3 * np.sin(4000 * t), np.cos(t), 1e6 + t, np.ones_like(t)])
     logger.telemetry(block)
     phases = logger._next_phase
     logger.telemetry(block[:400])                  # a replay loop: t starts again at 0
     assert logger._next_phase < phases             # redrawn at once, not after 0.2 s
-    assert logger._recent[:, 0].max() <= block[399, 0]
+    assert logger._recent[:, T].max() <= block[399, T]
     logger.close()
 
 
@@ -218,17 +219,17 @@ def test_the_overview_flushes_its_last_bucket_when_time_goes_back(tmp_path):
     path = tmp_path / 'loop_overview.rrd'
     logger = DashboardLogger(open_stream(f'save:{path}'),
                              VizConfig(sink='none', overview_hz=1000.0))
-    t = np.arange(2000) / 20000.0                    # 0 .. 0.09995 s
+    t = np.arange(2000) / OUTPUT_RATE_HZ             # 0 .. 0.09995 s
     block = np.column_stack([t, 1e-3 * np.sin(4000 * t), np.cos(t), 1e6 + t,
                              np.ones_like(t)])
     logger.telemetry(np.concatenate([block, block[:400]]))   # goes back inside one block
-    assert logger._pending[:, 0].max() <= block[399, 0]      # only the second pass waits
+    assert logger._pending[:, T].max() <= block[399, T]      # only the second pass waits
     logger.close()
     series, _, _, _ = read_rrd(path)
     times, lift = series['/signals/x']
     first_pass_last_bucket = times[times >= 0.099]
     assert first_pass_last_bucket.size >= 1                  # flushed, not lost
-    assert lift.max() == pytest.approx(block[:, 1].max() * 1e3, rel=1e-12)
+    assert lift.max() == pytest.approx(block[:, X].max() * 1e3, rel=1e-12)
     assert times.size <= 2 * (100 + 20)                      # min/max per bucket, both passes
 
 
@@ -296,12 +297,12 @@ def test_live_series_come_from_the_envelope_and_q_from_the_telemetry(tmp_path):
     logger = DashboardLogger(open_stream(f'save:{path}'),
                              VizConfig(sink='none', overview_hz=1000.0),
                              series_source='envelope', probe=True)
-    t = np.arange(1, 2001) / 20000.0               # 0.1 s of telemetry
+    t = np.arange(1, 2001) / OUTPUT_RATE_HZ        # 0.1 s of telemetry
     block = np.column_stack([t, 1e-3 * (1 + np.sin(2 * np.pi * 700 * t)), np.cos(t),
                              1e6 + t, np.full_like(t, 1e-3)])
     ends = t[19::20]                                # the envelope: 1 ms intervals
     env = np.column_stack([ends] + [g(block[:, c].reshape(-1, 20), axis=1)
-                                    for c in (1, 2, 3) for g in (np.min, np.max)])
+                                    for c in (X, V, P) for g in (np.min, np.max)])
     for k in range(5):
         logger.telemetry(block[400 * k:400 * (k + 1)])
         logger.envelope(env[20 * k:20 * (k + 1)])
