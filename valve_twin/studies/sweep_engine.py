@@ -11,6 +11,12 @@ on. Deterministic errors (a bad parameter, a failed integration, a math error) a
 since the same code would fail again; others (memory, I/O, a dead worker) are not, so the
 next run retries them. A row computed by a worker whose code version differs from the
 client's is reported (`code_mismatch`) and not cached.
+
+A local cluster ends quietly: its workers drop the one record dask logs as an error
+when a worker closes with a heartbeat still awaiting the scheduler's reply (a
+CommClosedError traceback each; workers heartbeat every 0.5 s, so the slower the
+scheduler replies, the likelier); every other record, and a heartbeat that fails while
+the worker runs, still shows.
 """
 
 from __future__ import annotations
@@ -93,8 +99,23 @@ def _read_cached(path: Path) -> dict[str, Any] | None:
     return row if isinstance(row, dict) and row.get('status') in ('ok', 'error') else None
 
 
+def dask_setup(worker) -> None:
+    """Preload hook of the local cluster's workers (each worker process imports this module
+    and calls it once at start): their own heartbeat failure while they close is dropped
+    (the heartbeat's connection, closed by the worker itself, raises an OSError that dask
+    logs with a traceback)."""
+    from distributed.core import Status
+
+    def keep(record: logging.LogRecord) -> bool:
+        exc = record.exc_info[1] if record.exc_info else None
+        return not (record.funcName == 'heartbeat' and isinstance(exc, OSError)
+                    and worker.status in (Status.closing, Status.closed))
+    logging.getLogger('distributed.worker').addFilter(keep)
+
+
 def open_client(scheduler: str | None, workers: int | None):
     """(client, cluster or None): a local cluster on 127.0.0.1, or the given scheduler."""
+    import dask
     from dask.distributed import Client, LocalCluster
     if scheduler:
         try:
@@ -105,7 +126,8 @@ def open_client(scheduler: str | None, workers: int | None):
                                  'running and reachable from here?') from None
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                            processes=True, host='127.0.0.1', dashboard_address='127.0.0.1:0',
-                           silence_logs=logging.ERROR)
+                           silence_logs=logging.ERROR,
+                           preload=[*dask.config.get('distributed.worker.preload'), __name__])
     return Client(cluster), cluster
 
 
