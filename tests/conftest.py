@@ -15,6 +15,26 @@ from valve_twin.core.params import ValveParams
 REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 
+DOMAINS_PER_PROCESS = 25
+
+
+def ros_domain(offset: int) -> int:
+    """A ROS domain id (1-100) of this test process's own, `offset` < 25 apart per use.
+
+    Under pytest-xdist the two workers of a run get disjoint ranges (worker 0 and 1), and
+    two runs side by side most likely do too (the run's process id picks a pair of ranges),
+    so live graphs of separate tests never meet on one domain."""
+    if not 0 <= offset < DOMAINS_PER_PROCESS:
+        raise ValueError(f'domain offset {offset} outside 0..{DOMAINS_PER_PROCESS - 1}')
+    worker = os.environ.get('PYTEST_XDIST_WORKER')
+    run = os.getppid() if worker else os.getpid()
+    slot = 2 * (run % 2) + (int(worker.removeprefix('gw')) % 2 if worker else 0)
+    return 1 + DOMAINS_PER_PROCESS * slot + offset
+
+
+# every child a test starts without a domain of its own stays on this process's
+os.environ.setdefault('ROS_DOMAIN_ID', str(ros_domain(DOMAINS_PER_PROCESS - 2)))
+
 
 @pytest.fixture
 def model() -> ValveModel:
@@ -39,6 +59,15 @@ def context():
     rclpy = pytest.importorskip('rclpy')
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     ctx = rclpy.context.Context()
-    rclpy.init(context=ctx, domain_id=90 + os.getpid() % 100)
+    rclpy.init(context=ctx, domain_id=ros_domain(DOMAINS_PER_PROCESS - 1))
     yield ctx
     rclpy.shutdown(context=ctx)
+
+
+def pytest_collection_modifyitems(items):
+    """Under pytest-xdist (`make test`): a file's tests run on one worker, so its module
+    fixtures run once, unless the file names a group of its own (the live-graph files
+    share one, so that one graph runs at a time)."""
+    for item in items:
+        if not any(item.iter_markers('xdist_group')):
+            item.add_marker(pytest.mark.xdist_group(item.path.relative_to(REPO).as_posix()))

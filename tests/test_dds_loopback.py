@@ -16,6 +16,7 @@ from conftest import REPO
 from valve_twin.nodes import _dds
 
 VALVE_TWIN = [sys.executable, '-m', 'valve_twin.cli']
+pytestmark = pytest.mark.xdist_group('live_graph')   # real-time graphs: one at a time
 LOOPBACK = {'127.0.0.1', '::1'}
 HANG_GUARD_S = 120.0
 

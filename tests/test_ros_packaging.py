@@ -13,11 +13,12 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
 
-from conftest import REPO
+from conftest import REPO, ros_domain
 
 VENV_BIN = Path(sys.executable).parent
 EXECUTABLES = ('sim', 'dyno', 'monitor', 'record', 'replay', 'viz')
@@ -105,26 +106,34 @@ def test_installed_sim_runs_with_a_params_file_and_stops_cleanly_on_sigint(works
     resolved = ros2_run(workspace, 'sim', '--help').stdout.splitlines()[0]
     params = workspace / 'install/valve_twin/share/valve_twin/config/heavy_poppet.yaml'
     cmd = (f'source install/setup.bash && exec {resolved} --ros-args --params-file {params} '
-           f'-p initial_flow:=0.00167 --log-level error')
+           f'-p initial_flow:=0.00167')
     env = {k: v for k, v in os.environ.items() if not k.startswith(('AMENT', 'COLCON'))}
-    env['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)
+    env['ROS_DOMAIN_ID'] = str(ros_domain(18))
     proc = subprocess.Popen(['bash', '-c', cmd], cwd=workspace, env=env, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    try:
-        proc.wait(timeout=5)
-        raise AssertionError(f'sim exited early: {proc.returncode} {proc.stderr.read()}')
-    except subprocess.TimeoutExpired:
-        pass
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
+    reader.start()
+    deadline = time.monotonic() + 120                 # a hang guard
+    # its parameters taken, it compiles (the install is a new path to numba's cache) or,
+    # compiled before, runs: either line says the installed node got there
+    while not any('compiling' in line or 'running:' in line for line in lines):
+        assert proc.poll() is None, f'sim exited early: {proc.returncode} {"".join(lines)}'
+        assert time.monotonic() < deadline, f'the sim never ran:\n{"".join(lines)}'
+        time.sleep(0.05)
     proc.send_signal(signal.SIGINT)
     try:
-        _, err = proc.communicate(timeout=30)
+        proc.wait(timeout=30)
     except subprocess.TimeoutExpired:                 # say where it hangs, then fail
         proc.send_signal(signal.SIGUSR1)
         time.sleep(2.0)
         proc.kill()
-        _, err = proc.communicate()
-        raise AssertionError(f'sim still running 30 s after SIGINT; its threads:\n{err}') \
-            from None
+        proc.wait()
+        reader.join(timeout=10)
+        raise AssertionError(f'sim still running 30 s after SIGINT; its threads:\n'
+                             f'{"".join(lines)}') from None
+    reader.join(timeout=10)
+    err = ''.join(lines)
     assert proc.returncode == 0, err
     assert 'Traceback' not in err
 

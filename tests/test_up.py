@@ -4,17 +4,20 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
 import pytest
 
-from conftest import REPO
+from conftest import REPO, ros_domain
 
 VALVE_TWIN = [sys.executable, '-m', 'valve_twin.cli']
+pytestmark = pytest.mark.xdist_group('live_graph')   # real-time graphs: one at a time
 
 
 def _assert_clean_exits(summary, names):
@@ -33,7 +36,7 @@ def compiled_integrator():
 
 
 def _domain(offset: int) -> int:
-    return 10 + (os.getpid() + offset) % 100
+    return ros_domain(offset)                    # 0-6
 
 
 def test_up_runs_the_graph_in_real_time_without_losing_telemetry(context):
@@ -77,15 +80,26 @@ def test_up_runs_the_graph_in_real_time_without_losing_telemetry(context):
     assert before[:, 3].max() < 10.0 and after[:, 3].min() > 1e3      # p [Pa] follows Q
 
 
-def test_up_monitor_raises_the_chatter_alarm_of_a_chattering_valve(tmp_path):
-    """F_0 = 30 N at a constant 50 L/min chatters at ~2.15 kHz (periodic); the viz node
-    saves the run, alarm included, to a Rerun recording."""
-    rrd = tmp_path / 'up.rrd'
+CHATTERING = ['--set', 'pretension=30', '--profile', 'constant', '--dyno-set', 'q=0.000833']
+
+
+@pytest.fixture(scope='module')
+def chattering_run(tmp_path_factory):
+    """One live run of a chattering valve, saved by the viz node and recorded to MCAP:
+    (completed `up`, its Rerun file, its recording)."""
+    folder = tmp_path_factory.mktemp('chattering')
+    rrd, mcap = folder / 'up.rrd', folder / 'up.mcap'
     proc = subprocess.run(
         VALVE_TWIN + ['up', '--duration', '4', '--json', '--domain-id', str(_domain(3)),
-                      '--set', 'pretension=30', '--profile', 'constant',
-                      '--dyno-set', 'q=0.000833', '--rerun', f'save:{rrd}'],
+                      *CHATTERING, '--rerun', f'save:{rrd}', '--record', str(mcap)],
         cwd=REPO, capture_output=True, text=True, timeout=180)
+    return proc, rrd, mcap
+
+
+def test_up_monitor_raises_the_chatter_alarm_of_a_chattering_valve(chattering_run):
+    """F_0 = 30 N at a constant 50 L/min chatters at ~2.15 kHz (periodic); the viz node
+    saves the run, alarm included, to a Rerun recording."""
+    proc, rrd, _ = chattering_run
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout)
     assert [a['active'] for a in summary['alarms']] == [True]
@@ -93,7 +107,7 @@ def test_up_monitor_raises_the_chatter_alarm_of_a_chattering_valve(tmp_path):
     assert figures['alarm'] == 'true' and figures['label'] == 'periodic'
     assert 2100.0 <= float(figures['dominant_hz']) <= 2200.0
     assert float(figures['band_pretension']) > 0.9
-    _assert_clean_exits(summary, {'sim', 'dyno', 'monitor', 'viz'})
+    _assert_clean_exits(summary, {'sim', 'dyno', 'monitor', 'viz', 'record'})
     assert str(rrd) in summary['files']
     sys.path.insert(0, str(REPO / 'tests' / 'io'))
     try:
@@ -106,6 +120,24 @@ def test_up_monitor_raises_the_chatter_alarm_of_a_chattering_valve(tmp_path):
     buckets = np.unique(np.floor(t * 1000.0 + 1e-9))        # the 1 kHz min/max overview
     assert t[0] == 0.0 and np.all(np.diff(t) > 0) and t.size <= 2 * buckets.size
     assert buckets.size >= summary['samples_received'] / 20 - 1   # every ms of the run
+
+
+def test_the_monitor_raises_the_same_alarms_on_a_replay_as_live(chattering_run):
+    """The live run's recording, replayed into a fresh monitor: the same alarms at the same
+    sim times."""
+    live, _, mcap = chattering_run
+    assert live.returncode == 0, live.stderr
+    summary = json.loads(live.stdout)
+    assert summary['exit_codes']['record'] == 0 and str(mcap) in summary['files']
+    proc = subprocess.run(VALVE_TWIN + ['up', '--json', *CHATTERING[:2], '--replay', str(mcap),
+                                        '--domain-id', str(_domain(6))],
+                          cwd=REPO, capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 0, proc.stderr
+    replayed = json.loads(proc.stdout)
+    assert replayed['stopped_by'] == 'end of replay' and replayed['samples_lost'] == 0
+    assert replayed['alarms'] and \
+        [(a['active'], a['sim_time_s']) for a in replayed['alarms']] == \
+        [(a['active'], a['sim_time_s']) for a in summary['alarms']]
 
 
 @pytest.mark.parametrize('sig,to_group', [(signal.SIGINT, True), (signal.SIGTERM, True),
@@ -149,6 +181,36 @@ def test_a_stop_signal_stops_every_child_cleanly(context, sig, to_group):
     assert 'Traceback' not in err and '[FATAL]' not in err and 'Fatal Python' not in err
 
 
+def _wait_until_loaded(proc: subprocess.Popen, library: str, timeout: float = 60.0) -> None:
+    """Wait until the child has mapped a shared library whose path holds `library`
+    (read from /proc/PID/maps): a phase of its start-up the test can see."""
+    deadline = time.monotonic() + timeout
+    while True:
+        assert proc.poll() is None, proc.communicate()
+        try:
+            if library in Path(f'/proc/{proc.pid}/maps').read_text():
+                return
+        except OSError:
+            pass
+        assert time.monotonic() < deadline, f'{library} never loaded'
+        time.sleep(0.02)
+
+
+def _wait_for_line(proc: subprocess.Popen, text: str,
+                   timeout: float = 120.0) -> tuple[list[str], threading.Thread]:
+    """Read the child's stderr until a line holds text; returns the lines read so far and
+    the thread that goes on reading them (it ends with the child's stderr)."""
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
+    reader.start()
+    deadline = time.monotonic() + timeout
+    while not any(text in line for line in lines):
+        assert proc.poll() is None, ''.join(lines)
+        assert time.monotonic() < deadline, f'no {text!r} within {timeout} s: {lines}'
+        time.sleep(0.05)
+    return lines, reader
+
+
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_a_child_stopped_while_importing_exits_cleanly(sig):
     """A Ctrl-C that reaches the graph while a node is still importing (2-5 s) is a clean
@@ -156,27 +218,11 @@ def test_a_child_stopped_while_importing_exits_cleanly(sig):
     proc = subprocess.Popen([sys.executable, '-m', 'valve_twin.nodes._child', 'monitor_node',
                              '--ros-args', '-p', 'use_sim_time:=false'], cwd=REPO,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(0.3)                         # numba and rclpy take seconds to import
+    _wait_until_loaded(proc, '_multiarray_umath')   # numpy in; numba and rclpy to come
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err
     assert 'Traceback' not in err
-
-
-def test_a_node_stopped_while_compiling_on_a_cold_cache_exits_promptly(tmp_path):
-    """A Ctrl-C during the first compile (about 40 s with an empty numba cache) stops the
-    sim within seconds, not when the compile ends (measured 0.4 s at 3-30 s into it)."""
-    env = {**os.environ, 'NUMBA_CACHE_DIR': str(tmp_path), 'ROS_DOMAIN_ID': str(_domain(5))}
-    proc = subprocess.Popen([sys.executable, '-m', 'valve_twin.nodes._child', 'sim_node',
-                             '--ros-args', '--log-level', 'error'], cwd=REPO, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(12.0)                        # imports (2-5 s), then well into the compile
-    assert proc.poll() is None, proc.communicate()
-    sent = time.monotonic()
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=90)
-    assert proc.returncode == 0, err
-    assert time.monotonic() - sent < 10.0, 'the Ctrl-C waited for the compile'
 
 
 def test_up_refuses_bad_options_before_starting_anything():
@@ -263,19 +309,22 @@ def _parent_was(pid: str, launcher_pid: int) -> bool:
 
 @pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGINT])
 def test_a_node_still_compiling_stops_at_once_on_a_signal(tmp_path, signum):
-    """A cold numba cache keeps the sim node in its constructor for half a minute; SIGTERM
-    (what `up` and PR_SET_PDEATHSIG send) must stop it there as Ctrl-C does."""
+    """A cold numba cache keeps the sim node in its constructor for a minute or more;
+    SIGTERM (what `up` and PR_SET_PDEATHSIG send) and Ctrl-C stop it there, within
+    seconds rather than when the compile ends: status 0, no traceback."""
     env = {**os.environ, 'XDG_CACHE_HOME': str(tmp_path), 'ROS_DOMAIN_ID': str(_domain(4))}
     env.pop('NUMBA_CACHE_DIR', None)
-    proc = subprocess.Popen(VALVE_TWIN + ['sim'], cwd=REPO, env=env,
+    proc = subprocess.Popen(VALVE_TWIN + ['sim', '--ros-args', '--log-level', 'error'],
+                            cwd=REPO, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        time.sleep(6)                       # imported; compiling the integrator
-        assert proc.poll() is None
+        lines, reader = _wait_for_line(proc, 'compiling')   # its progress line, 5 s in
         proc.send_signal(signum)
-        _, err = proc.communicate(timeout=10)
+        proc.wait(timeout=15)               # a hang guard: the compile takes far longer
     finally:
         proc.kill()                         # never leave a compiling process behind
         proc.wait()
+    reader.join(timeout=10)
+    err = ''.join(lines)
     assert proc.returncode == 0, err
     assert 'Traceback' not in err

@@ -4,15 +4,15 @@ hidden, no false alarm on the baseline valve under the dyno's default 8 Hz sine.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 
 import pytest
 
-from conftest import REPO
+from conftest import REPO, ros_domain
 
 VALVE_TWIN = [sys.executable, '-m', 'valve_twin.cli']
+pytestmark = pytest.mark.xdist_group('live_graph')   # real-time graphs: one at a time
 SIM_RATE = 20000.0
 
 
@@ -27,7 +27,7 @@ def compiled():
 
 
 def test_the_monitor_keeps_up_with_the_default_graph_and_raises_no_false_alarm():
-    domain = 10 + (os.getpid() + 41) % 100
+    domain = ros_domain(17)
     proc = subprocess.run(VALVE_TWIN + ['up', '--duration', '8', '--json', '--domain-id',
                                         str(domain)],
                           cwd=REPO, capture_output=True, text=True, timeout=300)

@@ -9,16 +9,18 @@ import signal
 import subprocess
 import sys
 
+import pytest
 
-from conftest import REPO
+from conftest import REPO, ros_domain
 
 VALVE_TWIN = [sys.executable, '-m', 'valve_twin.cli']
+pytestmark = pytest.mark.xdist_group('live_graph')   # real-time graphs: one at a time
 
 
 def _cold_env(tmp_path) -> dict[str, str]:
     """An empty numba cache: what a fresh install, or an update of the sources, has."""
     return {**os.environ, 'NUMBA_CACHE_DIR': str(tmp_path / 'numba'),
-            'ROS_DOMAIN_ID': str(10 + (os.getpid() + 7) % 100)}
+            'ROS_DOMAIN_ID': str(ros_domain(7))}
 
 
 def test_a_stop_while_compiling_ends_up_at_once_and_cleanly(tmp_path):

@@ -1,5 +1,5 @@
 """The record and replay nodes as processes: DDS round trip, SIGKILL, full disk, timing,
-and the monitor's alarms from a replay against the live run."""
+and the monitor's alarms from a replay of the sample recording."""
 
 from __future__ import annotations
 
@@ -16,10 +16,12 @@ import numpy as np
 import pytest
 from mcap_ros2.decoder import DecoderFactory
 
-from conftest import REPO, run_cli
+from conftest import REPO, ros_domain, run_cli
+from valve_twin.contract import CHATTER, CLOCK, DIAGNOSTICS, FLOW_RATE, TELEMETRY
 from valve_twin.io.mcap_reader import RecordingReader
 
 VALVE_TWIN = [sys.executable, '-m', 'valve_twin.cli']
+pytestmark = pytest.mark.xdist_group('live_graph')   # real-time graphs: one at a time
 SAMPLE = REPO / 'recordings' / 'sample_chatter.mcap'
 
 
@@ -28,7 +30,7 @@ def _env(domain: int) -> dict[str, str]:
 
 
 def _domain(offset: int) -> int:
-    return 10 + (os.getpid() + 40 + offset) % 100
+    return ros_domain(8 + offset)                # 8-16
 
 
 def _start(args: list[str], domain: int, **kwargs) -> subprocess.Popen:
@@ -74,16 +76,55 @@ def _wait_for_file(path, timeout: float = 60.0) -> None:
         time.sleep(0.1)
 
 
-def test_replayed_sample_recorded_again_is_the_same_data(tmp_path):
+class _RecorderStatus:
+    """The record node's own counts, as it publishes them on /diagnostics
+    ('valve_record: status', once a second): what a test waits on before it stops it."""
+
+    def __init__(self, context) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+        self.values: dict[str, str] = {}
+        self._node = rclpy.create_node('recorder_status_listener', context=context)
+        self._node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on_status, 10)
+        self._executor = SingleThreadedExecutor(context=context)
+        self._executor.add_node(self._node)
+
+    def _on_status(self, msg) -> None:
+        for status in msg.status:
+            if status.name == 'valve_record: status':
+                self.values = {kv.key: kv.value for kv in status.values}
+
+    def count(self, topic: str) -> int:
+        return int(self.values.get(f'count {topic}', 0))
+
+    def wait_until(self, done, timeout: float = 120.0) -> None:
+        """Spin until done(self) holds (a hang guard of `timeout` seconds)."""
+        deadline = time.monotonic() + timeout
+        while not done(self):
+            assert time.monotonic() < deadline, f'recorder status never got there: {self.values}'
+            self._executor.spin_once(timeout_sec=0.1)
+
+    def close(self) -> None:
+        self._executor.shutdown()
+        self._node.destroy_node()
+
+
+def test_replayed_sample_recorded_again_is_the_same_data(tmp_path, context):
     """sample -> replay node -> DDS -> record node -> file: every telemetry sample back."""
-    domain = _domain(1)
+    domain = context.get_domain_id()
+    topics = (TELEMETRY, FLOW_RATE, CLOCK, CHATTER)
+    original = json.loads(run_cli('info', str(SAMPLE), '--json').stdout)
     out = tmp_path / 'again.mcap'
+    status = _RecorderStatus(context)
     recorder = _start(['record', str(out)], domain)
     _wait_for_file(out)
     replay = _start(['replay', str(SAMPLE), '--wait-subscribers', '1'], domain)
     _, err = replay.communicate(timeout=60)
     assert replay.returncode == 0, err
-    time.sleep(0.5)
+    status.wait_until(lambda s: all(s.count(t) >= original['topics'][t]['count']
+                                    for t in topics))     # the recorder has taken them all
+    status.close()
     recorder.send_signal(signal.SIGINT)
     _, err = recorder.communicate(timeout=30)
     assert recorder.returncode == 0, err
@@ -91,21 +132,24 @@ def test_replayed_sample_recorded_again_is_the_same_data(tmp_path):
     np.testing.assert_array_equal(_telemetry(out), _telemetry(SAMPLE))
     info = json.loads(run_cli('info', str(out), '--json').stdout)
     assert info['integrity'] == 'complete'
-    original = json.loads(run_cli('info', str(SAMPLE), '--json').stdout)
-    for topic in ('/valve/telemetry', '/dyno/flow_rate', '/clock', '/valve/chatter'):
+    for topic in topics:
         assert info['topics'][topic]['count'] == original['topics'][topic]['count'], topic
-    rate = info['topics']['/valve/telemetry']['rate_hz']     # the replay kept the timing
-    assert abs(rate - original['topics']['/valve/telemetry']['rate_hz']) < 0.05 * rate
+    # paced by the log times, not dumped at once (a load can stretch a replay and bunch
+    # what was late; how close it keeps the timing is bench/replay_timing.py's)
+    rate = info['topics'][TELEMETRY]['rate_hz']
+    assert rate < 2.0 * original['topics'][TELEMETRY]['rate_hz']
 
 
-def test_a_killed_recorder_loses_at_most_its_open_chunk(tmp_path):
-    domain = _domain(2)
+def test_a_killed_recorder_loses_at_most_its_open_chunk(tmp_path, context):
+    domain = context.get_domain_id()
     out = tmp_path / 'killed.mcap'
+    status = _RecorderStatus(context)
     recorder = _start(['record', str(out), '--chunk-size', str(16 * 1024 * 1024),
                        '--ros-args', '-p', 'chunk_interval:=0.5'], domain)   # time bounds it
     _wait_for_file(out)
     replay = _start(['replay', str(SAMPLE), '--loop', '--wait-subscribers', '1'], domain)
-    time.sleep(6)
+    status.wait_until(lambda s: int(s.values.get('messages', 0)) > 10_000)   # ~2 s recorded
+    status.close()
     killed_at = time.time_ns()
     recorder.kill()
     recorder.wait()
@@ -205,28 +249,6 @@ def test_replay_plays_every_message_in_order_paced_by_the_log_times(tmp_path, co
     assert wall[-1] - wall[0] >= 5.0                    # paced, not dumped at once
 
 
-def test_the_monitor_raises_the_same_alarms_on_a_replay_as_live(tmp_path):
-    heavy = ['--set', 'mass=0.0205']
-    live = tmp_path / 'live.mcap'
-    proc = subprocess.run(VALVE_TWIN + ['up', '--duration', '3', '--json', *heavy, '--profile',
-                                        'step', '--dyno-set', 'q1=0.0016667', '--dyno-set',
-                                        't_step=0.5', '--record', str(live), '--domain-id',
-                                        str(_domain(5))],
-                          cwd=REPO, capture_output=True, text=True, timeout=180)
-    assert proc.returncode == 0, proc.stderr
-    summary = json.loads(proc.stdout)
-    assert summary['files'] == [str(live)] and summary['exit_codes']['record'] == 0
-    assert summary['alarms'] and summary['alarms'][0]['active']
-    proc = subprocess.run(VALVE_TWIN + ['up', '--json', *heavy, '--replay', str(live),
-                                        '--domain-id', str(_domain(6))],
-                          cwd=REPO, capture_output=True, text=True, timeout=180)
-    assert proc.returncode == 0, proc.stderr
-    replayed = json.loads(proc.stdout)
-    assert replayed['stopped_by'] == 'end of replay' and replayed['samples_lost'] == 0
-    assert [(a['active'], a['sim_time_s']) for a in replayed['alarms']] == \
-        [(a['active'], a['sim_time_s']) for a in summary['alarms']]
-
-
 def test_the_sample_replayed_raises_its_recorded_alarm():
     from mcap.reader import make_reader
     with open(SAMPLE, 'rb') as f:
@@ -255,8 +277,7 @@ def test_replay_start_offset_and_loop():
     looping = _start(['replay', str(SAMPLE), '--loop', '--rate', '4', '--delay', '0'],
                      _domain(8))
     stderr = _Stderr(looping)
-    stderr.wait_for('playing', timeout=60)        # built (a loaded machine may take seconds)
-    time.sleep(2)                                 # then 3 plays of 0.15 s each at least
+    stderr.wait_for('play 3 ', timeout=60)       # looped twice (a log line per play)
     looping.send_signal(signal.SIGINT)
     looping.wait(timeout=30)
     err = stderr.text()
