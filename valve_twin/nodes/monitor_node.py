@@ -43,7 +43,7 @@ from valve_twin.io.telemetry import TelemetryCounter
 from valve_twin.monitor.config import MonitorConfig
 from valve_twin.monitor.exponent_worker import ThreadedEstimator
 from valve_twin.monitor.online import OnlineMonitor
-from valve_twin.monitor.online_ftle import StreamedExponent
+from valve_twin.nodes._compile import compile_part
 from valve_twin.nodes._convert import model_values, received_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
@@ -62,7 +62,7 @@ class MonitorNode(Node):
         self.model_params = DataclassParameters(self, ValveParams(), self._on_model)
         self.config_params = DataclassParameters(self, MonitorConfig(), self._on_config)
         self.model = ValveModel(self.model_params.current)
-        StreamedExponent(self.model).warm_up()    # compile/load before data arrives
+        compile_part('monitor')    # load (or compile, saying so) before data arrives
         self.monitor: OnlineMonitor | None = None
         self.commanded_flow = math.nan
         self.alarm_times: list[tuple[float, bool, str]] = []

@@ -41,7 +41,8 @@ from valve_twin.core.model import ValveModel
 from valve_twin.core.params import field_names, ValveParams
 from valve_twin.core.run_config import SimConfig
 from valve_twin.integrate.pacing import Pacer
-from valve_twin.integrate.session import advance, ValveSession, warm_up
+from valve_twin.integrate.session import advance, ValveSession
+from valve_twin.nodes._compile import compile_part
 from valve_twin.integrate.status import Status
 from valve_twin.nodes._convert import (command_array, envelope_block, model_message,
                                        scalar_messages, stamp, telemetry_block)
@@ -78,7 +79,8 @@ class SimNode(Node):
         self._failures_reported = 0
         self.holding = False
         self._chunk_ms: list[float] = []
-        warm_up()                   # load (or compile) the integrator before the clock starts
+        self._announced = False
+        compile_part('sim')         # load (or compile, saying so) before the clock starts
         self._new_session(0.0, np.zeros(3))
         now = time.monotonic()
         self.pacer = Pacer(cfg.real_time_factor, 0.0, now, self._max_lag(cfg))
@@ -215,6 +217,10 @@ class SimNode(Node):
         if self.holding or self._still_waiting():
             return
         cfg = self.config_params.current
+        if not self._announced:                    # the line a user (or a test) waits for
+            self._announced = True
+            self.get_logger().info(f'running: {TELEMETRY} at {cfg.output_rate:g} Hz, '
+                                   f'real-time factor {cfg.real_time_factor:g}')
         start = time.perf_counter()
         while self.run_chunk() and cfg.real_time_factor == 0 and \
                 time.perf_counter() - start < FAST_BUDGET * cfg.chunk_period:
