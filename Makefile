@@ -27,6 +27,8 @@ run: $(STAMP)
 	$(BIN)/valve-twin indicators --q 10 --set pretension=30 --duration 0.3 \
 	    --plot recordings/indicators
 
+# The compiled code first (the nodes' children load it from the cache), then the suite on
+# two pytest-xdist workers; the live-graph tests share one of them, one graph at a time.
 # Chromium for the web-viewer test (tests/io/test_rerun_web.py): installed with apt where
 # this runs as root (as on CI); elsewhere that one test skips and says why.
 test: $(STAMP)
@@ -35,7 +37,8 @@ test: $(STAMP)
 	    { apt-get update -q >/dev/null 2>&1 && \
 	      apt-get install -y -q --no-install-recommends chromium fonts-dejavu-core >/dev/null 2>&1; }; }; } || \
 	  echo "make test: Chromium could not be installed; the web-viewer test will skip"
-	$(BIN)/python -m pytest
+	$(BIN)/python -m valve_twin.nodes._compile
+	$(BIN)/python -m pytest -n 2 --dist loadgroup
 
 # The fast loop while developing: lint plus the pure unit tests (no ROS graph, no
 # subprocesses); the whole suite stays `make test`.
