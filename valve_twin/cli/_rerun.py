@@ -5,6 +5,7 @@ from __future__ import annotations
 import signal
 import sys
 
+from valve_twin.core.params import ValveParams
 from valve_twin.errors import ParameterError
 
 
@@ -24,7 +25,7 @@ def add_overview_option(parser) -> None:
                         '(60 s at 20 kHz), 1000 beyond')
 
 
-def open_dashboard(spec: str, lift_max: float = 1.7e-3, config=None):
+def open_dashboard(spec: str, lift_max: float = ValveParams.lift_max, config=None):
     """A DashboardLogger on the sink (None for none), with config (a VizConfig, default
     the viz node's); a sink that cannot be opened (a bad directory, a port in use) is a
     ParameterError, not a traceback."""

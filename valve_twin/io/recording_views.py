@@ -16,11 +16,12 @@ from pathlib import Path
 import numpy as np
 from mcap_ros2.decoder import DecoderFactory
 
+from valve_twin.contract import CHATTER, DIAGNOSTICS, N_TELEMETRY, T, TELEMETRY
 from valve_twin.io.mcap_reader import RecordingReader
 from valve_twin.io.rerun_views import (alarm_text, DashboardLogger, MONITOR_STATUS,
                                        MonitorFigures, offline_config)
 
-TOPICS = ('/valve/telemetry', '/diagnostics', '/valve/chatter')
+TOPICS = (TELEMETRY, DIAGNOSTICS, CHATTER)
 
 
 def log_recording(path: str | Path, logger: DashboardLogger,
@@ -36,8 +37,8 @@ def log_recording(path: str | Path, logger: DashboardLogger,
     counts = {'samples': 0, 'alarms': 0, 'figures': 0}
     has_status = False                   # the alarms come from the monitor's status, if any
     first = last = None                  # telemetry blocks: their sim times tell the length
-    for m in reader.messages(['/diagnostics', '/valve/telemetry']):
-        if m.topic == '/valve/telemetry':
+    for m in reader.messages([DIAGNOSTICS, TELEMETRY]):
+        if m.topic == TELEMETRY:
             first = m if first is None else first
             last = m
         elif not has_status:
@@ -45,16 +46,16 @@ def log_recording(path: str | Path, logger: DashboardLogger,
     logger.config = offline_config(_samples_between(first, last, decode), overview_hz)
     for msg in reader.messages(TOPICS):
         value = decode(msg)
-        if msg.topic == '/valve/telemetry':
+        if msg.topic == TELEMETRY:
             data = np.asarray(value.data, dtype=float)
             if data.size % 5:                        # not a telemetry block: skipped
                 continue
-            block = data.reshape(-1, 5)
+            block = data.reshape(-1, N_TELEMETRY)
             if block.shape[0]:
                 logger.telemetry(block)
                 t_last = float(block[-1, 0])
                 counts['samples'] += block.shape[0]
-        elif msg.topic == '/diagnostics':
+        elif msg.topic == DIAGNOSTICS:
             for status in value.status:
                 if status.name == MONITOR_STATUS:
                     counts['figures'] += 1
@@ -86,9 +87,10 @@ def _samples_between(first, last, decode: _Decoder) -> float | None:
     """About how many samples the telemetry holds: its sim-time span over the sample
     interval of its first block (None if that cannot be read)."""
     try:
-        blocks = [np.asarray(decode(msg).data, float).reshape(-1, 5) for msg in (first, last)]
-        dt = float(np.median(np.diff(blocks[0][:, 0])))
-        return (blocks[1][-1, 0] - blocks[0][0, 0]) / dt + 1
+        blocks = [np.asarray(decode(msg).data, float).reshape(-1, N_TELEMETRY)
+                  for msg in (first, last)]
+        dt = float(np.median(np.diff(blocks[0][:, T])))
+        return (blocks[1][-1, T] - blocks[0][0, T]) / dt + 1
     except (AttributeError, KeyError, ValueError, IndexError, ZeroDivisionError):
         return None
 

@@ -33,7 +33,9 @@ from pathlib import Path
 import numpy as np
 
 from valve_twin.chaos.spectra import dominant_frequency, welch_psd
+from valve_twin.contract import N_TELEMETRY, STATUS_MONITOR, T, V, X
 from valve_twin.core.model import LPM
+from valve_twin.core.params import ValveParams
 from valve_twin.io.log_config import VizConfig
 from valve_twin.io.rerun_sinks import DEFAULT_PORT, parse_sink
 from valve_twin.monitor.detector import BANDS_HZ
@@ -56,7 +58,8 @@ LIVE_SEND_S = 0.5            # the series in columns of 0.5 s of sim time: a web
                              # with dozens (docs/views.md: the lag measured)
 LIVE_SERIES_HZ = 100.0       # live: the envelope merged to 10 ms intervals (2 points each;
                              # 10 s in a plot of some 500 pixels: 4 points per pixel)
-MONITOR_STATUS = 'valve_monitor: chatter'   # the monitor's DiagnosticStatus name
+MONITOR_STATUS = STATUS_MONITOR              # the monitor's DiagnosticStatus name
+STROKE_M = ValveParams.lift_max              # [m] the baseline stroke: the lift axis' top
 FULL_RATE_MAX_SAMPLES = 1_200_000   # offline runs up to this many samples (60 s of sim
                                     # time at 20 kHz): every sample by default
 OVERVIEW_SEND_S = 0.25       # [s sim] overview points are sent in columns of this span (few
@@ -84,7 +87,7 @@ SIGNALS = (Signal('signals/x', 1, 1e3, 'lift x [mm]', (230, 80, 60)),
            Signal('signals/q', 4, 1.0 / LPM, 'flow Q [L/min]', (200, 160, 40)))
 
 
-def dashboard_blueprint(lift_max: float = 1.7e-3, *, live: bool = False,
+def dashboard_blueprint(lift_max: float = STROKE_M, *, live: bool = False,
                         probe: bool = False):
     """The dashboard layout sent with every recording (lift axis 0..x2 in mm). live: the
     series views show the trailing LIVE_TRAILING_S of sim time (a viewer that redraws the
@@ -142,7 +145,7 @@ def viewer_command(port: int, memory_limit: str) -> list[str]:
             '--hide-welcome-screen']
 
 
-def open_stream(spec: str, application_id: str = 'valve_twin', *, lift_max: float = 1.7e-3,
+def open_stream(spec: str, application_id: str = 'valve_twin', *, lift_max: float = STROKE_M,
                 memory_limit: str = DEFAULT_MEMORY_LIMIT, recording_id: str | None = None,
                 live: bool = False, probe: bool = False):
     """A Rerun RecordingStream sending to the sink spec, with the dashboard (live, probe:
@@ -393,8 +396,8 @@ class DashboardLogger:
     send_s: float = OVERVIEW_SEND_S
     samples: int = 0
     envelope_rows: int = 0
-    _recent: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 5)))
-    _pending: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 5)))
+    _recent: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, N_TELEMETRY)))
+    _pending: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, N_TELEMETRY)))
     _pending_env: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 7)))
     _next_phase: float = -np.inf
     _next_spectrum: float = -np.inf
@@ -445,7 +448,7 @@ class DashboardLogger:
         block = block[np.all(np.isfinite(block), axis=1)]
         if block.shape[0] == 0:
             return
-        back = np.flatnonzero(np.diff(block[:, 0]) < 0)
+        back = np.flatnonzero(np.diff(block[:, T]) < 0)
         if back.size:                                # time goes back inside the block:
             self.telemetry(block[:back[0] + 1])      # the parts one after the other
             self.telemetry(block[back[0] + 1:])
@@ -473,7 +476,7 @@ class DashboardLogger:
         keep = max(cfg.phase_window, cfg.spectrum_window, cfg.recent_window,
                    SPECTROGRAM_STEP_S)
         recent = np.concatenate([self._recent, block])
-        self._recent = recent[recent[:, 0] >= block[-1, 0] - keep]
+        self._recent = recent[recent[:, T] >= block[-1, T] - keep]
         t = float(block[-1, 0])
         if t >= self._next_column:
             self._column(t)
@@ -568,14 +571,14 @@ class DashboardLogger:
             self._pending = rows[:0]
 
     def _window(self, t: float, span: float) -> np.ndarray:
-        return self._recent[self._recent[:, 0] >= t - span - 1e-12]
+        return self._recent[self._recent[:, T] >= t - span - 1e-12]
 
     def _recent_window(self, t: float) -> None:
         """The lift over the trailing recent_window at full rate, replacing the last one."""
         w = self._window(t, self.config.recent_window)
         if w.shape[0] < 2:
             return
-        ms, mm = (w[:, 0] - t) * 1e3, w[:, 1] * 1e3
+        ms, mm = (w[:, T] - t) * 1e3, w[:, X] * 1e3
         frame = PlotFrame((float(ms[0]), 0.0), padded_range(mm, 0.01),
                           'ms before the latest sample', 'x [mm]')
         strips, texts = frame.axes()
@@ -587,7 +590,7 @@ class DashboardLogger:
         w = self._window(t, self.config.phase_window)
         if w.shape[0] < 2:
             return
-        mm, v = w[:, 1] * 1e3, w[:, 2]
+        mm, v = w[:, X] * 1e3, w[:, V]
         frame = PlotFrame(padded_range(mm, 0.01), padded_range(v, 0.01), 'lift x [mm]',
                           'velocity v [m/s]')
         strips, texts = frame.axes()
@@ -603,7 +606,7 @@ class DashboardLogger:
         if w.shape[0] < 64:
             return
         rate = 1.0 / float(np.median(np.diff(w[:, 0])))
-        freqs, power = welch_psd(w[:, 1] * 1e3, rate)
+        freqs, power = welch_psd(w[:, X] * 1e3, rate)
         shown = (freqs >= SPECTRUM_HZ[0]) & (freqs <= SPECTRUM_HZ[1])
         db = 10.0 * np.log10(np.maximum(power[shown], 1e-30))
         top = 10.0 * np.ceil(db.max() / 10.0 + 1e-9)
@@ -623,7 +626,7 @@ class DashboardLogger:
         if w.shape[0] < 64:
             return
         rate = 1.0 / float(np.median(np.diff(w[:, 0])))
-        mm = w[:, 1] * 1e3
+        mm = w[:, X] * 1e3
         s = w[:, 0] - w[-1, 0]                       # the slow motion (the valve following
         mm = mm - np.polyval(np.polyfit(s, mm, 2), s)   # the flow) off: it leaks upwards
         freqs, power = welch_psd(mm, rate, segment=min(512, mm.size))

@@ -34,7 +34,9 @@ from valve_twin.io.rerun_views import (DashboardLogger, LIVE_DRAW_WALL_S, LIVE_S
 from valve_twin.nodes._convert import envelope_array, received_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import NodeStopRequest, run_node
-from valve_twin.nodes.graph_topics import ENVELOPE, TELEMETRY_QOS
+from valve_twin.contract import STATUS_VIZ
+from valve_twin.nodes.graph_topics import (DEFAULT_QOS, DIAGNOSTICS, ENVELOPE, TELEMETRY,
+                                           TELEMETRY_QOS)
 
 STATUS_PERIOD = 1.0          # [s] wall
 
@@ -53,7 +55,7 @@ class VizNode(Node):
                                   '1 kHz) to 1000')
         live = parse_sink(cfg.sink)[0] != 'save'
         try:
-            stream = open_stream(cfg.sink, lift_max=ValveParams().lift_max,
+            stream = open_stream(cfg.sink, lift_max=ValveParams.lift_max,
                                  memory_limit=cfg.memory_limit, live=live, probe=probe)
         except (OSError, RuntimeError, ValueError) as exc:
             raise NodeStopRequest(f'cannot open the Rerun sink {cfg.sink!r}: {exc}') from exc
@@ -63,13 +65,13 @@ class VizNode(Node):
             send_s=LIVE_SEND_S if live else OVERVIEW_SEND_S)
         self.t_last = 0.0
         self.monitor = MonitorFigures(self.logger) if self.logger is not None else None
-        self.create_subscription(Float64MultiArray, '/valve/telemetry', self.on_telemetry,
+        self.create_subscription(Float64MultiArray, TELEMETRY, self.on_telemetry,
                                  TELEMETRY_QOS)
         if self.logger is not None and self.logger.series_source == 'envelope':
             self.create_subscription(Float64MultiArray, ENVELOPE, self.on_envelope,
                                      TELEMETRY_QOS)
-        self.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 10)
-        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(DiagnosticArray, DIAGNOSTICS, self.on_diagnostics, DEFAULT_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DEFAULT_QOS)
         self._cpu_mark: tuple[float, float] | None = None    # (wall, CPU) at the 1st block
         self.create_timer(STATUS_PERIOD, self.publish_status)
         self.get_logger().info(f'logging the graph to Rerun: {cfg.sink}')
@@ -103,7 +105,7 @@ class VizNode(Node):
         mark = self._cpu_mark or (now, cpu)
         samples = self.logger.samples if self.logger is not None else 0
         envelope = self.logger.envelope_rows if self.logger is not None else 0
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name='valve_viz: status',
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=STATUS_VIZ,
                                   hardware_id='valve_twin', message='logging to Rerun')
         cpu_percent = 100.0 * (cpu - mark[1]) / max(now - mark[0], 1e-9)
         status.values = [KeyValue(key='samples', value=str(samples)),
