@@ -3,13 +3,12 @@
 Every node, io module, bench script and other test imports the names; this file states
 their values (a change here changes the graph's interface: docs/topics.md, recordings,
 other tools), checks that the sim node and the topic table publish what the contract
-says, and that the copies which cannot import it agree with it (the defaults in sources
-numba compiles, where any edit starts a fresh compile cache, and the Rerun views).
+says, and that no other source writes one of its values out.
 """
 
 from __future__ import annotations
 
-import inspect
+import ast
 import re
 
 import numpy as np
@@ -86,16 +85,26 @@ def test_the_sim_publishes_the_contract_topics_columns_and_lock(context):
     assert envelope_block(t, y, y).layout.dim[1].label == 't,x_min,x_max,v_min,v_max,p_min,p_max'
 
 
-def test_the_copies_that_cannot_import_the_contract_agree_with_it():
-    """SimConfig and the integrators' defaults live in sources numba's cache key hashes
-    (valve_twin/_numba_cache.py): they keep their literals, held equal here."""
-    from valve_twin.core.run_config import SimConfig
-    from valve_twin.integrate.reference import simulate_radau
-    from valve_twin.integrate.session import simulate_rodas, ValveSession
-    from valve_twin.io import rerun_views
-    assert SimConfig().output_rate == contract.OUTPUT_RATE_HZ
-    assert SimConfig().scalar_rate == contract.SCALAR_RATE_HZ
-    for fn in (ValveSession, simulate_rodas, simulate_radau):
-        assert inspect.signature(fn).parameters['rate_hz'].default == contract.OUTPUT_RATE_HZ
-    assert getattr(rerun_views, 'MONITOR_STATUS', contract.STATUS_MONITOR) == \
-        contract.STATUS_MONITOR
+def test_no_source_writes_a_contract_value_of_its_own():
+    """Topic and status names, the output rate and the stroke appear as literals once:
+    names and rates in contract.py, the stroke as ValveParams' default (tokens, so a
+    docstring that mentions a topic is no copy)."""
+    import io
+    import tokenize
+    names = {getattr(contract, k) for k in dir(contract) if k.isupper()
+             and isinstance(getattr(contract, k), str) and k != 'ROSOUT'} | {contract.ROSOUT}
+    numbers = {contract.OUTPUT_RATE_HZ: 'contract.py', ValveParams.lift_max: 'params.py'}
+    copies = []
+    for path in sorted((REPO / 'valve_twin').rglob('*.py')):
+        if path.name == 'contract.py':
+            continue
+        for tok in tokenize.generate_tokens(io.StringIO(path.read_text()).readline):
+            where = f'{path.relative_to(REPO)}:{tok.start[0]}'
+            if tok.type == tokenize.STRING and tok.string[1:-1] in names:
+                copies.append(f'{where} {tok.string}')
+            elif tok.type == tokenize.NUMBER:
+                value = ast.literal_eval(tok.string)
+                if value in numbers and numbers[value] != path.name:
+                    copies.append(f'{where} {tok.string}')
+    assert not copies, copies
+

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 
+from valve_twin.contract import OUTPUT_RATE_HZ, SCALAR_RATE_HZ
 from valve_twin.core.params import CheckedFields, LPM, param_field
 
 CHOICE = 'choice: docs/integrator.md and the design contract'
@@ -24,10 +25,10 @@ class SimConfig(CheckedFields):
         0.02, 's', 'T_chunk', CHOICE, 'wall time between integration chunks (25-100 Hz)',
         min=0.001, max=1.0)
     output_rate: float = param_field(
-        20000.0, 'Hz', 'f_out', CHOICE, 'sample rate of /valve/telemetry (sim time)',
+        OUTPUT_RATE_HZ, 'Hz', 'f_out', CHOICE, 'sample rate of /valve/telemetry (sim time)',
         min=100.0, max=1e6)
     scalar_rate: float = param_field(
-        1000.0, 'Hz', 'f_scalar', CHOICE, 'rate of the decimated scalar topics (sim time)',
+        SCALAR_RATE_HZ, 'Hz', 'f_scalar', CHOICE, 'rate of the decimated scalar topics (sim time)',
         min=1.0, max=1e5)
     diagnostics_rate: float = param_field(
         2.0, 'Hz', 'f_diag', CHOICE, 'rate of /diagnostics (wall time)', min=0.1, max=100.0)

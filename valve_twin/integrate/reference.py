@@ -13,6 +13,7 @@ import numpy as np
 from scipy.integrate import Radau
 from scipy.optimize import brentq
 
+from valve_twin.contract import OUTPUT_RATE_HZ
 from valve_twin.core import compiled
 from valve_twin.core.model import ValveModel
 from valve_twin.errors import IntegrationError
@@ -29,7 +30,7 @@ def default_atol(rtol: float) -> np.ndarray:
 
 
 def simulate_radau(model: ValveModel, flow: Flow, duration: float, *,
-                   y0=(0.0, 0.0, 0.0), rate_hz: float = 20000.0, rtol: float = 1e-6,
+                   y0=(0.0, 0.0, 0.0), rate_hz: float = OUTPUT_RATE_HZ, rtol: float = 1e-6,
                    atol=None, max_steps: int = 5_000_000) -> Trajectory:
     """Integrate from y0 over [0, duration] s and sample on a grid of rate_hz [Hz].
 

@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from valve_twin.contract import OUTPUT_RATE_HZ
 from valve_twin.core.flow_input import constant_flow
 from valve_twin.core.model import ValveModel
 from valve_twin.errors import IntegrationError
@@ -56,7 +57,7 @@ class ValveSession:
     """State of one resumable valve integration (see `advance`)."""
 
     def __init__(self, model: ValveModel, flow_spec: np.ndarray | float | None = None, *,
-                 y0=(0.0, 0.0, 0.0), t0: float = 0.0, rate_hz: float = 20000.0,
+                 y0=(0.0, 0.0, 0.0), t0: float = 0.0, rate_hz: float = OUTPUT_RATE_HZ,
                  rtol: float = 1e-6, atol=None, h_max: float = math.inf) -> None:
         y0 = np.asarray(y0, dtype=np.float64)
         if y0.shape != (3,) or not np.isfinite(y0).all():
@@ -197,7 +198,7 @@ def warm_up() -> float:
 
 
 def simulate_rodas(model: ValveModel, flow_spec, duration: float, *, y0=(0.0, 0.0, 0.0),
-                   rate_hz: float = 20000.0, rtol: float = 1e-6, atol=None,
+                   rate_hz: float = OUTPUT_RATE_HZ, rtol: float = 1e-6, atol=None,
                    max_steps: int = 50_000_000) -> Trajectory:
     """Integrate from y0 over [0, duration] s in one call; IntegrationError on failure."""
     warm_up()
