@@ -18,12 +18,15 @@ from valve_twin.core.params import field_specs, FieldSpec
 from valve_twin.errors import ParameterError
 
 
-def descriptor(spec: FieldSpec) -> ParameterDescriptor:
-    """ROS descriptor of one field: description with unit and source, range if bounded."""
+def descriptor(spec: FieldSpec, read_only: bool = False) -> ParameterDescriptor:
+    """ROS descriptor of one field: description with unit and source, range if bounded;
+    read_only for a value the node takes once, at start (a later set is refused)."""
     unit = f' [{spec.unit}]' if spec.unit else ''
     # dynamic typing: a YAML "damping: 10" (an integer) is accepted and checked like 10.0
-    desc = ParameterDescriptor(description=f'{spec.doc}{unit}; source: {spec.source}',
-                               dynamic_typing=spec.choices is None and not spec.text)
+    desc = ParameterDescriptor(description=f'{spec.doc}{unit}; source: {spec.source}'
+                               + ('; read at start' if read_only else ''),
+                               dynamic_typing=spec.choices is None and not spec.text,
+                               read_only=read_only)
     if spec.text:
         pass
     elif spec.choices is not None:
@@ -42,16 +45,24 @@ class DataclassParameters:
     `current` is always a valid instance; `check(candidate)` may refuse a change by raising
     ParameterError (for constraints beyond one field); `on_change(new)` runs after an
     accepted change. Overrides from a params file or `-p name:=value` apply at declaration.
+    `read_only`: the fields the node reads once, at start (True: all of them); ROS refuses
+    a later set of them, so a set that would change nothing never reports success.
     """
 
     def __init__(self, node: Node, default: Any,
                  on_change: Callable[[Any], None] | None = None,
-                 check: Callable[[Any], None] | None = None) -> None:
+                 check: Callable[[Any], None] | None = None,
+                 read_only: bool | frozenset[str] = frozenset()) -> None:
         self._node = node
-        self._names = [s.name for s in field_specs(type(default))]
-        for spec in field_specs(type(default)):
+        specs = list(field_specs(type(default)))
+        self._names = [s.name for s in specs]
+        fixed = set(self._names) if read_only is True else set(read_only or ())
+        unknown = fixed - set(self._names)
+        if unknown:
+            raise ValueError(f'read_only names no field of {type(default).__name__}: {unknown}')
+        for spec in specs:
             value = getattr(default, spec.name)
-            node.declare_parameter(spec.name, value, descriptor(spec))
+            node.declare_parameter(spec.name, value, descriptor(spec, spec.name in fixed))
         values = {name: node.get_parameter(name).value for name in self._names}
         self._check = check
         self.current = self._build(default, values)

@@ -57,7 +57,7 @@ class RecordNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('valve_record', **kwargs)
-        self.config_params = DataclassParameters(self, RecordConfig())
+        self.config_params = DataclassParameters(self, RecordConfig(), read_only=True)
         cfg = self.config_params.current
         self.wanted = cfg.topic_list() or list(GRAPH_TOPICS)
         try:

@@ -33,6 +33,10 @@ REORDER_WINDOW_NS = 1_000_000_000
 TICK = 0.001                 # [s] wall: publishing timer
 
 
+READ_AT_START = frozenset({'path', 'topics', 'exclude', 'delay', 'clock'})
+"""ReplayConfig fields the node reads once; rate, start, loop and the wait change live."""
+
+
 def in_log_time_order(messages: Iterable[RecordedMessage],
                       window_ns: int = REORDER_WINDOW_NS) -> Iterator[RecordedMessage]:
     """Messages in log-time order, given that the file is in that order up to window_ns
@@ -58,7 +62,7 @@ class ReplayNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('valve_replay', **kwargs)
-        self.config_params = DataclassParameters(self, ReplayConfig())
+        self.config_params = DataclassParameters(self, ReplayConfig(), read_only=READ_AT_START)
         cfg = self.config_params.current
         if not cfg.path:
             raise NodeStopRequest('no recording given (parameter path)', exit_code=2)

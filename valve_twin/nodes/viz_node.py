@@ -10,9 +10,11 @@ overview_hz = 0), so a saved run holds what a viewer asks of it. Sink by the `si
 parameter: spawn (default), save:PATH.rrd, connect[:URL], serve[:PORT] (bound to
 127.0.0.1), none. Parameters: every field of VizConfig (read at start), `live_series_hz`
 (default 100: the live series are the envelope merged to intervals of 1/live_series_hz
-s, min and max each; 0 = every 1 ms row) and `lag_probe` (bool, default false: a static
-image of the latest sim time sent, for bench/viz.py to read the viewer's lag from a
-screenshot).
+s, min and max each; 0 = every 1 ms row), `live_tick_s` (default 1: live, everything goes
+out in one burst per this many wall seconds; 0 = each stream on its own schedule, series
+in columns of 0.5 s of sim time), `live_draw_s` (default 2: live, the drawn views at most
+this often, wall s) and `lag_probe` (bool, default false: a static image of the latest sim
+time sent, for bench/viz.py to read the viewer's lag from a screenshot).
 """
 
 from __future__ import annotations
@@ -29,8 +31,8 @@ from valve_twin.core.params import ValveParams
 from valve_twin.io.log_config import VizConfig
 from valve_twin.io.rerun_sinks import parse_sink
 from valve_twin.io.rerun_views import (DashboardLogger, LIVE_DRAW_WALL_S, LIVE_SEND_S,
-                                       LIVE_SERIES_HZ, MONITOR_STATUS, MonitorFigures, open_stream,
-                                       OVERVIEW_SEND_S)
+                                       LIVE_SERIES_HZ, LIVE_TICK_WALL_S, MONITOR_STATUS,
+                                       MonitorFigures, open_stream, OVERVIEW_SEND_S)
 from valve_twin.nodes._convert import envelope_array, received_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import NodeStopRequest, run_node
@@ -46,13 +48,18 @@ class VizNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('valve_viz', **kwargs)
-        self.config_params = DataclassParameters(self, VizConfig())
+        self.config_params = DataclassParameters(self, VizConfig(), read_only=True)
         cfg = self.config_params.current
         probe = bool(self.declare_parameter('lag_probe', False).value)
         series_hz = float(self.declare_parameter('live_series_hz', LIVE_SERIES_HZ).value)
         if not 0.0 <= series_hz <= 1000.0:
             raise NodeStopRequest(f'live_series_hz = {series_hz} Hz: 0 (every envelope row, '
                                   '1 kHz) to 1000')
+        tick_s = float(self.declare_parameter('live_tick_s', LIVE_TICK_WALL_S).value)
+        draw_s = float(self.declare_parameter('live_draw_s', LIVE_DRAW_WALL_S).value)
+        for name, value in (('live_tick_s', tick_s), ('live_draw_s', draw_s)):
+            if not 0.0 <= value <= 60.0:
+                raise NodeStopRequest(f'{name} = {value} s: 0 to 60')
         live = parse_sink(cfg.sink)[0] != 'save'
         try:
             stream = open_stream(cfg.sink, lift_max=ValveParams.lift_max,
@@ -61,8 +68,9 @@ class VizNode(Node):
             raise NodeStopRequest(f'cannot open the Rerun sink {cfg.sink!r}: {exc}') from exc
         self.logger = None if stream is None else DashboardLogger(
             stream, cfg, series_source='envelope' if live else 'telemetry', probe=probe,
-            draw_wall_s=LIVE_DRAW_WALL_S if live else 0.0, envelope_hz=series_hz,
-            send_s=LIVE_SEND_S if live else OVERVIEW_SEND_S)
+            draw_wall_s=draw_s if live else 0.0, envelope_hz=series_hz,
+            send_s=LIVE_SEND_S if live else OVERVIEW_SEND_S,
+            tick_wall_s=tick_s if live else 0.0)
         self.t_last = 0.0
         self.monitor = MonitorFigures(self.logger) if self.logger is not None else None
         self.create_subscription(Float64MultiArray, TELEMETRY, self.on_telemetry,
