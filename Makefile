@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 
 .PHONY: run test check lint bench clean
 
-$(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
+$(STAMP): requirements.txt requirements-ros.txt requirements-dev.txt setup.py setup.cfg package.xml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -r requirements-dev.txt

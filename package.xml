@@ -20,18 +20,21 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <exec_depend>python3-zstandard</exec_depend>
-  <exec_depend>python3-distributed</exec_depend>
-  <!-- pyarrow, mcap, mcap-ros2-support, rerun-sdk have no rosdep key everywhere: installed
-       with pip from requirements.txt -->
+  <exec_depend>python3-psutil</exec_depend>
+  <exec_depend>mcap-ros2-support</exec_depend>
+  <!-- No rosdep key: pyarrow, dask's distributed, mcap, zstandard, rerun-sdk. They come
+       with pip from requirements-ros.txt (docs/ros.md), which also sets the versions. -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-rosbags-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

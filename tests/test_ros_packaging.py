@@ -68,6 +68,7 @@ def test_install_tree_has_the_ament_layout(workspace):
     assert (prefix / 'share/ament_index/resource_index/packages/valve_twin').is_file()
     assert (prefix / 'share/valve_twin/package.xml').is_file()
     assert sorted(p.name for p in (prefix / 'share/valve_twin/config').glob('*.yaml'))
+    assert (prefix / 'share/valve_twin/launch/valve_twin.launch.py').is_file()
     for name in EXECUTABLES:
         assert os.access(prefix / 'lib' / 'valve_twin' / name, os.X_OK), name
 
@@ -146,3 +147,37 @@ def test_every_installed_node_answers_help(workspace):
     for name, proc in zip(EXECUTABLES, procs, strict=True):
         assert proc.returncode == 0, (name, proc.stderr)
         assert f'ros2 run valve_twin {name}' in proc.stdout, name
+
+
+ROSDEP_KEYS = {      # keys of rosdistro's rosdep/python.yaml the package names -> module
+    'python3-numpy': 'numpy', 'python3-scipy': 'scipy', 'python3-numba': 'numba',
+    'python3-matplotlib': 'matplotlib', 'python3-yaml': 'yaml', 'python3-tqdm': 'tqdm',
+    'python3-psutil': 'psutil', 'mcap-ros2-support': 'mcap_ros2',
+    'python3-pytest': 'pytest', 'python3-rosbags-pip': 'rosbags'}
+ROS_PACKAGES = {'rclpy', 'builtin_interfaces', 'rosgraph_msgs', 'std_msgs', 'sensor_msgs',
+                'diagnostic_msgs', 'rcl_interfaces', 'ament_index_python', 'std_srvs',
+                'lifecycle_msgs', 'launch', 'launch_ros'}
+NO_WHEEL = {'launch', 'launch_ros'}     # ROS packages with no PyPI wheel: ros2 launch only
+
+
+def test_every_package_xml_key_resolves_and_the_rest_is_in_requirements_ros():
+    import importlib.util
+    import re
+    import xml.etree.ElementTree as ET
+    root = ET.parse(REPO / 'package.xml').getroot()
+    keys = {e.text for e in root if e.tag.endswith('depend')}
+    assert keys <= set(ROSDEP_KEYS) | ROS_PACKAGES, keys - set(ROSDEP_KEYS) - ROS_PACKAGES
+    runtime = {e.text for e in root if e.tag in ('exec_depend', 'depend')}
+    for key in runtime - NO_WHEEL:            # each names something the code imports
+        module = ROSDEP_KEYS.get(key, key)
+        assert importlib.util.find_spec(module) is not None, key
+    pip_only = re.search(r'No rosdep key: (.*?)\.', (REPO / 'package.xml').read_text(),
+                         re.S).group(1)
+    names = {re.split(r'[<>=\[ ]', line)[0].lower() for line in
+             (REPO / 'requirements-ros.txt').read_text().splitlines()
+             if line and not line.startswith('#')}
+    for name in names:                        # every pip requirement has a key or is listed
+        module = {'pyyaml': 'yaml', 'dask': 'distributed', 'rerun-sdk': 'rerun-sdk'}.get(
+            name, name.replace('-', '_'))
+        assert module in ROSDEP_KEYS.values() or name in ROSDEP_KEYS or \
+            name.split('-')[0] in pip_only or module in pip_only, name
