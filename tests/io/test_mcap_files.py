@@ -330,7 +330,8 @@ def test_split_by_duration_and_never_over_an_old_series(tmp_path):
     files = rec.close()
     assert [p.name for p in files] == ['run_0.mcap', 'run_1.mcap', 'run_2.mcap']
     for path in files:
-        times = [m.log_time_ns for m in RecordingReader(path).messages()]
+        with open(path, 'rb') as f:
+            times = [m.log_time for _, _, m in make_reader(f).iter_messages()]
         assert (max(times) - min(times)) * 1e-9 < 0.5
     assert sum(1 for _ in RecordingReader(tmp_path / 'run.mcap').messages()) == len(messages)
     with pytest.raises(RecordingError, match='run_0.mcap exists'):

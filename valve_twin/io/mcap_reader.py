@@ -1,5 +1,11 @@
 """Read MCAP recordings record by record, recovering what a crash or a bad disk left (pure).
 
+A recording is a rosbag2 bag directory (its files in the order metadata.yaml lists them,
+or by their NAME_<i>.mcap index without it), a bare `.mcap` file, the first file of a
+split (NAME_0.mcap: the whole bag, or the series of loose NAME_<i>.mcap beside it), or
+the base name PATH.mcap of a loose split series PATH_0.mcap, PATH_1.mcap, ... that does
+not exist itself.
+
 The reader walks the file's records in order instead of trusting its summary, so a file
 without a footer (a killed recorder, a full disk) yields every message of its complete
 chunks, and a chunk that fails its CRC or does not decompress (a flipped bit) is skipped
@@ -24,6 +30,7 @@ from mcap.records import Channel, Chunk, Footer, Header, Message, Schema
 from mcap.stream_reader import breakup_chunk
 
 from valve_twin.errors import RecordingError
+from valve_twin.io.bag_metadata import bag_files, METADATA, part_index
 
 MAGIC = b'\x89MCAP0\r\n'
 _KNOWN = {int(op) for op in Opcode}
@@ -57,29 +64,68 @@ class ScanReport:
     readable_bytes: int = 0             #: end of the last sound record
 
 
-def recording_files(path: str | Path) -> list[Path]:
-    """The file, or for the base name of a split recording (PATH.mcap not existing),
-    PATH_0.mcap, PATH_1.mcap, ... in order."""
-    path = Path(path)
-    if path.exists():
-        return [path]
-    pattern = re.compile(re.escape(path.stem) + r'_(\d+)' + re.escape(path.suffix or '.mcap'))
-    parts = sorted(((int(m.group(1)), p) for p in path.parent.glob(f'{path.stem}_*')
+@dataclasses.dataclass
+class RecordingLayout:
+    """Where a recording's messages are: its files in order; for a bag, its directory,
+    metadata (None without a readable metadata.yaml) and what did not fit."""
+
+    files: list[Path]
+    bag: Path | None = None
+    metadata: dict | None = None
+    problems: list[str] = dataclasses.field(default_factory=list)
+
+
+def _loose_series(folder: Path, name: str) -> list[Path]:
+    """folder's NAME_0.mcap, NAME_1.mcap, ..., in index order."""
+    pattern = re.compile(re.escape(name) + r'_(\d+)\.mcap')
+    parts = sorted(((int(m.group(1)), p) for p in folder.iterdir()
                     if (m := pattern.fullmatch(p.name))), key=lambda item: item[0])
-    if not parts:
-        raise RecordingError(f'no recording at {path}')
     return [p for _, p in parts]
 
 
+def recording_layout(path: str | Path) -> RecordingLayout:
+    """The files of the recording at path, in order (see the module docstring)."""
+    path = Path(path)
+    if path.is_dir():
+        found = bag_files(path)
+        if not found.files:
+            raise RecordingError(f'no recording at {path} (a directory without .mcap files)')
+        return RecordingLayout(found.files, path, found.metadata, found.problems)
+    if path.exists():
+        part = part_index(path)
+        if part is None or part[1] != 0:
+            return RecordingLayout([path])
+        if (path.parent / METADATA).exists():          # the first file of a bag
+            found = bag_files(path.parent)
+            if found.files and found.files[0] == path:
+                return RecordingLayout(found.files, path.parent, found.metadata,
+                                       found.problems)
+            return RecordingLayout([path])
+        return RecordingLayout(_loose_series(path.parent, part[0]))
+    if path.suffix == '.mcap' and path.parent.is_dir():
+        series = _loose_series(path.parent, path.stem)
+        if series:
+            return RecordingLayout(series)
+    raise RecordingError(f'no recording at {path}')
+
+
+def recording_files(path: str | Path) -> list[Path]:
+    """The files of the recording at path, in order (see recording_layout)."""
+    return recording_layout(path).files
+
+
 class RecordingReader:
-    """Iterate the messages of a recording (one file or a split series), in file order.
+    """Iterate the messages of a recording (a bag, one file or a split series), in file
+    order.
 
     After (or during) iteration, `reports` holds one ScanReport per file read, `schemas`
-    the schema records by type name and `channels` the channel records by topic.
+    the schema records by type name and `channels` the channel records by topic. `layout`
+    says where the files came from (a bag's directory and metadata).
     """
 
     def __init__(self, path: str | Path) -> None:
-        self.files = recording_files(path)
+        self.layout = recording_layout(path)
+        self.files = self.layout.files
         self.reports: list[ScanReport] = []
         self.schemas: dict[str, Schema] = {}
         self.channels: dict[str, Channel] = {}
