@@ -159,17 +159,20 @@ def figure_file(text: str, option: str = '--plot') -> Path:
 
 
 def recording(text: str, option: str) -> list[Path]:
-    """An MCAP recording (a file, or the base name of a split series) that can be read."""
+    """A recording that can be read: a bag directory, an MCAP file (the first of a split
+    names the split), or the base name of a split series."""
     nonempty_path(text, option)
     from valve_twin.io.mcap_reader import recording_files
     from valve_twin.errors import RecordingError
     try:
         files = recording_files(text)
     except RecordingError:
-        raise ParameterError(f'{option} {text}: no recording there') from None
+        where = 'no bag there (a directory without .mcap files)' if Path(text).is_dir() \
+            else 'no recording there'
+        raise ParameterError(f'{option} {text}: {where}') from None
     for path in files:
         if path.is_dir():
-            raise ParameterError(f'{option} {text}: a directory, not an MCAP file')
+            raise ParameterError(f'{option} {path}: a directory, not an MCAP file')
         try:
             with open(path, 'rb') as f:
                 head = f.read(len(MCAP_MAGIC))
@@ -181,8 +184,17 @@ def recording(text: str, option: str) -> list[Path]:
 
 
 def new_recording(text: str, option: str, *, split: bool = False) -> Path:
-    """A recording that can be created: never an existing file (nor, split, an existing
-    part <stem>_<n>.mcap)."""
+    """A recording that can be created: a bag directory (a path without the .mcap suffix)
+    that does not exist yet, or a bare .mcap file that does not exist (nor, split, an
+    existing part <stem>_<n>.mcap)."""
+    if text and text.strip() and Path(text).suffix.lower() != '.mcap':
+        path = Path(text)
+        if path.exists():
+            what = 'the bag' if path.is_dir() else 'a file of that name'
+            raise ParameterError(f'{option} {text}: {what} exists (never overwritten; a bag '
+                                 'is a new directory)')
+        _writable_dir(path.parent, f'{option} {text}')
+        return path
     path = output_file(text, option, overwrite=False)
     if split:
         taken = sorted(path.parent.glob(f'{path.stem}_*{path.suffix}'))

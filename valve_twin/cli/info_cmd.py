@@ -1,4 +1,5 @@
-"""`valve-twin info PATH.mcap`: what a recording holds and whether it is intact."""
+"""`valve-twin info PATH`: what a recording (a bag directory or an MCAP file) holds and
+whether it is intact."""
 
 from __future__ import annotations
 
@@ -6,11 +7,12 @@ import argparse
 
 from valve_twin.cli._common import add_json_option, emit_json
 
-HELP = 'summarise an MCAP recording: topics, counts, rates, gaps, integrity'
+HELP = 'summarise a recording (bag or .mcap): topics, counts, rates, gaps, integrity'
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument('path', help='the recording (.mcap, or the base name of a split one)')
+    parser.add_argument('path', help='the recording: a bag directory, a .mcap file (the '
+                        'first of a split: the whole split), or the base name of a split')
     add_json_option(parser)
 
 
@@ -26,6 +28,12 @@ def run(args: argparse.Namespace) -> int:
           f'{info["duration_s"]:.3f} s, {info["size_bytes"] / 1e6:.2f} MB in '
           f'{len(info["files"])} file(s), {info["chunks"]} chunks, profile '
           f'{info["profile"] or "-"}')
+    bag = info['bag']
+    if bag is not None:
+        print(f'  bag {bag["directory"]}: ' + (
+            f'{bag["storage_identifier"]}, metadata version {bag["version"]}, '
+            f'{bag["message_count"]} messages stated' if bag['metadata']
+            else 'no readable metadata.yaml'))
     for problem in info['problems']:
         print(f'  problem: {problem}')
     print(f'  {"topic":24} {"type":38} {"count":>8} {"rate Hz":>10}')

@@ -1,4 +1,5 @@
-"""`valve-twin record PATH.mcap`: run the record node until Ctrl-C/SIGTERM."""
+"""`valve-twin record PATH`: run the record node until Ctrl-C/SIGTERM; PATH is a rosbag2 bag
+directory (PATH/PATH_0.mcap, ..., metadata.yaml), or one bare file if it ends in .mcap."""
 
 from __future__ import annotations
 
@@ -8,17 +9,20 @@ from valve_twin.cli import _checks
 from valve_twin.cli._node_args import node_argv
 from valve_twin.io.log_config import RecordConfig
 
-HELP = "record the graph's topics to MCAP (rosbag2 layout) until Ctrl-C"
+HELP = "record the graph's topics to a rosbag2 bag of MCAP files until Ctrl-C"
 NODE = True           # accepts a trailing --ros-args ... for the node
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument('path', help='output .mcap (never overwritten)')
+    parser.add_argument('path', help='the bag directory to create, as ros2 bag record -o '
+                        'makes it (PATH/NAME_0.mcap, NAME_1.mcap when split, metadata.yaml); '
+                        'a PATH ending in .mcap is one bare MCAP file instead; never '
+                        'overwritten')
     parser.add_argument('--topics', help='comma-separated topics (default: the whole graph)')
     parser.add_argument('--split-size', type=float, metavar='BYTES',
-                        help='new file <stem>_<n>.mcap after this many bytes')
+                        help='start the next file NAME_<n>.mcap after this many bytes')
     parser.add_argument('--split-duration', type=float, metavar='S',
-                        help='new file after this much recorded time')
+                        help='start the next file after this much recorded time')
     parser.add_argument('--chunk-size', type=float, metavar='BYTES',
                         help=f'chunk size (default {RecordConfig().chunk_size:.0f})')
     parser.add_argument('--compression', choices=('zstd', 'lz4', 'none'))

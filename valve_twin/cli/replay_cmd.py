@@ -1,4 +1,5 @@
-"""`valve-twin replay PATH.mcap`: play a recording back into the graph."""
+"""`valve-twin replay PATH`: play a recording (a bag directory or an MCAP file) back into
+the graph."""
 
 from __future__ import annotations
 
@@ -8,12 +9,13 @@ from valve_twin.cli import _checks
 from valve_twin.cli._node_args import node_argv
 from valve_twin.io.log_config import ReplayConfig
 
-HELP = 'play an MCAP recording back into the graph with its original timing'
+HELP = 'play a recording (bag or .mcap) back into the graph with its original timing'
 NODE = True
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument('path', help='the recording (.mcap, or the base name of a split one)')
+    parser.add_argument('path', help='the recording: a bag directory, a .mcap file (the '
+                        'first of a split: the whole split), or the base name of a split')
     parser.add_argument('--rate', type=float, help='playback speed (default 1)')
     parser.add_argument('--start', type=float, metavar='S',
                         help='skip the first S seconds of the recording')

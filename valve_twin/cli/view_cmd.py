@@ -1,4 +1,5 @@
-"""`valve-twin view PATH.mcap`: a recording in Rerun, with the twin's dashboard."""
+"""`valve-twin view PATH`: a recording (a bag directory or an MCAP file) in Rerun, with
+the twin's dashboard."""
 
 from __future__ import annotations
 
@@ -8,11 +9,12 @@ from valve_twin.cli._common import add_json_option, emit_json
 from valve_twin.cli._rerun import add_overview_option, finish, open_dashboard, sink_kind
 from valve_twin.errors import ParameterError
 
-HELP = 'open an MCAP recording in Rerun with the dashboard (or save it as .rrd)'
+HELP = 'open a recording (bag or .mcap) in Rerun with the dashboard (or save it as .rrd)'
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument('path', help='the recording (.mcap, or the base name of a split one)')
+    parser.add_argument('path', help='the recording: a bag directory, a .mcap file (the '
+                        'first of a split: the whole split), or the base name of a split')
     parser.add_argument('--rerun', metavar='SINK', default='spawn',
                         help='spawn (default: a local viewer), save:PATH.rrd, connect[:URL], '
                         'serve[:PORT] (127.0.0.1)')

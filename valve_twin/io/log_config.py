@@ -22,8 +22,10 @@ KIB = 1024
 class RecordConfig(CheckedFields):
     """How the recorder writes MCAP (rosbag2 layout: profile ros2, ros2msg schemas, CDR)."""
 
-    path: str = param_field('', '', '', LOGS, "output file; '' = valve_twin_<date>-<time>.mcap "
-                            'in the working directory; never overwritten', text=True)
+    path: str = param_field('', '', '', LOGS, "output bag directory (NAME/NAME_0.mcap ..., "
+                            "metadata.yaml), or one bare file if it ends in .mcap; '' = "
+                            'the bag valve_twin_<date>-<time> in the working directory; '
+                            'never overwritten', text=True)
     topics: str = param_field('', '', '', LOGS, "comma-separated topics; '' = every topic of "
                               'the graph', text=True)
     compression: str = param_field('zstd', '', '', LOGS, 'chunk compression',
@@ -38,7 +40,7 @@ class RecordConfig(CheckedFields):
         1.0, 's', '', LOGS, 'closed chunks are forced to disk at least this often (power '
         'loss); 0 = leave it to the OS', min=0.0, max=3600.0)
     split_size: float = param_field(
-        0.0, 'B', '', LOGS, 'start a new file <stem>_<n>.mcap after this many bytes; 0 = off',
+        0.0, 'B', '', LOGS, 'start the next file NAME_<n>.mcap after this many bytes; 0 = off',
         min=0.0, max=1e15)
     split_duration: float = param_field(
         0.0, 's', '', LOGS, 'start a new file after this much recorded (log) time; 0 = off',
@@ -54,8 +56,8 @@ class RecordConfig(CheckedFields):
 class ReplayConfig(CheckedFields):
     """How the replay node plays a recording back."""
 
-    path: str = param_field('', '', '', LOGS, 'the recording (.mcap; the first of a split '
-                            'series names the series)', text=True)
+    path: str = param_field('', '', '', LOGS, 'the recording: a bag directory or a .mcap '
+                            'file (the first of a split names the split)', text=True)
     rate: float = param_field(1.0, '', '', LOGS, 'playback speed: recorded seconds per wall '
                               'second', min=0.0, max=1000.0, min_open=True)
     start: float = param_field(0.0, 's', '', LOGS, 'skip this much of the recording (log time '

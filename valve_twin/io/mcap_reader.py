@@ -140,6 +140,12 @@ class RecordingReader:
             yield from _FileScan(path, report, self, wanted).messages()
 
     @property
+    def problems(self) -> list[str]:
+        """What the layout (a bag's metadata) and the files read so far did not fit."""
+        return self.layout.problems + [f'{r.path.name}: {p}' for r in self.reports
+                                       for p in r.problems]
+
+    @property
     def integrity(self) -> str:
         """The worst of the files' (complete < truncated < corrupt)."""
         order = ['complete', 'truncated', 'corrupt']

@@ -1,8 +1,10 @@
 """What a recording holds: topics, counts, rates, duration, telemetry continuity, integrity.
 
 Pure (no rclpy): messages are decoded from the file's own schemas with mcap_ros2, so any
-rosbag2-style MCAP file can be summarised; the telemetry blocks ([n x 5]: t, x, v, p, q)
-are checked sample by sample for gaps in sim time.
+rosbag2-style MCAP file or bag directory can be summarised; the telemetry blocks ([n x 5]:
+t, x, v, p, q) are checked sample by sample for gaps in sim time. For a bag, the counts are
+those read from its files; its metadata.yaml is compared with them (a recorder that did not
+finish left the metadata of its last split).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import numpy as np
 from valve_twin.contract import N_TELEMETRY, T, TELEMETRY
 from mcap_ros2.decoder import DecoderFactory
 
+from valve_twin.io.bag_metadata import METADATA
 from valve_twin.io.mcap_reader import RecordingReader
 
 TELEMETRY_TOPIC = TELEMETRY
@@ -76,9 +79,11 @@ def summarize(path: str | Path) -> dict:
     t = telemetry_times(blocks)
     gaps = telemetry_gaps(t)
     gaps['undecodable_blocks'] = undecodable
-    problems = [f'{r.path.name}: {p}' for r in reader.reports for p in r.problems]
+    problems = reader.problems
+    bag = _bag_entry(reader, sum(counts.values()), problems)
     return {
         'path': str(path),
+        'bag': bag,
         'files': [str(r.path) for r in reader.reports],
         'size_bytes': sum(r.size for r in reader.reports),
         'profile': reader.reports[0].profile if reader.reports else '',
@@ -92,3 +97,25 @@ def summarize(path: str | Path) -> dict:
         'topics': topics,
         'telemetry_gaps': gaps,
     }
+
+
+def _bag_entry(reader: RecordingReader, read: int, problems: list[str]) -> dict | None:
+    """A bag's directory and what its metadata.yaml states (None: not a bag); a problem
+    when the metadata counts other than the files hold."""
+    layout = reader.layout
+    if layout.bag is None:
+        return None
+    meta = layout.metadata
+    entry = {'directory': str(layout.bag), 'metadata': meta is not None}
+    if meta is None:
+        return entry
+    entry.update({'version': meta.get('version'),
+                  'storage_identifier': meta.get('storage_identifier'),
+                  'message_count': meta.get('message_count'),
+                  'relative_file_paths': meta.get('relative_file_paths')})
+    stated = meta.get('message_count')
+    if isinstance(stated, int) and stated != read:
+        problems.append(f'{METADATA} counts {stated} messages, the files hold {read}'
+                        + (' (the recorder did not finish: its metadata is that of its '
+                           'last split or start)' if read > stated else ''))
+    return entry

@@ -1,4 +1,5 @@
-"""An MCAP recording into the Rerun dashboard, with the project's own reader (pure).
+"""A recording (a bag directory or MCAP file) into the Rerun dashboard, with the project's
+own reader (pure).
 
 The telemetry blocks give the series (every sample of a recording of up to 1.2 million
 samples, a minute of sim time at 20 kHz, the min/max overview beyond, as
@@ -65,7 +66,7 @@ def log_recording(path: str | Path, logger: DashboardLogger,
             logger.alarm(t_last, bool(value.data), alarm_text(bool(value.data), {}))
             counts['alarms'] += 1
     return {**counts, 'overview_hz': logger.config.overview_hz, 'integrity': reader.integrity,
-            'problems': [p for r in reader.reports for p in r.problems]}
+            'problems': reader.problems}
 
 
 class _Decoder:

@@ -1,12 +1,16 @@
-"""Record node: the graph's topics, as published (serialized CDR), into MCAP (rosbag2 layout).
+"""Record node: the graph's topics, as published (serialized CDR), into a rosbag2 bag of MCAP.
+
+`path` is the bag directory (NAME/NAME_0.mcap, NAME_1.mcap when split, metadata.yaml), or
+one bare MCAP file when it ends in `.mcap` (see valve_twin/io/mcap_writer.py).
 
 Subscribes raw (no deserialisation) to `topics` (default: every topic of the graph, with
 the QoS its publisher offers: telemetry reliable keep-last 200, the alarm transient-local,
 ...); a topic outside the graph is picked up when a publisher appears, with its QoS.
 Writes `log_time` = `publish_time` = receive time [ns] (the events executor it spins for
 speed does not hand over the DDS source timestamp). On SIGINT/SIGTERM
-the file is finished (summary, footer); after SIGKILL or power loss it is readable up to
-the last complete chunk (`valve-twin info` recovers it). A write error (disk full, file
+the file is finished (summary, footer) and the bag's metadata.yaml written; after SIGKILL
+or power loss it is readable up to the last complete chunk (`valve-twin info` recovers it;
+metadata.yaml is then that of the last split or the start). A write error (disk full, file
 size limit) stops the node with status 1 and a message; what was written stays readable.
 What it lost itself it reports: a stalled recorder drops samples rather than hold up
 their publishers, and its status ('valve_record: status' on /diagnostics, and its last
@@ -48,12 +52,12 @@ STATUS_PERIOD = 1.0          # [s] wall: chunk/fsync timer and /diagnostics stat
 
 
 def default_path(now: datetime.datetime | None = None) -> str:
-    """valve_twin_<date>-<time>.mcap (local time), as rosbag2 names its bags."""
-    return (now or datetime.datetime.now()).strftime('valve_twin_%Y_%m_%d-%H_%M_%S.mcap')
+    """The bag directory valve_twin_<date>-<time> (local time), as rosbag2 names its bags."""
+    return (now or datetime.datetime.now()).strftime('valve_twin_%Y_%m_%d-%H_%M_%S')
 
 
 class RecordNode(Node):
-    """Records topics to one MCAP file (or a split series); see the module docstring."""
+    """Records topics to a bag (or one MCAP file, or a split series); see the module."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__('valve_record', **kwargs)
@@ -87,7 +91,7 @@ class RecordNode(Node):
         self.create_timer(DISCOVERY_PERIOD, self._discover)
         self.create_timer(STATUS_PERIOD, self._tick)
         self.get_logger().info(f'recording {len(self.wanted)} topic(s) to '
-                               f'{self.recorder.files[-1]}')
+                               f'{self.recorder.target}')
 
     # -- subscriptions -------------------------------------------------------------------
     def _subscribe_known(self) -> None:
@@ -218,7 +222,8 @@ class RecordNode(Node):
         self.pub_diag.publish(msg)
 
     def destroy_node(self) -> None:
-        """Finish the file (summary and footer), then leave the graph (once)."""
+        """Finish the file (summary and footer) and the bag's metadata, then leave the graph
+        (once)."""
         rec = self.recorder        # (print: after Ctrl-C the context, and /rosout, is gone)
         if getattr(self, '_finished', False):
             return
@@ -230,8 +235,10 @@ class RecordNode(Node):
             pass
         try:
             files = rec.close()
+            where = f'the bag {rec.bag} ({", ".join(p.name for p in files)})' \
+                if rec.bag is not None else ', '.join(map(str, files))
             print(f'valve_twin record: {rec.messages} messages, {rec.bytes_written} bytes in '
-                  f'{", ".join(map(str, files))}; telemetry: {self.telemetry_lost} samples '
+                  f'{where}; telemetry: {self.telemetry_lost} samples '
                   f'lost in {self.telemetry_gaps} gaps', file=sys.stderr)
         except RecordingError as exc:
             print(f'valve_twin record: could not finish the recording: {exc}', file=sys.stderr)

@@ -1,4 +1,7 @@
-"""Replay node: plays an MCAP recording back into the graph with its original timing.
+"""Replay node: plays a recording back into the graph with its original timing.
+
+`path`: a rosbag2 bag directory (its files in metadata.yaml's order), an MCAP file (the
+first of a split: the whole split) or the base name of a split series.
 
 Reads the recording once to check it (a truncated or damaged file is played as far as it
 can be recovered, with a warning), creates one publisher per played topic with the QoS
@@ -82,7 +85,7 @@ class ReplayNode(Node):
         self.create_timer(TICK, self._tick)
 
     def _check(self) -> dict[str, str]:
-        """One pass over the file: the played topics and their types; warn if damaged."""
+        """One pass over the files: the played topics and their types; warn if damaged."""
         cfg = self.config_params.current
         counts: dict[str, int] = {}
         self.types: dict[str, str] = {}
@@ -93,6 +96,8 @@ class ReplayNode(Node):
             if self._selected(msg.topic):
                 counts[msg.topic] = counts.get(msg.topic, 0) + 1
                 self.types[msg.topic] = msg.type_name
+        for problem in self.reader.layout.problems:        # a bag's metadata
+            self.get_logger().warning(f'{cfg.path}: {problem}')
         for report in self.reader.reports:
             for problem in report.problems:
                 self.get_logger().warning(f'{report.path}: {report.integrity}: {problem}; '
