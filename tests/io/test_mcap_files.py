@@ -351,3 +351,134 @@ def test_replay_order_is_log_time_within_the_window():
 def test_the_sample_is_in_log_time_order():
     times = [m.log_time_ns for m in RecordingReader(SAMPLE).messages()]
     assert times == sorted(times)
+
+
+# -- rosbag2 bags ---------------------------------------------------------------------------
+def _write_bag(bag: Path, config: RecordConfig | None = None, clock=None):
+    """A split bag of the graph's messages (1.2 s of log time, a file per 0.5 s)."""
+    messages = sorted(_graph_messages(60), key=lambda m: m[2])
+    rec = _write(bag, messages, config or RecordConfig(split_duration=0.5), clock)
+    return rec, messages
+
+
+def _counts(messages) -> dict[str, int]:
+    counts = dict.fromkeys(GRAPH_TOPICS, 0)
+    for topic, *_ in messages:
+        counts[topic] += 1
+    return counts
+
+
+def test_a_bag_is_what_rosbags_reads_topics_types_qos_counts_and_splits(tmp_path):
+    from rosbags.rosbag2 import Reader
+    bag = tmp_path / 'run'
+    rec, messages = _write_bag(bag)
+    files = rec.close()
+    assert sorted(p.name for p in bag.iterdir()) == \
+        ['metadata.yaml', 'run_0.mcap', 'run_1.mcap', 'run_2.mcap']
+    assert files == [bag / f'run_{i}.mcap' for i in range(3)]
+    with Reader(bag) as reader:                    # the independent reader: metadata.yaml
+        assert reader.message_count == len(messages)   # (and every file it lists opened)
+        by_topic = {c.topic: c for c in reader.connections}
+        assert set(by_topic) == set(GRAPH_TOPICS)
+        for topic, spec in GRAPH_TOPICS.items():
+            conn = by_topic[topic]
+            assert conn.msgtype == spec.type_name
+            assert conn.msgcount == _counts(messages)[topic], topic
+            assert conn.ext.serialization_format == 'cdr'
+            (qos,) = conn.ext.offered_qos_profiles
+            assert (qos.history.value, qos.depth, qos.reliability.value,
+                    qos.durability.value) == (spec.qos.history.value, spec.qos.depth,
+                                              spec.qos.reliability.value,
+                                              spec.qos.durability.value), topic
+            assert conn.msgdef.data                # the schema, from the MCAP files
+        read = [(c.topic, t, bytes(d)) for c, t, d in reader.messages()]
+    assert [(topic, log_ns) for topic, _, log_ns, _ in messages] == [r[:2] for r in read]
+    assert read == [(m.topic, m.log_time_ns, m.data) for m in RecordingReader(bag).messages()]
+    meta = yaml_load(bag / 'metadata.yaml')
+    assert (meta['version'], meta['storage_identifier']) == (9, 'mcap')
+    assert meta['relative_file_paths'] == [p.name for p in files]
+    per_file = []
+    for path in files:
+        with open(path, 'rb') as f:
+            per_file.append(make_reader(f).get_summary().statistics.message_count)
+    assert [f['message_count'] for f in meta['files']] == per_file
+    assert sum(per_file) == len(messages)
+    assert 'reliability: best_effort' in (bag / 'metadata.yaml').read_text()   # by name (v9)
+
+
+def test_one_schema_per_type_in_every_file(tmp_path):
+    rec, _ = _write_bag(tmp_path / 'run')
+    types = {spec.type_name for spec in GRAPH_TOPICS.values()}
+    assert len(types) < len(GRAPH_TOPICS)             # Float64 and others on several topics
+    for path in rec.close():
+        with open(path, 'rb') as f:
+            summary = make_reader(f).get_summary()
+        assert sorted(s.name for s in summary.schemas.values()) == sorted(types)
+        assert len(summary.channels) == len(GRAPH_TOPICS)
+
+
+def test_info_reads_a_bag_its_first_file_and_a_bare_file_alike(tmp_path):
+    rec, messages = _write_bag(tmp_path / 'run')
+    rec.close()
+    bare = tmp_path / 'bare.mcap'
+    _write(bare, messages).close()
+    counts = {t: n for t, n in _counts(messages).items() if n}
+    seen = {}
+    for target in (tmp_path / 'run', tmp_path / 'run' / 'run_0.mcap', bare):
+        info = json.loads(run_cli('info', str(target), '--json').stdout)
+        assert info['integrity'] == 'complete' and not info['problems'], target
+        assert info['messages'] == len(messages)
+        assert {t: e['count'] for t, e in info['topics'].items()} == counts
+        seen[target.name] = info
+    assert [Path(f).name for f in seen['run']['files']] == \
+        [f'run_{i}.mcap' for i in range(3)]
+    assert seen['run_0.mcap']['files'] == seen['run']['files']
+    assert seen['run']['bag']['version'] == 9
+    assert seen['run']['bag']['message_count'] == len(messages)
+    assert seen['bare.mcap']['bag'] is None and len(seen['bare.mcap']['files']) == 1
+    assert 'metadata version 9' in run_cli('info', str(tmp_path / 'run')).stdout
+
+
+def test_a_bag_without_metadata_reads_its_files_in_split_order(tmp_path):
+    rec, messages = _write_bag(tmp_path / 'run', RecordConfig(split_size=60_000,
+                                                              chunk_size=16 * 1024))
+    files = rec.close()
+    assert len(files) >= 11                        # run_10 sorts after run_9, not run_1
+    (tmp_path / 'run' / 'metadata.yaml').unlink()
+    reader = RecordingReader(tmp_path / 'run')
+    assert reader.files == files
+    assert [m.log_time_ns for m in reader.messages()] == [m[2] for m in messages]
+    assert any('no metadata.yaml' in p for p in reader.problems)
+
+
+def test_a_killed_bag_is_read_from_its_files(tmp_path):
+    """What a SIGKILL leaves: metadata.yaml of the last split, the open file unfinished."""
+    now = [0.0]
+    bag = tmp_path / 'run'
+    rec, messages = _write_bag(bag, RecordConfig(split_duration=0.5, chunk_interval=0.5),
+                               clock=lambda: now[0])
+    now[0] = 0.6
+    rec.tick()                                     # the open chunk reaches the OS
+    meta = yaml_load(bag / 'metadata.yaml')
+    assert meta['relative_file_paths'] == ['run_0.mcap', 'run_1.mcap', 'run_2.mcap']
+    assert meta['files'][-1]['message_count'] == 0      # as written when run_2 was opened
+    info = json.loads(run_cli('info', str(bag), '--json').stdout)
+    assert info['integrity'] == 'truncated' and info['messages'] == len(messages)
+    assert any(f'counts {meta["message_count"]} messages, the files hold {len(messages)}'
+               in p for p in info['problems'])
+    rec.close()
+    assert yaml_load(bag / 'metadata.yaml')['message_count'] == len(messages)
+
+
+def yaml_load(path: Path) -> dict:
+    import yaml
+    return yaml.safe_load(path.read_text())['rosbag2_bagfile_information']
+
+
+def test_a_bag_is_never_overwritten(tmp_path):
+    (tmp_path / 'old').mkdir()
+    with pytest.raises(RecordingError, match='it exists'):
+        McapRecorder(tmp_path / 'old')
+    proc = run_cli('record', str(tmp_path / 'old'), check=False)
+    assert proc.returncode == 2 and 'the bag exists' in proc.stderr
+    assert list((tmp_path / 'old').iterdir()) == []
