@@ -44,6 +44,9 @@ def test_the_contract_values():
             contract.STATUS_VIZ) == ('valve_sim: timing', 'valve_monitor: chatter',
                                      'valve_record: status', 'valve_viz: status')
     assert contract.LOCK_KEYS == ('lock_wall0', 'lock_sim0', 'real_time_factor')
+    assert contract.SIM_SERVICES == (contract.SIM_PAUSE, contract.SIM_RESUME, contract.SIM_STEP,
+                                     contract.SIM_RESET, contract.SIM_RESET_TO_STATE) == (
+        '~/pause', '~/resume', '~/step', '~/reset', '~/reset_to_state')
     assert ValveParams.lift_max == 1.7e-3          # the baseline stroke [m] (x_2)
 
 
@@ -78,6 +81,9 @@ def test_the_sim_publishes_the_contract_topics_columns_and_lock(context):
         assert {contract.FLOW_COMMAND} <= subscribed <= {contract.FLOW_COMMAND,
                                                          contract.FLOW_RATE}
         assert set(contract.LOCK_KEYS) <= set(sim.timing())
+        services = {name for name, types in sim.get_service_names_and_types_by_node(
+            sim.get_name(), sim.get_namespace()) if types == ['std_srvs/srv/Trigger']}
+        assert services == {sim.resolve_service_name(s) for s in contract.SIM_SERVICES}
     finally:
         sim.destroy_node()
     t, y = np.zeros(2), np.zeros((2, 3))

@@ -26,6 +26,19 @@ SCALAR_TOPICS = (DISPLACEMENT, VELOCITY, PRESSURE, JOINT_STATES)
 RECOMPUTED_ON_REPLAY = (CHATTER, DIAGNOSTICS, ROSOUT)
 """What a live monitor recomputes, so a replay into it leaves these out."""
 
+# -- services of the sim (private names: /valve_sim/pause for the default node name) ---
+SIM_PAUSE = '~/pause'
+"""std_srvs/Trigger: freeze the sim (no telemetry, /clock stays)."""
+SIM_RESUME = '~/resume'
+"""std_srvs/Trigger: run on from the frozen state, clock lock re-anchored at now."""
+SIM_STEP = '~/step'
+"""std_srvs/Trigger, while paused: advance by the sim's `step_duration` [s], then stay paused."""
+SIM_RESET = '~/reset'
+"""std_srvs/Trigger: the valve at rest (x = v = p = 0) from the next sample on."""
+SIM_RESET_TO_STATE = '~/reset_to_state'
+"""std_srvs/Trigger: the valve in the sim's reset_x, reset_v, reset_p from the next sample."""
+SIM_SERVICES = (SIM_PAUSE, SIM_RESUME, SIM_STEP, SIM_RESET, SIM_RESET_TO_STATE)
+
 # -- the telemetry block ----------------------------------------------------------------
 TELEMETRY_COLUMNS = ('t', 'x', 'v', 'p', 'q')
 """/valve/telemetry rows: t [s], x [m], v [m/s], p [Pa], q [m^3/s]."""

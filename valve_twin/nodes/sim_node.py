@@ -15,7 +15,30 @@ runs, plain /dyno/flow_rate commands (Float64, m^3/s, from the next sample on): 
 stops listening to /dyno/flow_rate when the first block arrives (the dyno sends every
 sample there too, 1000 callbacks/s that would change nothing) and listens again once the
 blocks have stopped covering its time for PLAIN_AFTER_S of sim time. Parameters: every
-field of ValveParams and SimConfig, settable live.
+field of ValveParams and SimConfig, settable live, and those of the services below.
+
+Services (std_srvs/Trigger, private: /valve_sim/pause for the default node name):
+
+- ~/pause: freeze. No telemetry, no /clock (it stays at the last sample's time, so the
+  dyno's sim-time timer and look-ahead stop with it), no clock lock in /diagnostics (its
+  keys are nan: no sample is due). Pausing a paused sim succeeds and changes nothing.
+- ~/resume: run on from the frozen state; sim time is continuous across the pause and the
+  clock lock is re-anchored at (now, the last sample's time), published at once, so no
+  burst catches up the pause and no overrun is counted.
+- ~/step (while paused): advance by the parameter `step_duration` [s of sim time, rounded
+  to whole output samples], as fast as possible (waiting for the dyno's blocks as with
+  real_time_factor 0), then stay paused; the response comes when the step has ended.
+- ~/reset: the valve at rest (x = v = p = 0) from the next sample on; ~/reset_to_state:
+  in the state of the parameters reset_x [m], reset_v [m/s], reset_p [Pa]. Sim time runs
+  on (the reset state is the sample one period after the last; /clock stays monotonic)
+  and the flow input stays what the dyno commands at that time; `reset_sim_time` in
+  /diagnostics says when the reset state starts (the monitor restarts its detector
+  there). A reset keeps a paused sim paused.
+
+Diagnostics ('valve_sim: timing', hardware_id and key 'node': the node's fully qualified
+name): ERROR while the integrator holds after a failure; otherwise WARN or ERROR for
+`_sim_control.HOLD_S` (5 s wall) after the last rejected command, overrun or failure
+that reset the state, then OK again.
 """
 
 from __future__ import annotations
@@ -26,14 +49,19 @@ import sys
 import time
 
 import numpy as np
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
+from rclpy.task import Future
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
+from std_srvs.srv import Trigger
 
-from valve_twin.contract import LOCK_KEYS, STATUS_SIM
+from valve_twin.contract import (LOCK_KEYS, SIM_PAUSE, SIM_RESET, SIM_RESET_TO_STATE,
+                                 SIM_RESUME, SIM_STEP, STATUS_SIM)
 from valve_twin.core.command_table import CommandTable
 from valve_twin.core.decimation import Decimator
 from valve_twin.core.flow_input import constant_flow
@@ -47,6 +75,8 @@ from valve_twin.integrate.status import Status
 from valve_twin.nodes._convert import (command_array, envelope_block, model_message,
                                        scalar_messages, stamp, telemetry_block)
 from valve_twin.nodes._ros_params import DataclassParameters
+from valve_twin.nodes._sim_control import (ERROR, HeldLevel, OK, reset_state, step_target,
+                                           WARN)
 from valve_twin.nodes._spin import run_node
 from valve_twin.nodes.graph_topics import (CLOCK, COMMAND_BLOCK_QOS, COMMAND_QOS, DEFAULT_QOS,
                                            DIAGNOSTICS, DISPLACEMENT, ENVELOPE, FLOW_COMMAND,
@@ -58,6 +88,7 @@ FAST_SPAN_CHUNKS = 5.0      # as fast as possible: sim time per chunk = 5 chunk 
 FAST_BUDGET = 0.8           # ... and chunks back to back for 80 % of each timer period
 PLAIN_AFTER_S = 1.0         # [s] sim time past the last block's end: plain commands again
 FAST_WAIT_S = 1.0           # [s] wall: as fast as possible, wait this long for a block
+STEP_DURATION_S = 0.01      # [s] sim time: default of the step_duration parameter
 
 
 class SimNode(Node):
@@ -73,11 +104,16 @@ class SimNode(Node):
         self.superseded_commands = 0        # plain commands inside a block's time span
         self.commands = CommandTable()
         self._last_block_wall = -math.inf             # time.monotonic() of the last block
-        self._reported = {'rejected': 0, 'overruns': 0}    # as of the last diagnostics
+        self.levels = HeldLevel()       # WARN / ERROR held after their last cause
         self.samples_published = 0
         self.failures = 0
-        self._failures_reported = 0
         self.holding = False
+        self.paused = False
+        self.resets = 0
+        self.reset_sim_time = math.nan      # the first sample of the last reset's state
+        self._step_to: float | None = None  # while a ~/step runs: the sim time it ends at
+        self._step_done: Future | None = None
+        self._declare_control_parameters()
         self._chunk_ms: list[float] = []
         self._announced = False
         compile_part('sim')         # load (or compile, saying so) before the clock starts
@@ -103,6 +139,13 @@ class SimNode(Node):
             else None
         self._timer = self.create_timer(cfg.chunk_period, self.step_chunk)
         self._diag_timer = self.create_timer(1.0 / cfg.diagnostics_rate, self.publish_diagnostics)
+        self.create_service(Trigger, SIM_PAUSE, self._srv_pause)
+        self.create_service(Trigger, SIM_RESUME, self._srv_resume)
+        # its own group: the step's task awaits the chunk timer (of the default group)
+        self.create_service(Trigger, SIM_STEP, self._srv_step,
+                            callback_group=MutuallyExclusiveCallbackGroup())
+        self.create_service(Trigger, SIM_RESET, self._srv_reset)
+        self.create_service(Trigger, SIM_RESET_TO_STATE, self._srv_reset_to_state)
 
     # -- configuration -------------------------------------------------------------------
     @staticmethod
@@ -208,13 +251,16 @@ class SimNode(Node):
     def _reject(self, reason: str) -> None:
         self.rejected_commands += 1
         self.last_rejection = reason
+        self.levels.note('command', WARN, reason, time.monotonic())
         self.get_logger().warning(reason, throttle_duration_sec=1.0)
 
     # -- the real-time loop ----------------------------------------------------------------
     def step_chunk(self) -> None:
         """Timer callback: one chunk when clock-locked; chunks back to back for 80 % of the
-        timer period when as fast as possible."""
-        if self.holding or self._still_waiting():
+        timer period when as fast as possible or stepping; nothing while paused."""
+        if self.holding and self._step_to is not None:
+            self._end_step()                       # a step cannot go on: it failed
+        if self.holding or self._still_waiting() or (self.paused and self._step_to is None):
             return
         cfg = self.config_params.current
         if not self._announced:                    # the line a user (or a test) waits for
@@ -222,9 +268,13 @@ class SimNode(Node):
             self.get_logger().info(f'running: {TELEMETRY} at {cfg.output_rate:g} Hz, '
                                    f'real-time factor {cfg.real_time_factor:g}')
         start = time.perf_counter()
-        while self.run_chunk() and cfg.real_time_factor == 0 and \
-                time.perf_counter() - start < FAST_BUDGET * cfg.chunk_period:
-            pass
+        stepping = self._step_to is not None
+        while self.run_chunk() and (stepping or cfg.real_time_factor == 0):
+            if stepping and self._step_reached() or \
+                    time.perf_counter() - start >= FAST_BUDGET * cfg.chunk_period:
+                break
+        if stepping and (self._step_reached() or self.holding):
+            self._end_step()
 
     def _still_waiting(self) -> bool:
         """Hold t = 0 until wait_subscribers telemetry subscribers match (or the timeout);
@@ -259,10 +309,17 @@ class SimNode(Node):
         at the last command sample (the sim goes as fast as its input comes), unless no
         block came for FAST_WAIT_S of wall time (then it runs on, holding the last one)."""
         cfg = self.config_params.current
-        target = self.pacer.target(time.monotonic(), self.session.t_emitted,
-                                   FAST_SPAN_CHUNKS * cfg.chunk_period)
-        if cfg.real_time_factor == 0 and self.commands.active and \
-                time.monotonic() - self._last_block_wall < FAST_WAIT_S:
+        overruns = self.pacer.overruns
+        fast_span = FAST_SPAN_CHUNKS * cfg.chunk_period
+        if self._step_to is not None:                  # a step: as fast as possible
+            target = min(self.session.t_emitted + fast_span, self._step_to)
+        else:
+            target = self.pacer.target(time.monotonic(), self.session.t_emitted, fast_span)
+        if self.pacer.overruns > overruns:
+            self.levels.note('overrun', WARN, f'overruns ({self.pacer.overruns} so far)',
+                             time.monotonic())
+        if (cfg.real_time_factor == 0 or self._step_to is not None) and \
+                self.commands.active and time.monotonic() - self._last_block_wall < FAST_WAIT_S:
             target = min(target, self.commands.end)
             if target <= self.session.t_emitted:
                 return False                           # wait for the dyno's next block
@@ -297,6 +354,8 @@ class SimNode(Node):
         if cfg.on_failure == 'hold':
             self.holding = True
             return
+        self.levels.note('failure', ERROR, f'integrator failed {self.failures} time(s); '
+                         'state reset to rest', time.monotonic())
         self._new_session(self.session.t_emitted, np.zeros(3), self.flow,
                           continues=self.session.last_sample is not None)
 
@@ -323,10 +382,133 @@ class SimNode(Node):
         self._scalar_index += low.t.size
         self.pub_clock.publish(Clock(clock=stamp(chunk.t[-1])))
 
+    # -- control services ------------------------------------------------------------------
+    def _declare_control_parameters(self) -> None:
+        def number(name: str, value: float, text: str, low: float, high: float) -> None:
+            self.declare_parameter(name, value, ParameterDescriptor(
+                description=text, dynamic_typing=True, floating_point_range=[
+                    FloatingPointRange(from_value=low, to_value=high, step=0.0)]))
+        number('step_duration', STEP_DURATION_S,
+               'sim time one ~/step call advances (rounded to whole output samples) [s]',
+               0.0, 3600.0)
+        number('reset_x', 0.0, 'lift ~/reset_to_state puts the valve at [m]', -1.0, 1.0)
+        number('reset_v', 0.0, 'velocity ~/reset_to_state gives the valve [m/s]', -1e3, 1e3)
+        number('reset_p', 0.0, 'pressure ~/reset_to_state puts the valve at [Pa]', 0.0, 1e9)
+
+    def _number(self, name: str) -> float:
+        return float(self.get_parameter(name).value)
+
+    def pause(self) -> None:
+        """Freeze: no chunk, no /clock, no clock lock (published at once)."""
+        self.paused = True
+        self.publish_diagnostics()
+
+    def resume(self) -> None:
+        """Run on from the last sample: the clock lock re-anchored at now (published at
+        once), the wait for the dyno's blocks restarted."""
+        self.paused = False
+        now = time.monotonic()
+        self.pacer.rebase(self.session.t_emitted, now)
+        self._wall0, self._sim0 = now, self.session.t_emitted
+        if self.commands.active:
+            self._last_block_wall = now
+        self.publish_diagnostics()
+
+    def reset(self, y0: np.ndarray) -> float:
+        """The valve in state y0 (x, v, p) from the next output sample on; returns its time."""
+        last = self.session.last_sample
+        t0 = self.session.t_emitted + (1.0 / self.config_params.current.output_rate
+                                       if last is not None else 0.0)
+        self._new_session(t0, y0, self.flow)
+        self.holding = False
+        self.resets += 1
+        self.reset_sim_time = t0
+        self.publish_diagnostics()                # the monitor restarts its detector at t0
+        return t0
+
+    def _step_reached(self) -> bool:
+        return self._step_to is not None and \
+            self.session.t_emitted >= self._step_to - 0.5 / self.config_params.current.output_rate
+
+    def _end_step(self) -> None:
+        done, self._step_done, self._step_to = self._step_done, None, None
+        if done is not None and not done.done():
+            done.set_result(not self.holding)
+        self.publish_diagnostics()
+
+    def _srv_pause(self, request: Trigger.Request, response: Trigger.Response):
+        response.success = True
+        t = self.session.t_emitted
+        response.message = f'already paused at sim t = {t:.6f} s' if self.paused else \
+            f'paused at sim t = {t:.6f} s'
+        if not self.paused:
+            self.pause()
+        return response
+
+    def _srv_resume(self, request: Trigger.Request, response: Trigger.Response):
+        t = self.session.t_emitted
+        if self._step_to is not None:
+            response.success, response.message = False, 'a step is in progress'
+        elif not self.paused:
+            response.success, response.message = True, f'already running at sim t = {t:.6f} s'
+        else:
+            self.resume()
+            response.success, response.message = True, f'resumed at sim t = {t:.6f} s'
+        return response
+
+    async def _srv_step(self, request: Trigger.Request, response: Trigger.Response):
+        """Advance by step_duration as fast as possible (in the chunk timer), then answer."""
+        cfg = self.config_params.current
+        t = self.session.t_emitted
+        reason = ('not paused (call ~/pause first)' if not self.paused else
+                  'a step is in progress' if self._step_to is not None else
+                  'the integrator holds after a failure' if self.holding else '')
+        try:
+            target = step_target(t, self._number('step_duration'), cfg.output_rate)
+        except ValueError as exc:
+            reason = reason or str(exc)
+        if reason:
+            response.success, response.message = False, reason
+            return response
+        self._step_to = target
+        self._step_done = done = Future()
+        if self.commands.active:
+            self._last_block_wall = time.monotonic()
+        ok = await done
+        t_end = self.session.t_emitted
+        response.success = bool(ok)
+        response.message = (f'stepped from sim t = {t:.6f} s to {t_end:.6f} s' if ok else
+                            f'integrator failed at sim t = {t_end:.6f} s during the step')
+        return response
+
+    def _srv_reset(self, request: Trigger.Request, response: Trigger.Response):
+        return self._reset_response(np.zeros(3), response)
+
+    def _srv_reset_to_state(self, request: Trigger.Request, response: Trigger.Response):
+        params = self.model_params.current
+        try:
+            y0 = reset_state(self._number('reset_x'), self._number('reset_v'),
+                             self._number('reset_p'), params.lift_min, params.lift_max)
+        except ValueError as exc:
+            response.success, response.message = False, str(exc)
+            return response
+        return self._reset_response(y0, response)
+
+    def _reset_response(self, y0: np.ndarray, response: Trigger.Response):
+        if self._step_to is not None:
+            response.success, response.message = False, 'a step is in progress'
+            return response
+        t0 = self.reset(y0)
+        response.success = True
+        response.message = (f'reset to x = {y0[0]:g} m, v = {y0[1]:g} m/s, p = {y0[2]:g} Pa '
+                            f'at sim t = {t0:.6f} s')
+        return response
+
     # -- diagnostics -----------------------------------------------------------------------
     def timing(self) -> dict[str, float]:
-        """Achieved RTF since the last (re)start, chunk compute times [ms], counters."""
-        waiting = self._waiting_since is not None
+        """Achieved RTF since the last (re)start or resume, chunk compute times [ms],
+        counters, the control state (paused 1 or 0, resets, reset_sim_time)."""
+        waiting = self._waiting_since is not None or self.paused
         sim = self.session.t_emitted - self._sim0
         wall = time.monotonic() - self._wall0
         ms = self._chunk_ms or [0.0]
@@ -337,37 +519,49 @@ class SimNode(Node):
                 'command_blocks': self.commands.blocks,
                 'command_starved_s': self.commands.starved_s,
                 'samples_published': self.samples_published, 'failures': self.failures,
-                'sim_time': self.session.t_emitted,
+                'sim_time': self.session.t_emitted, 'paused': float(self.paused),
+                'resets': self.resets, 'reset_sim_time': self.reset_sim_time,
                 # the wall-clock lock (time.monotonic, the same clock in every process):
                 # sample t is due at lock_wall0 + (t - lock_sim0) / real_time_factor;
-                # none while sim time is held at its start (nan: no sample is due yet)
+                # none while sim time is held at its start or paused (nan: no sample due)
                 **dict(zip(LOCK_KEYS, (math.nan if waiting else self.pacer.wall0,
                                        math.nan if waiting else self.pacer.t_sim0,
                                        self.pacer.rtf), strict=True))}
 
+    def state_text(self) -> str:
+        """What the sim does now: running, paused, stepping or waiting at its start."""
+        t = self.session.t_emitted
+        if self._step_to is not None:
+            return f'stepping to sim t = {self._step_to:.6f} s'
+        if self.paused:
+            return f'paused at sim t = {t:.6f} s'
+        if self._waiting_since is not None:
+            return 'waiting at sim t = 0 for subscribers and commands'
+        return 'running'
+
     def publish_diagnostics(self) -> None:
-        stats = self.timing()
-        failed = self.failures > self._failures_reported
-        self._failures_reported = self.failures
-        if self.holding or failed:
-            level, message = DiagnosticStatus.ERROR, (
-                'integrator failed; holding the last state' if self.holding
-                else f'integrator failed {self.failures} time(s); state reset to rest')
-        elif self.rejected_commands > self._reported['rejected'] or \
-                stats['overruns'] > self._reported['overruns']:      # since the last report
-            level, message = DiagnosticStatus.WARN, (
-                self.last_rejection if self.rejected_commands > self._reported['rejected']
-                else 'overruns')
-        else:
-            level, message = DiagnosticStatus.OK, 'running'
-        self._reported = {'rejected': self.rejected_commands, 'overruns': stats['overruns']}
-        status = DiagnosticStatus(level=level, name=STATUS_SIM, hardware_id='valve_twin',
-                                  message=message)
-        status.values = [KeyValue(key=k, value=repr(float(v))) for k, v in stats.items()]
-        msg = DiagnosticArray(status=[status])
+        msg = DiagnosticArray(status=[self.diagnostic_status()])
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(msg)
         self._chunk_ms = self._chunk_ms[-100:]
+
+    def diagnostic_status(self) -> DiagnosticStatus:
+        """The current state: ERROR while holding after a failure, else the worst cause
+        of the last HOLD_S (HeldLevel), else OK with what the sim does."""
+        stats = self.timing()
+        held = self.levels.current(time.monotonic())
+        if self.holding:
+            level, message = ERROR, 'integrator failed; holding the last state'
+        elif held is not None:
+            level, message = held
+        else:
+            level, message = OK, self.state_text()
+        node = self.get_fully_qualified_name()
+        status = DiagnosticStatus(level=bytes([level]), name=STATUS_SIM, hardware_id=node,
+                                  message=message)
+        status.values = [KeyValue(key='node', value=node)] + [
+            KeyValue(key=k, value=repr(float(v))) for k, v in stats.items()]
+        return status
 
 
 def main(args: list[str] | None = None) -> int:
