@@ -8,7 +8,8 @@ Publishes /valve/chatter (std_msgs/Bool, reliable + transient-local, depth 1: th
 state, on change and once at start) and its figures on /diagnostics ('valve_monitor:
 chatter': dominant frequency, band shares, impacts/s, amplitude, finite-time lambda_1,
 SALI, alarm times in sim time; samples received, lost, analysed; exponent windows
-estimated and skipped; lag behind the sim).
+estimated and skipped; lag behind the sim; hardware_id and key 'node': this node's fully
+qualified name).
 
 Every received sample goes through the detector in the telemetry callback. The
 finite-time exponents run on a worker thread within `ftle_budget` of a core
@@ -16,7 +17,11 @@ finite-time exponents run on a worker thread within `ftle_budget` of a core
 The lag is measured where it happens: after each block, the wall time now minus the wall
 time the block's newest sample was due at by the sim's clock lock (its /diagnostics
 lock_wall0, lock_sim0, real_time_factor; time.monotonic, one clock for every process of
-the machine). Without a lock (a replay, RTF 0) the lag is not known and reported as nan.
+the machine). Without a lock (a replay, RTF 0, a paused sim) the lag is not known and
+reported as nan; a resumed sim publishes its new lock at once, so a pause is no lag.
+The sim's pause leaves no gap (its sim time is continuous), so nothing is counted lost
+across it. A reset of the sim (its `reset_sim_time`) restarts the detector at the first
+sample of the reset state: an alarm raised before it is cleared, the windows start anew.
 Parameters: every field of MonitorConfig (the detector) and of ValveParams (the model the
 finite-time exponents integrate; set them as on the sim node), settable live.
 """
@@ -71,6 +76,9 @@ class MonitorNode(Node):
         self.received = 0
         self.analysed = 0
         self.lock: tuple[float, float, float] | None = None   # the sim's clock lock
+        self.reset_at: float | None = None    # the sim's last reset: the detector restarts
+        self._reset_seen = math.nan
+        self.resets_followed = 0
         self.lags: collections.deque[float] = collections.deque(maxlen=LAG_KEEP)
         self.estimator = ThreadedEstimator(self.config_params.current.ftle_budget)
         self.pub_alarm = self.create_publisher(Bool, CHATTER, ALARM_QOS)
@@ -138,6 +146,27 @@ class MonitorNode(Node):
                 except (KeyError, ValueError):
                     continue
                 self.lock = lock if lock[2] > 0 and all(map(math.isfinite, lock)) else None
+                self._note_reset(values.get('reset_sim_time'))
+
+    def _note_reset(self, text: str | None) -> None:
+        """A new reset_sim_time of the sim: restart the detector at that sample (now, if
+        it has already arrived)."""
+        try:
+            t = float(text) if text is not None else math.nan
+        except ValueError:
+            return
+        if not math.isfinite(t) or t == self._reset_seen:
+            return
+        self._reset_seen = t
+        if self.monitor is not None and self.monitor.t_last >= t:
+            self._follow_reset()
+        else:
+            self.reset_at = t
+
+    def _follow_reset(self) -> None:
+        self.reset_at = None
+        self.resets_followed += 1
+        self._drop_monitor()
 
     def on_telemetry(self, msg: Float64MultiArray) -> None:
         block = received_block(msg, self.get_logger())
@@ -148,6 +177,8 @@ class MonitorNode(Node):
             return
         if self.monitor is not None and block[0, T] < self.monitor.t_last:
             self._drop_monitor()          # time went back: a replay or a reset
+        if self.reset_at is not None and block[-1, T] >= self.reset_at:
+            self._follow_reset()          # the sim resets between blocks: this one is new
         if self.monitor is None:
             self._restart(block)
         self.received += block.shape[0]
@@ -200,6 +231,7 @@ class MonitorNode(Node):
         out.update(samples_received=self.received, samples_lost=lost,
                    samples_analysed=self.analysed,
                    samples_skipped=self.received - self.analysed,
+                   resets_followed=self.resets_followed,
                    lag_ms=float(lags[-1]) if lags.size else math.nan,
                    lag_ms_p50=float(np.percentile(lags, 50)) if lags.size else math.nan,
                    lag_ms_p99=float(np.percentile(lags, 99)) if lags.size else math.nan,
@@ -231,10 +263,12 @@ class MonitorNode(Node):
         level = DiagnosticStatus.WARN if active else DiagnosticStatus.OK
         message = (f"chatter ({figures.get('label')}, {figures.get('dominant_hz', 0):.0f} Hz)"
                    if active else 'no chatter')
-        status = DiagnosticStatus(level=level, name=STATUS_MONITOR,
-                                  hardware_id='valve_twin', message=message)
-        status.values = [KeyValue(key=k, value=v if isinstance(v, str) else repr(float(v)))
-                         for k, v in figures.items()]
+        node = self.get_fully_qualified_name()
+        status = DiagnosticStatus(level=level, name=STATUS_MONITOR, hardware_id=node,
+                                  message=message)
+        status.values = [KeyValue(key='node', value=node)] + [
+            KeyValue(key=k, value=v if isinstance(v, str) else repr(float(v)))
+            for k, v in figures.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(msg)
