@@ -23,6 +23,7 @@ setup(
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', sorted(glob('config/*.yaml'))),
         (f'share/{PACKAGE}/launch', sorted(glob('launch/*.launch.py'))),
+        (f'share/{PACKAGE}/foxglove', sorted(glob('foxglove/*.json'))),
     ] + [(f'share/{PACKAGE}/{directory}', files) for directory, files in SCHEMAS.items()],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -148,6 +148,12 @@ CASES = [
     (['record', 'split/run.mcap', '--split-size', '1e6'], 'split/run_0.mcap'),
     (['record', 'new.mcap', '--topics', '/a,,/b'], "--topics '/a,,/b': an empty topic name"),
     (['record', 'new.mcap', '--split-duration', 'inf'], 'split_duration = inf s'),
+    # export
+    (['export', 'missing.mcap', '--to', 'x.csv'], 'missing.mcap: no recording there'),
+    (['export', 'existing.mcap', '--to', 'x.txt'], '--to x.txt: use a .csv or .parquet or .mcap'),
+    (['export', 'existing.mcap', '--to', ''], "--to '': an empty path"),
+    (['export', 'existing.mcap', '--to', '/dev/null/x.csv'], 'cannot write there'),
+    (['export', 'existing.mcap'], 'the following arguments are required: --to'),
     # up
     (['up', '--params', '/nonexistent.yaml'], '--params /nonexistent.yaml: no such file'),
     (['up', '--params', 'not_params.txt'], '--params not_params.txt: not a ROS params YAML'),

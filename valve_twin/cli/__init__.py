@@ -18,6 +18,7 @@ VERBS = {
     'record': 'valve_twin.cli.record_cmd',
     'replay': 'valve_twin.cli.replay_cmd',
     'info': 'valve_twin.cli.info_cmd',
+    'export': 'valve_twin.cli.export_cmd',
     'view': 'valve_twin.cli.view_cmd',
     'study': 'valve_twin.cli.study_cmd',
     'sweep': 'valve_twin.cli.sweep_cmd',
