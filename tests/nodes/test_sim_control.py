@@ -237,6 +237,35 @@ def test_the_dyno_stops_with_a_paused_sim_and_runs_on_after_resume(context):
         g.close()
 
 
+def test_a_step_longer_than_the_dyno_look_ahead_follows_the_profile(context):
+    """The step runs as fast as possible and waits for the dyno's next block (it follows
+    the step's /clock), so the valve gets the profile sample by sample, never starved."""
+    from valve_twin.core.flow_input import flow_at
+    from valve_twin.nodes.dyno_node import DynoNode
+    dyno = DynoNode(context=context, parameter_overrides=[
+        Parameter('use_sim_time', value=True), Parameter('lookahead', value=0.2)])
+    g = Graph(context, sim_node(context, real_time_factor=1.0, step_duration=0.6), dyno)
+    try:
+        g.spin_until(lambda: g.sim.commands.active)
+        g.call(SIM_PAUSE)                          # at t = 0 or a little after
+        t0 = g.sim.session.t_emitted
+        reply = g.call(SIM_STEP)
+        assert reply.success, reply.message
+        assert g.sim.session.t_emitted == pytest.approx(t0 + 0.6, abs=1e-9)
+        assert g.sim.commands.starved_s < 1e-9 and g.sim.commands.blocks >= 3   # never starved
+        g.drain()
+        data = g.data()
+        data = data[data[:, T] > t0]               # the step's samples
+        assert data.shape[0] == round(0.6 * OUTPUT_RATE_HZ)
+        t, q = data[:, T], data[:, 4]
+        near = np.array([[flow_at(ti + s, dyno.spec) for s in (-1e-3, 0.0, 1e-3)] for ti in t])
+        slack = 1e-9 + 1e-3 * np.ptp(near)
+        assert np.all(q >= near.min(axis=1) - slack) and np.all(q <= near.max(axis=1) + slack)
+        assert dyno.now_s() == pytest.approx(t0 + 0.6, abs=1e-9)
+    finally:
+        g.close()
+
+
 def test_the_monitor_counts_no_loss_no_lag_and_raises_no_alarm_across_a_pause(context):
     from valve_twin.nodes.monitor_node import MonitorNode
     monitor = MonitorNode(context=context)
