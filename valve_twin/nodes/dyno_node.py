@@ -13,6 +13,11 @@ Publishes:
 - /dyno/flow_rate (std_msgs/Float64, m^3/s; reliable, keep-last 10): every sample as its
   time comes, for plots and for tools that send plain commands.
 
+Nothing here runs on wall time: while the sim is paused its /clock stays, so no sample
+comes due and no block is sent (the profile does not ramp on while the valve is frozen);
+on resume or a step the profile goes on from the sim time it stopped at. A reset of the
+sim keeps its time, so the profile runs on as well.
+
 Parameters: every field of DynoConfig (profile kind and its parameters), settable live.
 """
 
