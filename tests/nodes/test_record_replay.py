@@ -111,11 +111,12 @@ class _RecorderStatus:
 
 
 def test_replayed_sample_recorded_again_is_the_same_data(tmp_path, context):
-    """sample -> replay node -> DDS -> record node -> file: every telemetry sample back."""
+    """sample -> replay node -> DDS -> record node -> bag: every telemetry sample back, and
+    the bag is what rosbags reads: the topics with their types, QoS and counts."""
     domain = context.get_domain_id()
     topics = (TELEMETRY, FLOW_RATE, CLOCK, CHATTER)
     original = json.loads(run_cli('info', str(SAMPLE), '--json').stdout)
-    out = tmp_path / 'again.mcap'
+    out = tmp_path / 'again'
     status = _RecorderStatus(context)
     recorder = _start(['record', str(out)], domain)
     _wait_for_file(out)
@@ -138,11 +139,35 @@ def test_replayed_sample_recorded_again_is_the_same_data(tmp_path, context):
     # what was late; how close it keeps the timing is bench/replay_timing.py's)
     rate = info['topics'][TELEMETRY]['rate_hz']
     assert rate < 2.0 * original['topics'][TELEMETRY]['rate_hz']
+    _assert_rosbags_reads(out, info)
+
+
+def _assert_rosbags_reads(bag, info: dict) -> None:
+    """The independent reader agrees with `valve-twin info` on a bag the node recorded:
+    topics, types, counts, and the QoS each graph topic is offered with."""
+    from rosbags.rosbag2 import Reader
+    from valve_twin.nodes.graph_topics import GRAPH_TOPICS
+    assert sorted(p.name for p in bag.iterdir()) == ['again_0.mcap', 'metadata.yaml']
+    with Reader(bag) as reader:
+        conns = {c.topic: c for c in reader.connections}
+        assert {t: (c.msgtype, c.msgcount) for t, c in conns.items()} == \
+            {t: (e['type'], e['count']) for t, e in info['topics'].items()}
+        assert reader.message_count == info['messages']
+        assert sum(1 for _ in reader.messages()) == info['messages']
+    for topic, conn in conns.items():
+        if topic in GRAPH_TOPICS:
+            (qos,) = conn.ext.offered_qos_profiles
+            want = GRAPH_TOPICS[topic].qos
+            assert (qos.reliability.value, qos.durability.value, qos.depth) == \
+                (want.reliability.value, want.durability.value, want.depth), topic
+        assert conn.digest.startswith('RIHS01_'), topic
 
 
 def test_a_killed_recorder_loses_at_most_its_open_chunk(tmp_path, context):
+    """A killed recorder leaves a bag whose metadata.yaml lists its file (the counts of the
+    start); info and replay read the messages from the file."""
     domain = context.get_domain_id()
-    out = tmp_path / 'killed.mcap'
+    out = tmp_path / 'killed'
     status = _RecorderStatus(context)
     recorder = _start(['record', str(out), '--chunk-size', str(16 * 1024 * 1024),
                        '--ros-args', '-p', 'chunk_interval:=0.5'], domain)   # time bounds it
@@ -158,6 +183,7 @@ def test_a_killed_recorder_loses_at_most_its_open_chunk(tmp_path, context):
     reader = RecordingReader(out)
     msgs = list(reader.messages())
     assert reader.integrity == 'truncated' and len(msgs) > 1000
+    assert reader.files == [out / 'killed_0.mcap'] and reader.layout.metadata is not None
     # the open chunk is at most chunk_interval (0.5 s) old: everything before is on disk
     assert killed_at - msgs[-1].log_time_ns < 1.0e9
     proc = run_cli('info', str(out))
@@ -169,20 +195,43 @@ def test_a_killed_recorder_loses_at_most_its_open_chunk(tmp_path, context):
     assert 'truncated' in played.stderr and f'{len(msgs)} messages published' in played.stderr
 
 
-def write_command_recording(path, count: int, period_s: float) -> None:
-    """A recording of `count` /dyno/flow_rate commands (data = their index), period_s apart."""
+def write_command_recording(path, count: int, period_s: float, config=None) -> list:
+    """A recording of `count` /dyno/flow_rate commands (data = their index), period_s apart;
+    its files."""
     from rclpy.serialization import serialize_message
     from std_msgs.msg import Float64
     from valve_twin.io.mcap_writer import ChannelSpec, McapRecorder
     from valve_twin.io.msg_definitions import schema_text
-    rec = McapRecorder(path)
+    rec = McapRecorder(path, config)
     rec.add_channel(ChannelSpec('/dyno/flow_rate', 'std_msgs/msg/Float64',
                                 schema_text('std_msgs/msg/Float64')))
     t0 = 1_797_210_000_123_456_896          # ns since the epoch; as a float it rounds up
     for i in range(count):
         rec.write('/dyno/flow_rate', serialize_message(Float64(data=float(i))),
                   t0 + i * int(period_s * 1e9), t0)
-    rec.close()
+    return rec.close()
+
+
+def test_replay_plays_a_split_bag_in_order(tmp_path):
+    """A bag of three files, given as its directory or its first file: every message, in
+    order (the data are the indexes: a file out of order would show)."""
+    from valve_twin.io.log_config import RecordConfig
+    bag = tmp_path / 'commands'
+    files = write_command_recording(bag, 300, 0.01, RecordConfig(split_duration=1.0))
+    assert [p.name for p in files] == [f'commands_{i}.mcap' for i in range(3)]
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import Float64
+    values = [deserialize_message(m.data, Float64).data
+              for m in RecordingReader(files[0]).messages()]
+    assert values == list(range(300))
+    for target in (bag, files[0]):
+        played = subprocess.run(VALVE_TWIN + ['replay', str(target), '--delay', '0',
+                                              '--rate', '20'],
+                                cwd=REPO, env=_env(_domain(4)), capture_output=True,
+                                text=True, timeout=60)
+        assert played.returncode == 0, played.stderr
+        assert 'playing 300 messages' in played.stderr
+        assert '300 messages published' in played.stderr
 
 
 def _limit_file_size():
