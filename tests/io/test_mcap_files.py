@@ -424,7 +424,8 @@ def test_info_reads_a_bag_its_first_file_and_a_bare_file_alike(tmp_path):
     _write(bare, messages).close()
     counts = {t: n for t, n in _counts(messages).items() if n}
     seen = {}
-    for target in (tmp_path / 'run', tmp_path / 'run' / 'run_0.mcap', bare):
+    for target in (tmp_path / 'run', tmp_path / 'run' / 'run_0.mcap',
+                   tmp_path / 'run' / 'metadata.yaml', bare):
         info = json.loads(run_cli('info', str(target), '--json').stdout)
         assert info['integrity'] == 'complete' and not info['problems'], target
         assert info['messages'] == len(messages)
@@ -432,7 +433,9 @@ def test_info_reads_a_bag_its_first_file_and_a_bare_file_alike(tmp_path):
         seen[target.name] = info
     assert [Path(f).name for f in seen['run']['files']] == \
         [f'run_{i}.mcap' for i in range(3)]
-    assert seen['run_0.mcap']['files'] == seen['run']['files']
+    assert seen['run_0.mcap']['files'] == seen['metadata.yaml']['files'] == \
+        seen['run']['files']
+    assert len(RecordingReader(tmp_path / 'run' / 'run_1.mcap').files) == 1   # a later part
     assert seen['run']['bag']['version'] == 9
     assert seen['run']['bag']['message_count'] == len(messages)
     assert seen['bare.mcap']['bag'] is None and len(seen['bare.mcap']['files']) == 1
@@ -482,3 +485,14 @@ def test_a_bag_is_never_overwritten(tmp_path):
     proc = run_cli('record', str(tmp_path / 'old'), check=False)
     assert proc.returncode == 2 and 'the bag exists' in proc.stderr
     assert list((tmp_path / 'old').iterdir()) == []
+
+
+def test_view_shows_every_sample_of_a_split_bag(tmp_path):
+    rec, messages = _write_bag(tmp_path / 'run')
+    rec.close()
+    proc = run_cli('view', str(tmp_path / 'run'), '--rerun', f'save:{tmp_path / "run.rrd"}',
+                   '--json')
+    shown = json.loads(proc.stdout)
+    assert shown['samples'] == 400 * sum(1 for m in messages if m[0] == TELEMETRY)
+    assert shown['integrity'] == 'complete' and not shown['problems']
+    assert (tmp_path / 'run.rrd').stat().st_size > 0

@@ -1,10 +1,10 @@
 """Read MCAP recordings record by record, recovering what a crash or a bad disk left (pure).
 
 A recording is a rosbag2 bag directory (its files in the order metadata.yaml lists them,
-or by their NAME_<i>.mcap index without it), a bare `.mcap` file, the first file of a
-split (NAME_0.mcap: the whole bag, or the series of loose NAME_<i>.mcap beside it), or
-the base name PATH.mcap of a loose split series PATH_0.mcap, PATH_1.mcap, ... that does
-not exist itself.
+or by their NAME_<i>.mcap index without it; its metadata.yaml names it too), a bare
+`.mcap` file, the first file of a split (NAME_0.mcap: the whole bag, or the series of
+loose NAME_<i>.mcap beside it), or the base name PATH.mcap of a loose split series
+PATH_0.mcap, PATH_1.mcap, ... that does not exist itself.
 
 The reader walks the file's records in order instead of trusting its summary, so a file
 without a footer (a killed recorder, a full disk) yields every message of its complete
@@ -86,6 +86,8 @@ def _loose_series(folder: Path, name: str) -> list[Path]:
 def recording_layout(path: str | Path) -> RecordingLayout:
     """The files of the recording at path, in order (see the module docstring)."""
     path = Path(path)
+    if path.name == METADATA and path.is_file():       # a bag named by its metadata.yaml
+        path = path.parent
     if path.is_dir():
         found = bag_files(path)
         if not found.files:

@@ -35,7 +35,8 @@ from mcap.writer import CompressionType, Writer
 
 from valve_twin import __version__
 from valve_twin.errors import RecordingError
-from valve_twin.io.bag_metadata import FileStats, metadata_text, TopicEntry, write_metadata
+from valve_twin.io.bag_metadata import (FileStats, METADATA, metadata_text, TopicEntry,
+                                        write_metadata)
 from valve_twin.io.log_config import RecordConfig
 
 LIBRARY = f'valve_twin {__version__} (mcap python writer)'
@@ -132,13 +133,14 @@ class McapRecorder:
         self._open_next()
 
     # -- files ---------------------------------------------------------------------------
-    def _guard(self, what: str, action: Callable[[], object]) -> object:
+    def _guard(self, what: str, action: Callable[[], object],
+               where: Path | None = None) -> object:
         if self.error is not None:
             raise self.error
         try:
             return action()
         except OSError as exc:
-            where = self.files[-1] if self.files else self.base
+            where = where or (self.files[-1] if self.files else self.base)
             kept = f'{self.messages} messages written before stay readable up to the last ' \
                    'complete chunk' if self.messages else 'nothing was recorded'
             self.error = RecordingError(f'cannot {what} {where}: {exc.strerror or exc}; '
@@ -249,7 +251,7 @@ class McapRecorder:
                              spec.metadata.get('topic_type_hash', ''),
                              self._topic_counts[spec.topic]) for spec in self._channels]
         text = metadata_text(self._file_stats, topics)
-        self._guard('write the metadata of', lambda: write_metadata(self.bag, text))
+        self._guard('write', lambda: write_metadata(self.bag, text), self.bag / METADATA)
 
     def _finish_file(self) -> None:
         def finish() -> None:
