@@ -35,10 +35,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--params', metavar='FILE',
                         help='ROS params file passed to every node (--params-file)')
     parser.add_argument('--record', metavar='PATH',
-                        help='record every topic to this MCAP file (rosbag2 layout)')
+                        help='record every topic to this rosbag2 bag directory (a PATH '
+                        'ending in .mcap: one MCAP file)')
     parser.add_argument('--replay', metavar='PATH',
-                        help='play this recording instead of running sim and dyno (the '
-                        'monitor recomputes /valve/chatter and /diagnostics)')
+                        help='play this recording (bag or .mcap) instead of running sim and '
+                        'dyno (the monitor recomputes /valve/chatter and /diagnostics)')
     parser.add_argument('--replay-rate', type=float, metavar='X', help='playback speed')
     parser.add_argument('--rerun', default='none', metavar='SINK',
                         help='start the viz node: save:PATH.rrd, spawn, connect[:URL], '
