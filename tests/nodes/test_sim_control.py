@@ -151,11 +151,11 @@ def test_pause_stops_telemetry_step_advances_and_resume_runs_on_continuously(con
         assert g.clock[-1] == pytest.approx(t_pause + 0.05, abs=1e-9)
 
         overruns = g.sim.pacer.overruns
+        t_resume = g.sim.session.t_emitted
         wall_resume = time.monotonic()
         reply = g.call(SIM_RESUME)
         assert reply.success and 'resumed' in reply.message
-        t_resume = g.sim.session.t_emitted
-        timing = g.sim.timing()
+        timing = g.sim.timing()                    # (a chunk may have run since)
         assert timing['lock_sim0'] == t_resume and timing['lock_wall0'] >= wall_resume
         g.spin(0.5)
         g.drain()
@@ -261,7 +261,7 @@ def test_a_step_longer_than_the_dyno_look_ahead_follows_the_profile(context):
         near = np.array([[flow_at(ti + s, dyno.spec) for s in (-1e-3, 0.0, 1e-3)] for ti in t])
         slack = 1e-9 + 1e-3 * np.ptp(near)
         assert np.all(q >= near.min(axis=1) - slack) and np.all(q <= near.max(axis=1) + slack)
-        assert dyno.now_s() == pytest.approx(t0 + 0.6, abs=1e-9)
+        g.spin_until(lambda: abs(dyno.now_s() - (t0 + 0.6)) < 1e-9)   # the dyno's clock
     finally:
         g.close()
 
@@ -295,6 +295,54 @@ def test_the_monitor_counts_no_loss_no_lag_and_raises_no_alarm_across_a_pause(co
         assert status.hardware_id == values['node'] == monitor.get_fully_qualified_name()
     finally:
         g.close()
+
+
+def test_a_reset_of_the_sim_clears_the_monitors_alarm_and_restarts_its_detector(context):
+    """Chatter raises the alarm; the sim's status says a reset state starts at t_r; the
+    blocks from t_r on (the valve at rest) start a fresh detector and the alarm clears."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from valve_twin.core.flow_input import constant_flow
+    from valve_twin.core.model import lpm_to_si, ValveModel
+    from valve_twin.core.params import ValveParams
+    from valve_twin.integrate.session import simulate_rodas
+    from valve_twin.nodes._convert import telemetry_block
+    from valve_twin.nodes.monitor_node import MonitorNode
+    monitor = MonitorNode(context=context, parameter_overrides=[
+        Parameter('pretension', value=30.0)])
+    traj = simulate_rodas(ValveModel(ValveParams(pretension=30.0)),
+                          constant_flow(lpm_to_si(50.0)), 0.3, rate_hz=OUTPUT_RATE_HZ)
+    source = rclpy.create_node('sim_stand_in', context=context)
+    pub = source.create_publisher(Float64MultiArray, TELEMETRY, TELEMETRY_QOS)
+    pub_diag = source.create_publisher(DiagnosticArray, '/diagnostics', DEFAULT_QOS)
+    executor = SingleThreadedExecutor(context=context)
+    for node in (monitor, source):
+        executor.add_node(node)
+
+    def spin_until(done):
+        end = time.monotonic() + 30.0
+        while not done():
+            assert time.monotonic() < end, (monitor.analysed, monitor.received,
+                                            monitor.alarm_times, monitor.reset_at)
+            executor.spin_once(timeout_sec=0.01)
+
+    spin_until(lambda: pub.get_subscription_count() and pub_diag.get_subscription_count())
+    for i in range(0, traj.t.size, 400):
+        pub.publish(telemetry_block(traj.t[i:i + 400], traj.y[i:i + 400], traj.q[i:i + 400]))
+    spin_until(lambda: monitor.analysed == traj.t.size and monitor.monitor.detector.active)
+    t_reset = traj.t[-1] + DT
+    status = DiagnosticStatus(name=STATUS_SIM, values=[
+        KeyValue(key='reset_sim_time', value=repr(float(t_reset)))])
+    pub_diag.publish(DiagnosticArray(status=[status]))
+    spin_until(lambda: monitor.reset_at is not None)
+    rest_t = t_reset + np.arange(400) * DT
+    pub.publish(telemetry_block(rest_t, np.zeros((400, 3)), traj.q[:400]))
+    spin_until(lambda: monitor.received == traj.t.size + 400)
+    assert monitor.resets_followed == 1 and monitor.reset_at is None
+    assert [on for _, on, _ in monitor.alarm_times] == [True, False]   # cleared at the reset
+    assert not monitor.monitor.detector.active and monitor.monitor.t_last == rest_t[-1]
+    assert monitor.figures()['samples_lost'] == 0
+    source.destroy_node()
+    monitor.destroy_node()
 
 
 def _status(monitor):

@@ -141,12 +141,12 @@ class MonitorNode(Node):
         for status in msg.status:
             if status.name == STATUS_SIM:
                 values = {kv.key: kv.value for kv in status.values}
+                self._note_reset(values.get('reset_sim_time'))
                 try:
                     lock = tuple(float(values[k]) for k in LOCK_KEYS)
                 except (KeyError, ValueError):
                     continue
                 self.lock = lock if lock[2] > 0 and all(map(math.isfinite, lock)) else None
-                self._note_reset(values.get('reset_sim_time'))
 
     def _note_reset(self, text: str | None) -> None:
         """A new reset_sim_time of the sim: restart the detector at that sample (now, if
