@@ -378,6 +378,8 @@ def test_a_bag_is_what_rosbags_reads_topics_types_qos_counts_and_splits(tmp_path
     assert files == [bag / f'run_{i}.mcap' for i in range(3)]
     with Reader(bag) as reader:                    # the independent reader: metadata.yaml
         assert reader.message_count == len(messages)   # (and every file it lists opened)
+        assert reader.start_time == messages[0][2]
+        assert reader.duration == messages[-1][2] - messages[0][2] + 1   # rosbags' +1 ns
         by_topic = {c.topic: c for c in reader.connections}
         assert set(by_topic) == set(GRAPH_TOPICS)
         for topic, spec in GRAPH_TOPICS.items():
@@ -476,6 +478,14 @@ def test_a_killed_bag_is_read_from_its_files(tmp_path):
 def yaml_load(path: Path) -> dict:
     import yaml
     return yaml.safe_load(path.read_text())['rosbag2_bagfile_information']
+
+
+def test_the_record_nodes_default_is_a_bag_named_as_rosbag2_names_its_own():
+    import datetime
+    from valve_twin.io.mcap_writer import is_bag
+    from valve_twin.nodes.record_node import default_path
+    path = default_path(datetime.datetime(2026, 3, 4, 5, 6, 7))
+    assert path == 'valve_twin_2026_03_04-05_06_07' and is_bag(path)
 
 
 def test_a_bag_is_never_overwritten(tmp_path):
