@@ -151,8 +151,8 @@ class McapRecorder:
     def _open_next(self) -> None:
         path = split_paths(self.base, len(self.files), self._split)
 
-        def start() -> None:
-            path.parent.mkdir(parents=True, exist_ok=True)
+        def start() -> None:               # (a bag's directory is new: never shared)
+            path.parent.mkdir(parents=True, exist_ok=self.bag is None or bool(self.files))
             self._stream = _UnbufferedFile(path)
             self.files.append(path)
             self._file_stats.append(FileStats(path.name))
