@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import fcntl
 import os
 from pathlib import Path
 import subprocess
 import sys
+import tempfile
+import warnings
 
 import pytest
 
@@ -16,24 +19,47 @@ REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 
 DOMAINS_PER_PROCESS = 25
+DOMAIN_SLOTS = 4                 # 4 x 25 domains: 1-100, below Linux's ephemeral ports
+_LOCKS = Path(tempfile.gettempdir()) / 'valve_twin_test_domains'
+_HELD: list = []                 # the open lock file of this process's range
+_SLOT: list[int] = []            # this process's range, once claimed
+
+
+def _claim_slot() -> int:
+    """The first of DOMAIN_SLOTS ranges no other test process on this machine holds: a
+    lock on a file per range, held until this process ends (the kernel drops it then,
+    however the process ends), so concurrent runs and xdist workers never share one
+    (beyond DOMAIN_SLOTS processes at once, a warning and a shared range)."""
+    _LOCKS.mkdir(exist_ok=True)
+    for slot in range(DOMAIN_SLOTS):
+        handle = open(_LOCKS / f'{slot}.lock', 'a')      # noqa: SIM115 (held: the lock)
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        _HELD.append(handle)
+        return slot
+    warnings.warn(f'more than {DOMAIN_SLOTS} test processes hold ROS domain ranges (locks in '
+                  f'{_LOCKS}): this one shares one, chosen by its process id', stacklevel=2)
+    return os.getpid() % DOMAIN_SLOTS
 
 
 def ros_domain(offset: int) -> int:
-    """A ROS domain id (1-100) of this test process's own, `offset` < 25 apart per use.
-
-    Under pytest-xdist the two workers of a run get disjoint ranges (worker 0 and 1), and
-    two runs side by side most likely do too (the run's process id picks a pair of ranges),
-    so live graphs of separate tests never meet on one domain."""
+    """A ROS domain id (1-100) of this test process's own, `offset` < 25 apart per use:
+    a range no other test process on the machine uses while this one runs."""
     if not 0 <= offset < DOMAINS_PER_PROCESS:
         raise ValueError(f'domain offset {offset} outside 0..{DOMAINS_PER_PROCESS - 1}')
-    worker = os.environ.get('PYTEST_XDIST_WORKER')
-    run = os.getppid() if worker else os.getpid()
-    slot = 2 * (run % 2) + (int(worker.removeprefix('gw')) % 2 if worker else 0)
-    return 1 + DOMAINS_PER_PROCESS * slot + offset
+    if not _SLOT:
+        _SLOT.append(_claim_slot())
+    return 1 + DOMAINS_PER_PROCESS * _SLOT[0] + offset
 
 
-# every child a test starts without a domain of its own stays on this process's
-os.environ.setdefault('ROS_DOMAIN_ID', str(ros_domain(DOMAINS_PER_PROCESS - 2)))
+def pytest_configure(config):
+    """Every child a test starts without a domain of its own stays on this process's
+    (a worker's, under pytest-xdist; the controller runs no test and claims none)."""
+    if os.environ.get('PYTEST_XDIST_WORKER') or not config.getoption('numprocesses', None):
+        os.environ['ROS_DOMAIN_ID'] = str(ros_domain(DOMAINS_PER_PROCESS - 2))
 
 
 @pytest.fixture
