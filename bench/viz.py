@@ -96,7 +96,47 @@ CHROMIUM_FLAGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic
                   '--no-first-run', '--disable-background-networking',
                   '--disable-component-update', '--disable-sync',
                   '--remote-debugging-address=127.0.0.1', '--remote-allow-origins=*']
+FRAME_COUNTER = ('window.__frames = 0; const raf = window.requestAnimationFrame.bind(window);'
+                 'window.requestAnimationFrame = (cb) => raf((t) => { window.__frames++;'
+                 ' return cb(t); });')      # the viewer's frames (eframe paints in rAF)
 SERIES_COLORS = {'x': (230, 80, 60), 'v': (60, 140, 230), 'p': (90, 180, 90)}
+
+
+def group_cpu_s(pgid: int) -> float:
+    """CPU seconds (user + system) of the live processes of process group pgid."""
+    tick = os.sysconf('SC_CLK_TCK')
+    total = 0.0
+    for stat in Path('/proc').glob('[0-9]*/stat'):
+        try:
+            fields = stat.read_text().rsplit(')', 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid:                     # (fields after the name: state=0)
+            total += (int(fields[11]) + int(fields[12])) / tick
+    return total
+
+
+def chromium_cpu_s(pgid: int) -> dict[str, float]:
+    """CPU seconds of Chromium's processes in group pgid by their --type (renderer, gpu-process,
+    ...; 'browser' without one)."""
+    tick = os.sysconf('SC_CLK_TCK')
+    out: dict[str, float] = {}
+    for proc in Path('/proc').glob('[0-9]*'):
+        try:
+            fields = (proc / 'stat').read_text().rsplit(')', 1)[1].split()
+            args = (proc / 'cmdline').read_bytes().replace(b'\0', b' ').split()
+        except OSError:
+            continue
+        if int(fields[2]) != pgid:
+            continue
+        kind = next((a.decode()[7:] for a in args if a.startswith(b'--type=')), 'browser')
+        out[kind] = out.get(kind, 0.0) + (int(fields[11]) + int(fields[12])) / tick
+    return out
+
+
+def load_average() -> float:
+    """The 1-minute load average."""
+    return float(Path('/proc/loadavg').read_text().split()[0])
 
 
 def _stop_group(proc: subprocess.Popen) -> None:
@@ -141,7 +181,9 @@ def web_viewer(grpc_url: str | None = None, rrd: Path | None = None,
             source = urllib.parse.quote(grpc_url or f'rerun+http://127.0.0.1:{grpc}/proxy',
                                         safe='')
             page.call('Page.enable')
+            page.call('Page.addScriptToEvaluateOnNewDocument', source=FRAME_COUNTER)
             page.call('Page.navigate', url=f'http://127.0.0.1:{web}/?url={source}')
+            page.groups = {'chromium': chrome.pid, 'web_server': viewer.pid}
             yield page
         finally:
             for proc in (chrome, viewer):
@@ -214,7 +256,9 @@ class SimClock:
 
 
 def live_lag(duration: float, png: Path | None, label: str,
-             sink_port: int | None = None) -> dict:
+             sink_port: int | None = None, domain: int = 77,
+             viz_args: list[str] | None = None, frames: Path | None = None,
+             profile: Path | None = None, size: tuple[int, int] = (1600, 1000)) -> dict:
     """The graph at RTF 1 for duration s, its viz node serving on 127.0.0.1 with the lag
     probe, the web viewer in headless Chromium on it: every few seconds a screenshot, the
     sim time its probe shows against the sim time on /clock right after it; the lag's
@@ -222,7 +266,6 @@ def live_lag(duration: float, png: Path | None, label: str,
     from valve_twin.io.rerun_views import read_lag_probe
     from valve_twin.nodes.graph_launcher import GraphOptions, launch_graph
     port = sink_port or free_port()
-    domain = 74
     samples: list[dict] = []
     result: dict = {'label': label}
 
@@ -231,19 +274,43 @@ def live_lag(duration: float, png: Path | None, label: str,
             wait_for_port(port, timeout=300)
             clock = SimClock(domain)
             try:
-                with web_viewer(f'rerun+http://127.0.0.1:{port}/proxy') as page:
+                with web_viewer(f'rerun+http://127.0.0.1:{port}/proxy', size=size) as page:
                     t0 = time.monotonic()
+                    cpu0 = {k: group_cpu_s(g) for k, g in page.groups.items()}
+                    by_type0 = chromium_cpu_s(page.groups['chromium'])
+                    profiling = False
                     last_png = None
                     while time.monotonic() - t0 < duration - 3:
                         time.sleep(2.0)
                         data, image = page.screenshot()
                         sim_now = clock.latest
                         shown = read_lag_probe(image)
+                        frames_now = page.call('Runtime.evaluate', expression='window.__frames'
+                                               ).get('result', {}).get('value')
                         samples.append({'wall_s': round(time.monotonic() - t0, 2),
+                                        'frames': frames_now,
                                         'sim_now_s': sim_now, 'shown_s': shown,
                                         'lag_s': None if shown is None or sim_now is None
-                                        else round(sim_now - shown, 3)})
+                                        else round(sim_now - shown, 3),
+                                        'load': load_average()})
                         last_png = data
+                        if profile is not None and shown is not None and not profiling:
+                            page.call('Profiler.enable')
+                            page.call('Profiler.start')
+                            profiling = True
+                        if frames is not None:
+                            frames.mkdir(parents=True, exist_ok=True)
+                            (frames / f'live_{len(samples):03d}.png').write_bytes(data)
+                    wall = time.monotonic() - t0
+                    result['cpu_percent'] = {
+                        k: round(100 * (group_cpu_s(g) - cpu0[k]) / wall, 1)
+                        for k, g in page.groups.items()}
+                    by_type = chromium_cpu_s(page.groups['chromium'])
+                    result['chromium_cpu_percent'] = {
+                        k: round(100 * (v - by_type0.get(k, 0.0)) / wall, 1)
+                        for k, v in by_type.items()}
+                    if profiling:
+                        profile.write_text(json.dumps(page.call('Profiler.stop')['profile']))
                     if png is not None and last_png is not None:
                         png.write_bytes(last_png)
             finally:
@@ -253,11 +320,13 @@ def live_lag(duration: float, png: Path | None, label: str,
 
     thread = threading.Thread(target=watch, daemon=True)
     thread.start()
+    load0 = load_average()
     summary = launch_graph(GraphOptions(duration=duration, domain_id=domain, viz_args=[
-        '-p', f'sink:="serve:{port}"', '-p', 'lag_probe:=true']))
+        '-p', f'sink:="serve:{port}"', '-p', 'lag_probe:=true', *(viz_args or [])]))
     thread.join(timeout=60)
     lags = np.array([s['lag_s'] for s in samples if s['lag_s'] is not None])
-    result.update({'samples': samples, 'rtf_achieved': summary['rtf_achieved'],
+    result.update({'load_start': load0, 'load_end': load_average(),
+                   'samples': samples, 'rtf_achieved': summary['rtf_achieved'],
                    'viz': summary.get('viz', {}), 'exit_codes': summary['exit_codes']})
     if lags.size:
         result.update({'lag_median_s': float(np.median(lags)), 'lag_max_s': float(lags.max()),
@@ -318,7 +387,7 @@ def _old_logger_module(tree: Path):
 
 def fed_lag(duration: float, png: Path | None, before: Path | None = None,
             send_s: float | None = None, draw_s: float | None = None,
-            size: tuple[int, int] = (1600, 1000)) -> dict:
+            size: tuple[int, int] = (1600, 1000), tick_s: float | None = None) -> dict:
     """The web viewer on a dashboard fed at RTF 1 by this process (synthetic_chunk every
     20 ms of wall time, its envelope as the live graph sends it), without the ROS graph:
     the viewer's lag behind the feed from its probe, every few seconds. before: the
@@ -333,7 +402,8 @@ def fed_lag(duration: float, png: Path | None, before: Path | None = None,
     logger = module.DashboardLogger(stream, cfg) if before else views.DashboardLogger(
         stream, cfg, series_source='envelope', probe=True,
         draw_wall_s=draw_s or views.LIVE_DRAW_WALL_S, envelope_hz=views.LIVE_SERIES_HZ,
-        send_s=send_s or views.LIVE_SEND_S)
+        send_s=send_s or views.LIVE_SEND_S,
+        tick_wall_s=views.LIVE_TICK_WALL_S if tick_s is None else tick_s)
     state = {'t': 0.0, 'done': False}
     samples: list[dict] = []
     result: dict = {'dashboard': str(before) if before else 'this tree'}
@@ -342,13 +412,22 @@ def fed_lag(duration: float, png: Path | None, before: Path | None = None,
         try:
             with web_viewer(f'rerun+http://127.0.0.1:{port}/proxy', size=size) as page:
                 last = None
+                t0 = time.monotonic()
+                by_type0 = chromium_cpu_s(page.groups['chromium'])
                 while not state['done']:
                     time.sleep(2.0)
                     data, image = page.screenshot()
                     now, shown = state['t'], views.read_lag_probe(image)
+                    frames_now = page.call('Runtime.evaluate', expression='window.__frames'
+                                           ).get('result', {}).get('value')
                     samples.append({'sim_now_s': round(now, 3), 'shown_s': shown,
+                                    'frames': frames_now, 'load': load_average(),
                                     'lag_s': None if shown is None else round(now - shown, 3)})
                     last = data
+                wall = time.monotonic() - t0
+                result['chromium_cpu_percent'] = {
+                    k: round(100 * (v - by_type0.get(k, 0.0)) / wall, 1)
+                    for k, v in chromium_cpu_s(page.groups['chromium']).items()}
                 if png is not None and last is not None:
                     png.write_bytes(last)
         except Exception as exc:
@@ -386,7 +465,15 @@ def main() -> None:
     parser.add_argument('--before', type=Path, help='fed: the dashboard of this checkout')
     parser.add_argument('--send-s', type=float, help='fed: series columns of this sim span')
     parser.add_argument('--draw-s', type=float, help='fed: drawn views at most this often')
+    parser.add_argument('--tick-s', type=float, help='fed: one burst per this many wall s '
+                        '(0: each stream on its own schedule)')
     parser.add_argument('--window', type=int, nargs=2, default=[1600, 1000])
+    parser.add_argument('--viz-param', action='append', default=[], metavar='NAME:=VALUE',
+                        help='live: a parameter of the viz node (repeatable)')
+    parser.add_argument('--domain-id', type=int, default=77, help='live: the ROS domain')
+    parser.add_argument('--frames', type=Path, help='live: keep every screenshot here')
+    parser.add_argument('--profile', type=Path, help="live: the viewer page's CPU profile "
+                        '(DevTools Profiler, from the first probe read to the end) to this file')
     parser.add_argument('--json', type=Path)
     args = parser.parse_args()
     parts = args.parts.split(',')
@@ -412,20 +499,27 @@ def main() -> None:
         print(f"recording in the web viewer: {r['png']}, series pixels {r['pixels']}",
               flush=True)
     if 'live' in parts:
+        params = [a for p in args.viz_param for a in ('-p', p)]
         results['live'] = r = live_lag(args.duration, figures / 'dashboard_live.png',
-                                       args.label)
+                                       args.label, domain=args.domain_id, viz_args=params,
+                                       frames=args.frames, profile=args.profile,
+                                       size=tuple(args.window))
         lags = [s['lag_s'] for s in r['samples']]
         print(f"live ({args.label}), web viewer lag behind the run [s] every 2 s: {lags}; "
               f"median {r.get('lag_median_s')}, max {r.get('lag_max_s')}, last "
-              f"{r.get('lag_last_s')}; RTF {r['rtf_achieved']:.3f}; {r.get('error', '')}",
-              flush=True)
+              f"{r.get('lag_last_s')}; RTF {r['rtf_achieved']:.3f}; load "
+              f"{r['load_start']} -> {r['load_end']}; CPU % {r.get('cpu_percent')} "
+              f"{r.get('chromium_cpu_percent')}, viz "
+              f"{r['viz'].get('cpu_percent')}; {r.get('error', '')}", flush=True)
     if 'fed' in parts:
         results['fed'] = r = fed_lag(args.duration, figures / 'dashboard_fed.png', args.before,
-                                     args.send_s, args.draw_s, tuple(args.window))
+                                     args.send_s, args.draw_s, tuple(args.window),
+                                     tick_s=args.tick_s)
         r.update(send_s=args.send_s, draw_s=args.draw_s, window=args.window)
         lags = [s['lag_s'] for s in r['samples']]
         print(f"fed at RTF 1 ({r['dashboard']}), web viewer lag [s] every 2 s: {lags}; "
-              f"median {r.get('lag_median_s')}, max {r.get('lag_max_s')}; feeder CPU "
+              f"median {r.get('lag_median_s')}, max {r.get('lag_max_s')}; "
+              f"{r.get('chromium_cpu_percent')} feeder CPU "
               f"{r['feeder_cpu_percent']:.1f} %; {r.get('error', '')}", flush=True)
     if args.json:
         args.json.write_text(json.dumps(results, indent=2))

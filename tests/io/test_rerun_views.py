@@ -354,3 +354,43 @@ def test_the_live_envelope_merges_into_coarser_intervals(tmp_path):
     np.testing.assert_allclose(times[1::2], np.arange(1, 11) / 100.0, atol=1e-9)
     np.testing.assert_allclose(lift[0::2], env[:, 1].reshape(10, 10).min(axis=1) * 1e3)
     np.testing.assert_allclose(lift[1::2], env[:, 2].reshape(10, 10).max(axis=1) * 1e3)
+
+
+def test_live_ticks_send_each_stream_in_one_chunk_a_tick(tmp_path, monkeypatch):
+    """tick_wall_s: between ticks nothing goes out; at a tick each series in one chunk, the
+    drawn views when draw_wall_s has passed, the probe last; nothing is lost."""
+    from valve_twin.io import rerun_views
+    from rerun.chunk import RrdReader
+    clock = {'now': 0.0}
+    monkeypatch.setattr(rerun_views.time, 'monotonic', lambda: clock['now'])
+    path = tmp_path / 'ticks.rrd'
+    logger = DashboardLogger(open_stream(f'save:{path}'),
+                             VizConfig(sink='none', overview_hz=1000.0),
+                             series_source='envelope', probe=True, envelope_hz=100.0,
+                             tick_wall_s=1.0, draw_wall_s=2.0)
+    t = np.arange(1, 60001) / OUTPUT_RATE_HZ       # 3 s of telemetry, 20 ms blocks
+    block = np.column_stack([t, 1e-3 * (1 + np.sin(2 * np.pi * 700 * t)), np.cos(t),
+                             1e6 + t, np.full_like(t, 1e-3)])
+    env = np.column_stack([t[19::20]] + [g(block[:, c].reshape(-1, 20), axis=1)
+                                         for c in (X, V, P) for g in (np.min, np.max)])
+    for k in range(150):                            # at RTF 1: a tick every 50 blocks
+        clock['now'] = 0.02 * (k + 1)
+        logger.telemetry(block[400 * k:400 * (k + 1)])
+        logger.envelope(env[20 * k:20 * (k + 1)])
+        if k % 25 == 0:
+            logger.figures(float(block[400 * k, 0]), 50.0, 1e-3)
+    logger.close()
+    chunks: dict[str, int] = {}
+    for chunk in RrdReader(path).stream().to_chunks():
+        chunks[chunk.entity_path] = chunks.get(chunk.entity_path, 0) + 1
+    ticks = 3 + 1                                   # 3 ticks and the close
+    for entity in ('/signals/x', '/signals/v', '/signals/p', '/chaos/sali'):
+        assert chunks[entity] - 1 <= ticks          # (+1: its static style)
+    assert chunks['/spectrum'] <= 3 and chunks['/phase'] <= 3   # t = 0 (first), 2 s, close
+    series, _, _, _ = read_rrd(path)
+    times, lift = series['/signals/x']
+    assert times.size == 2 * 300                    # 3 s at 10 ms intervals: min and max
+    assert lift.max() == pytest.approx(env[:, 2].max() * 1e3)
+    assert series['/signals/q'][0].max() == pytest.approx(3.0, abs=0.011)
+    np.testing.assert_allclose(series['/chaos/sali'][1], [-3.0] * 6)
+    assert logger.samples == t.size

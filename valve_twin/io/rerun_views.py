@@ -52,10 +52,11 @@ CHATTER_RMS_MM = 1e-3        # rms of x above it exceeds this [mm] (1 um): a cha
                              # the valve following the flow
 BAND_COLORS = {'heavy_poppet': (80, 200, 255), 'pretension': (255, 120, 200)}
 LIVE_TRAILING_S = 10.0       # live views of series show the trailing 10 s of sim time
-LIVE_DRAW_WALL_S = 1.0       # live: the drawn views at most once a second (wall time),
-LIVE_SEND_S = 0.5            # the series in columns of 0.5 s of sim time: a web viewer under
-                             # software rendering keeps up with a few chunks a second, not
-                             # with dozens (docs/views.md: the lag measured)
+LIVE_TICK_WALL_S = 2.0       # live: everything goes out in one burst every 2 s (wall time):
+LIVE_DRAW_WALL_S = 4.0       # the series every burst, the drawn views every other one; a
+                             # web viewer under software rendering paints a frame in seconds
+                             # and takes in a few chunks a frame (docs/views.md: the lag)
+LIVE_SEND_S = 0.5            # (tick 0) the series in columns of 0.5 s of sim time
 LIVE_SERIES_HZ = 100.0       # live: the envelope merged to 10 ms intervals (2 points each;
                              # 10 s in a plot of some 500 pixels: 4 points per pixel)
 MONITOR_STATUS = STATUS_MONITOR              # the monitor's DiagnosticStatus name
@@ -385,6 +386,10 @@ class DashboardLogger:
     (`lag_probe_image`), to measure how far a viewer lags behind. draw_wall_s: the drawn
     views (phase portrait, spectrum, spectrogram, recent window) are redrawn at most this
     often in wall time (live: a viewer gets fewer, larger updates; 0 = by sim time only).
+    tick_wall_s > 0 (live): nothing goes out between ticks of this wall period; at a tick
+    the series waiting (envelope, telemetry, dominant frequency, lambda_1 and SALI) go out
+    in one column each, then the drawn views if draw_wall_s has passed, then the probe: one
+    burst of a few chunks a tick, whatever the stream's rate.
     """
 
     stream: object
@@ -394,6 +399,7 @@ class DashboardLogger:
     draw_wall_s: float = 0.0
     envelope_hz: float = 0.0
     send_s: float = OVERVIEW_SEND_S
+    tick_wall_s: float = 0.0
     samples: int = 0
     envelope_rows: int = 0
     _recent: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, N_TELEMETRY)))
@@ -407,6 +413,9 @@ class DashboardLogger:
     _last_send: float = dataclasses.field(default_factory=time.monotonic)
     _last_env_send: float = dataclasses.field(default_factory=time.monotonic)
     _last_draw: float = -np.inf
+    _last_tick: float = dataclasses.field(default_factory=time.monotonic)
+    _figures: list = dataclasses.field(default_factory=list)     # (t, lambda_1, log10 SALI)
+    _probe_t: float | None = None                                # latest series time sent
 
     def __post_init__(self) -> None:
         import rerun as rr
@@ -454,11 +463,16 @@ class DashboardLogger:
             self.telemetry(block[back[0] + 1:])
             return
         if self._recent.shape[0] and block[0, 0] < self._recent[-1, 0]:
-            self._flush_overview()                   # sim time went back (a loop, a reset):
+            if self.tick_wall_s > 0:                 # sim time went back (a loop, a reset):
+                self._flush_pending(final=True)      # send what waits,
+            else:
+                self._flush_overview()
             self._recent = self._recent[:0]          # start the windows over
             self._columns, self._dominant = [], []
             self._next_phase = self._next_spectrum = self._next_column = -np.inf
-        if self.decimates:
+        if self.tick_wall_s > 0:
+            self._pending = np.concatenate([self._pending, block])   # sent at the tick
+        elif self.decimates:
             rows = np.concatenate([self._pending, block])
             if (rows[-1, 0] - rows[0, 0] >= self.send_s
                     or time.monotonic() - self._last_send >= max(OVERVIEW_SEND_WALL_S,
@@ -484,6 +498,9 @@ class DashboardLogger:
                                  self._next_column) + SPECTROGRAM_STEP_S
             if self._next_column <= t:
                 self._next_column = t + SPECTROGRAM_STEP_S
+        if self.tick_wall_s > 0:
+            self._maybe_tick()
+            return
         paced = time.monotonic() - self._last_draw >= self.draw_wall_s
         if t >= self._next_phase and paced:
             self._phase(t)
@@ -506,10 +523,65 @@ class DashboardLogger:
             self._flush_envelope()                   # time went back: send what waits
         self.envelope_rows += rows.shape[0]
         self._pending_env = np.concatenate([self._pending_env, rows])
+        if self.tick_wall_s > 0:
+            self._maybe_tick()
+            return
         span = self._pending_env[-1, 0] - self._pending_env[0, 0]
         if span >= self.send_s or time.monotonic() - self._last_env_send >= \
                 max(OVERVIEW_SEND_WALL_S, self.send_s):
             self._flush_envelope()
+
+    def _maybe_tick(self, force: bool = False) -> None:
+        """At a tick (tick_wall_s since the last, or force): the waiting series, the drawn
+        views when draw_wall_s has passed, then the probe."""
+        now = time.monotonic()
+        if not force and now - self._last_tick < self.tick_wall_s:
+            return
+        self._last_tick = now
+        self._flush_envelope()
+        self._flush_pending(final=force)
+        self._flush_figures()
+        if self._recent.shape[0] and (force or now - self._last_draw >= self.draw_wall_s):
+            t = float(self._recent[-1, T])
+            self._phase(t)
+            self._spectrum(t)
+            self._recent_window(t)
+            self._spectrogram()
+            self._last_draw = now
+        elif self._dominant:
+            self._send_dominant()
+        if self._probe_t is not None:
+            self._log_probe(self._probe_t)
+            self._probe_t = None
+
+    def _flush_pending(self, final: bool = False) -> None:
+        """(tick) The telemetry rows waiting: every row, or the overview of the complete
+        buckets (all of them when final)."""
+        rows = self._pending
+        if rows.shape[0] == 0:
+            return
+        if not self.decimates:
+            self._pending = rows[:0]
+            self._send_series(rows, None)
+            return
+        bucket = np.floor(rows[:, 0] * self._overview_hz + 1e-9)
+        done = np.ones(bucket.size, dtype=bool) if final else bucket < bucket[-1]
+        self._pending = rows[~done]
+        self._send_series(rows[done], bucket[done])
+
+    def _flush_figures(self) -> None:
+        """(tick) lambda_1 and log10 SALI waiting, one column each."""
+        import rerun as rr
+        if not self._figures:
+            return
+        rows = np.array(self._figures, dtype=float)
+        self._figures = []
+        for entity, col in (('chaos/lambda_1', 1), ('chaos/sali', 2)):
+            ok = np.isfinite(rows[:, col])
+            if ok.any():
+                self.stream.send_columns(entity,
+                                         indexes=[rr.TimeColumn(TIMELINE, duration=rows[ok, 0])],
+                                         columns=rr.Scalars.columns(scalars=rows[ok, col]))
 
     def _flush_envelope(self) -> None:
         import rerun as rr
@@ -533,7 +605,14 @@ class DashboardLogger:
             self.stream.send_columns(s.entity,
                                      indexes=[rr.TimeColumn(TIMELINE, duration=times)],
                                      columns=rr.Scalars.columns(scalars=values))
-        self._log_probe(float(t[-1]))
+        self._sent_up_to(float(t[-1]))
+
+    def _sent_up_to(self, t: float) -> None:
+        """The series are sent up to sim time t: the probe shows it (at the tick's end)."""
+        if self.tick_wall_s > 0:
+            self._probe_t = t
+        else:
+            self._log_probe(t)
 
     def _log_probe(self, t: float) -> None:
         if self.probe:
@@ -562,7 +641,7 @@ class DashboardLogger:
                                      columns=rr.Scalars.columns(scalars=values[keep] *
                                                                 s.scale))
         if self.series_source == 'telemetry':
-            self._log_probe(float(rows[-1, 0]))
+            self._sent_up_to(float(rows[-1, 0]))
 
     def _flush_overview(self) -> None:
         if self._pending.shape[0]:
@@ -639,9 +718,8 @@ class DashboardLogger:
             self._dominant.append((t, dominant_frequency(freqs, power,
                                                          f_min=CHATTER_MIN_HZ)))
 
-    def _spectrogram(self) -> None:
-        """The spectrogram image (newest column right, high frequencies up), with its
-        axes and the bands, replacing the last one; the dominant frequencies since."""
+    def _send_dominant(self) -> None:
+        """The dominant frequencies not yet sent, in one column."""
         import rerun as rr
         if self._dominant:
             t, hz = np.array(self._dominant).T
@@ -649,6 +727,11 @@ class DashboardLogger:
             self.stream.send_columns('chatter/dominant_hz',
                                      indexes=[rr.TimeColumn(TIMELINE, duration=t)],
                                      columns=rr.Scalars.columns(scalars=hz))
+
+    def _spectrogram(self) -> None:
+        """The spectrogram image (newest column right, high frequencies up), with its
+        axes and the bands, replacing the last one; the dominant frequencies since."""
+        self._send_dominant()
         if not self._columns:
             return
         times = np.array([c[0] for c in self._columns])
@@ -667,6 +750,13 @@ class DashboardLogger:
         """The monitor's finite-time exponent [1/s] and SALI (shown as log10) at sim time
         t [s]."""
         import rerun as rr
+        if self.tick_wall_s > 0:                     # sent at the next tick
+            lam = np.nan if lambda_1 is None else lambda_1
+            log_sali = np.nan if sali is None or not np.isfinite(sali) else \
+                np.log10(max(sali, 1e-16))
+            if np.isfinite(lam) or np.isfinite(log_sali):
+                self._figures.append((t, lam, log_sali))
+            return
         self.stream.set_time(TIMELINE, duration=t)
         if lambda_1 is not None and np.isfinite(lambda_1):
             self.stream.log('chaos/lambda_1', rr.Scalars(lambda_1))
@@ -695,9 +785,12 @@ class DashboardLogger:
         flush (at most timeout_s: a viewer that went away must not hang us) and
         disconnect; a saved .rrd is complete after this."""
         try:
-            self._flush_overview()
-            self._flush_envelope()
-            self._spectrogram()
+            if self.tick_wall_s > 0:
+                self._maybe_tick(force=True)
+            else:
+                self._flush_overview()
+                self._flush_envelope()
+                self._spectrogram()
             self.stream.flush(timeout_sec=timeout_s)
         finally:
             self.stream.disconnect()

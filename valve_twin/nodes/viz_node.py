@@ -10,10 +10,10 @@ overview_hz = 0), so a saved run holds what a viewer asks of it. Sink by the `si
 parameter: spawn (default), save:PATH.rrd, connect[:URL], serve[:PORT] (bound to
 127.0.0.1), none. Parameters: every field of VizConfig (read at start), `live_series_hz`
 (default 100: the live series are the envelope merged to intervals of 1/live_series_hz
-s, min and max each; 0 = every 1 ms row), `live_tick_s` (default 1: live, everything goes
-out in one burst per this many wall seconds; 0 = each stream on its own schedule, series
-in columns of 0.5 s of sim time), `live_draw_s` (default 2: live, the drawn views at most
-this often, wall s) and `lag_probe` (bool, default false: a static image of the latest sim
+s, min and max each; 0 = every 1 ms row), `live_tick_s` (default 2.0: live, everything
+goes out in one burst per this many wall seconds; 0.0 = each stream on its own schedule,
+series in columns of 0.5 s of sim time), `live_draw_s` (default 4.0: live, the drawn views
+at most this often, wall s) and `lag_probe` (bool, default false: a static image of the latest sim
 time sent, for bench/viz.py to read the viewer's lag from a screenshot).
 """
 
@@ -36,7 +36,7 @@ from valve_twin.io.rerun_views import (DashboardLogger, LIVE_DRAW_WALL_S, LIVE_S
 from valve_twin.nodes._convert import envelope_array, received_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import NodeStopRequest, run_node
-from valve_twin.contract import STATUS_VIZ
+from valve_twin.contract import relative, status_name, STATUS_VIZ
 from valve_twin.nodes.graph_topics import (DEFAULT_QOS, DIAGNOSTICS, ENVELOPE, TELEMETRY,
                                            TELEMETRY_QOS)
 
@@ -73,10 +73,10 @@ class VizNode(Node):
             tick_wall_s=tick_s if live else 0.0)
         self.t_last = 0.0
         self.monitor = MonitorFigures(self.logger) if self.logger is not None else None
-        self.create_subscription(Float64MultiArray, TELEMETRY, self.on_telemetry,
+        self.create_subscription(Float64MultiArray, relative(TELEMETRY), self.on_telemetry,
                                  TELEMETRY_QOS)
         if self.logger is not None and self.logger.series_source == 'envelope':
-            self.create_subscription(Float64MultiArray, ENVELOPE, self.on_envelope,
+            self.create_subscription(Float64MultiArray, relative(ENVELOPE), self.on_envelope,
                                      TELEMETRY_QOS)
         self.create_subscription(DiagnosticArray, DIAGNOSTICS, self.on_diagnostics, DEFAULT_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DEFAULT_QOS)
@@ -104,7 +104,7 @@ class VizNode(Node):
         if self.monitor is None:
             return
         for status in msg.status:
-            if status.name == MONITOR_STATUS:
+            if status.name == status_name(MONITOR_STATUS, self.get_namespace()):
                 self.monitor.push({kv.key: kv.value for kv in status.values}, self.t_last)
 
     def publish_status(self) -> None:
@@ -113,8 +113,10 @@ class VizNode(Node):
         mark = self._cpu_mark or (now, cpu)
         samples = self.logger.samples if self.logger is not None else 0
         envelope = self.logger.envelope_rows if self.logger is not None else 0
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=STATUS_VIZ,
-                                  hardware_id='valve_twin', message='logging to Rerun')
+        status = DiagnosticStatus(level=DiagnosticStatus.OK,
+                                  name=status_name(STATUS_VIZ, self.get_namespace()),
+                                  hardware_id=self.get_fully_qualified_name(),
+                                  message='logging to Rerun')
         cpu_percent = 100.0 * (cpu - mark[1]) / max(now - mark[0], 1e-9)
         status.values = [KeyValue(key='samples', value=str(samples)),
                          KeyValue(key='envelope_rows', value=str(envelope)),
