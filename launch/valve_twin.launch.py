@@ -14,7 +14,8 @@ Arguments (`name:=value`):
 `valve-twin up` starts the same graph without a ROS install (docs/commands.md). The sim
 holds sim time at 0 until the monitor (and the recorder and viewer node, when started)
 subscribe and the dyno's first command block arrives, so every node sees the run from
-t = 0; the dyno runs on the sim's /clock.
+t = 0. In a namespace the twin's topics, its clock and its status names are its own
+(docs/topics.md): the dyno and the other nodes run on the sim's `clock` there.
 """
 
 from launch import LaunchDescription
@@ -38,13 +39,19 @@ def _given(name: str):
     return IfCondition(PythonExpression(["'", LaunchConfiguration(name), "' != ''"]))
 
 
+OWN_CLOCK = [('/clock', 'clock')]
+"""Every node but the sim takes its sim time from the twin's own clock (the sim publishes
+`clock` in the twin's namespace: /clock in the root one)."""
+
+
 def _node(executable: str, name: str, parameters: list) -> list[Node]:
     """The node twice, under opposite conditions: with the params file when one is given
     (its values first, the launch file's own on top), without it otherwise."""
     params_file = LaunchConfiguration('params_file')
     without = IfCondition(PythonExpression(["'", params_file, "' == ''"]))
+    remappings = [] if executable == 'sim' else OWN_CLOCK
     return [Node(package=PACKAGE, executable=executable, name=name, output='screen',
-                 parameters=extra + parameters, condition=condition)
+                 parameters=extra + parameters, condition=condition, remappings=remappings)
             for condition, extra in ((_given('params_file'), [params_file]), (without, []))]
 
 
@@ -60,10 +67,10 @@ def generate_launch_description() -> LaunchDescription:
     twin += _node('monitor', 'valve_monitor', [])
     twin.append(Node(package=PACKAGE, executable='record', name='valve_record',
                      parameters=[{'path': LaunchConfiguration('record')}],
-                     condition=_given('record'), output='screen'))
+                     condition=_given('record'), output='screen', remappings=OWN_CLOCK))
     twin.append(Node(package=PACKAGE, executable='viz', name='valve_viz',
                      parameters=[{'sink': LaunchConfiguration('rerun')}],
-                     condition=_given('rerun'), output='screen'))
+                     condition=_given('rerun'), output='screen', remappings=OWN_CLOCK))
     return LaunchDescription(
         [DeclareLaunchArgument(name, default_value=default, description=text)
          for name, (default, text) in ARGUMENTS.items()] + [GroupAction(twin)])

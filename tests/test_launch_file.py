@@ -100,3 +100,12 @@ def test_the_twin_runs_in_the_namespace_argument(description):
     push = group.args[0][0]
     assert type(push).__name__ == 'PushRosNamespace'
     assert push.args[0].args[0] == 'namespace'
+
+
+def test_every_node_but_the_sim_runs_on_the_twins_own_clock(description):
+    for node in _nodes(description):
+        remapped = dict(node.kwargs.get('remappings') or [])
+        if node.kwargs['executable'] == 'sim':
+            assert '/clock' not in remapped
+        else:
+            assert remapped.get('/clock') == 'clock', node.kwargs['executable']

@@ -1,5 +1,8 @@
 """The graph's contract in one place: topic names, the telemetry layout, rates, status names.
 
+The names are those of a twin in the root namespace; `in_namespace` and `status_name` give
+them for a twin in another (`relative` is what its nodes create them with).
+
 Pure module (no imports): nodes, io, studies, bench and tests import these names instead
 of writing them out. QoS profiles and message classes, which need rclpy, live beside
 the names in `valve_twin.nodes.graph_topics`; docs/topics.md is the table for readers.
@@ -25,6 +28,29 @@ SCALAR_TOPICS = (DISPLACEMENT, VELOCITY, PRESSURE, JOINT_STATES)
 """The sim's low-rate topics, anti-aliased (`core.decimation`), in this order."""
 RECOMPUTED_ON_REPLAY = (CHATTER, DIAGNOSTICS, ROSOUT)
 """What a live monitor recomputes, so a replay into it leaves these out."""
+GLOBAL_TOPICS = (DIAGNOSTICS, ROSOUT)
+"""Topics every node shares whatever its namespace (as in ROS); every other topic of the
+twin, /clock included, is its own: relative to its nodes' namespace."""
+
+
+def relative(topic: str) -> str:
+    """The name a node of the twin creates `topic` with: relative ('valve/telemetry'),
+    so that it lands in the node's namespace; a global topic stays absolute."""
+    return topic if topic in GLOBAL_TOPICS else topic.lstrip('/')
+
+
+def in_namespace(topic: str, namespace: str = '/') -> str:
+    """The resolved name of the twin's `topic` for a twin in `namespace` ('/' or '':
+    the root, where the names above are the resolved ones)."""
+    ns = namespace.strip('/')
+    return topic if topic in GLOBAL_TOPICS or not ns else f'/{ns}{topic}'
+
+
+def status_name(status: str, namespace: str = '/') -> str:
+    """A node's diagnostic status name in `namespace`: its node name, qualified by the
+    namespace (the diagnostic_updater form 'node: task'), so two twins never share one."""
+    ns = namespace.strip('/')
+    return status if not ns else f'{ns}/{status}'
 
 # -- services of the sim (private names: /valve_sim/pause for the default node name) ---
 SIM_PAUSE = '~/pause'

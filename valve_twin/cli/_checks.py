@@ -281,3 +281,13 @@ def topic_list(text: str | None, option: str) -> str | None:
         raise ParameterError(f'{option} {text!r}: an empty topic name; expected '
                              'comma-separated topics, e.g. /valve/telemetry,/valve/chatter')
     return text
+
+
+def ros_namespace(text: str, option: str) -> str:
+    """A ROS 2 namespace: absolute, tokens of letters, digits and underscores (not starting
+    with a digit), separated by single slashes."""
+    import re
+    if not re.fullmatch(r'(/[A-Za-z_][A-Za-z0-9_]*)+', text):
+        raise ParameterError(f'{option} {text!r}: not a ROS namespace (absolute, like '
+                             '/damper/compression: letters, digits, underscores)')
+    return text

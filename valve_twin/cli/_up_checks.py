@@ -35,7 +35,8 @@ def _running(args: argparse.Namespace) -> list[str]:
     return nodes
 
 
-def check_params_file(path: str, running: list[str]) -> dict[str, dict[str, Any]]:
+def check_params_file(path: str, running: list[str],
+                      namespace: str = '') -> dict[str, dict[str, Any]]:
     """A params file for every node of the graph: the ROS layout, node names of the graph
     (or wildcards), parameters those nodes declare, values within their bounds. Returns
     what it sets per running node ({node name: {parameter: value}})."""
@@ -46,6 +47,10 @@ def check_params_file(path: str, running: list[str]) -> dict[str, dict[str, Any]
     applied: dict[str, dict[str, Any]] = {name: {} for name in running}
     for node, block in _read(path).items():
         base = node.rsplit('/', 1)[-1]
+        ns = namespace.strip('/')
+        if ns and '*' not in node and node.strip('/') != f'{ns}/{base}':
+            raise ParameterError(f'--params {path}: node {node!r} is not a node of the twin in '
+                                 f'/{ns} (name it /{ns}/{base}, or /** for all)')
         if '*' in node:
             targets = running
         elif base in classes:
@@ -106,6 +111,8 @@ def check_up(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
     what the --params file sets per running node."""
     if args.domain_id is not None:
         _checks.domain_id(args.domain_id)
+    if args.namespace:
+        _checks.ros_namespace(args.namespace, '--namespace')
     if args.replay_rate is not None and args.replay is None:
         raise ParameterError(f'--replay-rate {args.replay_rate:g}: there is no --replay '
                              'to play')
@@ -118,5 +125,5 @@ def check_up(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
         sink_kind(args.rerun)
         _checks.rerun_save_target(args.rerun)
     if args.params is not None:
-        return check_params_file(args.params, _running(args))
+        return check_params_file(args.params, _running(args), args.namespace or '')
     return {}

@@ -45,6 +45,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='start the viz node: save:PATH.rrd, spawn, connect[:URL], '
                         'serve[:PORT] (127.0.0.1) or none (default)')
     parser.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID of the graph (0-232)')
+    parser.add_argument('--namespace', metavar='NS',
+                        help="the twin's namespace (e.g. /damper/compression): its topics, "
+                        'its /clock and its status names are its own, so twins in other '
+                        'namespaces share the graph without cross-talk'),
     parser.add_argument('--network', action='store_true', default=None,
                         help='DDS on every interface, discovery over the subnet (default: '
                         'loopback only; also VALVE_TWIN_NETWORK=1)')
@@ -97,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
         dyno_args=common + ros_params(dyno_items), output_rate=output_rate,
         monitor_args=common + ros_params({**model_items, **monitor_items}),
         domain_id=args.domain_id, record_args=record_args, replay_args=replay_args,
-        viz_args=viz_args, network=args.network))
+        viz_args=viz_args, network=args.network, namespace=args.namespace or ''))
     if args.record:
         summary['files'] = [str(p) for p in _recorded(args.record)]
     if args.rerun.startswith('save:'):

@@ -37,6 +37,7 @@ from valve_twin.io.profile_files import profile_from_config
 from valve_twin.nodes._convert import command_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
+from valve_twin.contract import relative
 from valve_twin.nodes.graph_topics import (COMMAND_BLOCK_QOS, COMMAND_QOS, FLOW_COMMAND,
                                            FLOW_RATE)
 
@@ -59,8 +60,8 @@ class DynoNode(Node):
         self.blocks = 0                 #: /dyno/flow_command blocks
         self._next_k: int | None = None   # grid index of the next /dyno/flow_rate sample
         self._block_t = -math.inf         # sim time the last block started at
-        self.pub = self.create_publisher(Float64, FLOW_RATE, COMMAND_QOS)
-        self.pub_block = self.create_publisher(Float64MultiArray, FLOW_COMMAND,
+        self.pub = self.create_publisher(Float64, relative(FLOW_RATE), COMMAND_QOS)
+        self.pub_block = self.create_publisher(Float64MultiArray, relative(FLOW_COMMAND),
                                                COMMAND_BLOCK_QOS)
         self._timer = self.create_timer(1.0 / self.config.current.rate, self.publish_flow)
         self.publish_block(self.now_s())          # latched: the sim has it before t = 0

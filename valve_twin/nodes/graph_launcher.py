@@ -29,8 +29,8 @@ from rclpy.signals import SignalHandlerOptions
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Bool, Float64MultiArray
 
-from valve_twin.contract import (LOCK_KEYS, OUTPUT_RATE_HZ, STATUS_MONITOR, STATUS_RECORD,
-                                 STATUS_SIM, STATUS_VIZ)
+from valve_twin.contract import (CLOCK, in_namespace, LOCK_KEYS, OUTPUT_RATE_HZ, status_name,
+                                 STATUS_MONITOR, STATUS_RECORD, STATUS_SIM, STATUS_VIZ)
 from valve_twin.io.telemetry import latencies, TelemetryCounter
 from valve_twin.nodes import _dds
 from valve_twin.nodes._convert import telemetry_array
@@ -58,6 +58,7 @@ class GraphOptions:
     replay_args: list[str] | None = None    #: replay instead of sim + dyno, these args
     viz_args: list[str] | None = None       #: start the viz node with these --ros-args
     network: bool | None = None             #: DDS beyond loopback; None: VALVE_TWIN_NETWORK
+    namespace: str = ''                     #: the twin's namespace ('': the root)
 
 
 def _die_with_parent(sig: int = signal.SIGTERM) -> None:
@@ -77,10 +78,23 @@ def _start_node_process() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _child(module: str, ros_args: list[str], env: dict[str, str]) -> subprocess.Popen:
+def namespace_args(namespace: str, module: str) -> list[str]:
+    """--ros-args that put a node in the twin's namespace; all but the sim (which
+    publishes it) take their sim time from the twin's own clock there."""
+    if not namespace.strip('/'):
+        return []
+    args = ['-r', f'__ns:=/{namespace.strip("/")}']
+    if module != 'sim_node':
+        args += ['-r', f'{CLOCK}:={in_namespace(CLOCK, namespace)}']
+    return args
+
+
+def _child(module: str, ros_args: list[str], env: dict[str, str],
+           namespace: str = '') -> subprocess.Popen:
     """A node process in a session of its own: a signal to the terminal's (the launcher's)
     process group reaches the launcher only, which then stops its children in order."""
-    cmd = [sys.executable, '-m', 'valve_twin.nodes._child', module, '--ros-args', *ros_args]
+    cmd = [sys.executable, '-m', 'valve_twin.nodes._child', module, '--ros-args',
+           *namespace_args(namespace, module), *ros_args]
     return subprocess.Popen(cmd, env=env, preexec_fn=_start_node_process,
                             start_new_session=True)
 
@@ -173,13 +187,16 @@ def launch_graph(options: GraphOptions) -> dict:
     crashed = None if compiled or stop['signal'] is not None else \
         {f'compile {part}': rc for part, rc in compile_codes.items() if rc}
     counter = TelemetryCounter(options.output_rate)
+    ns = options.namespace
+    names = {n: status_name(st, ns) for n, st in (('sim', STATUS_SIM), ('monitor', STATUS_MONITOR),
+                                                  ('record', STATUS_RECORD), ('viz', STATUS_VIZ))}
     last_diag: dict[str, dict[str, str]] = {}
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, domain_id=options.domain_id,
                signal_handler_options=SignalHandlerOptions.NO)
     observer = rclpy.create_node('valve_twin_up', context=ctx)
     observer.create_subscription(
-        Float64MultiArray, TELEMETRY,
+        Float64MultiArray, in_namespace(TELEMETRY, ns),
         lambda m: counter.add(telemetry_array(m), time.monotonic()), TELEMETRY_QOS)
 
     exact: list[dict] = []                      # alarm changes at the monitor's sim times
@@ -189,7 +206,7 @@ def launch_graph(options: GraphOptions) -> dict:
             values = {kv.key: kv.value for kv in status.values}
             last_diag[status.name] = values
             t = values.get('last_alarm_change_sim_time')
-            if status.name == STATUS_MONITOR and t is not None and \
+            if status.name == names['monitor'] and t is not None and \
                     (not exact or float(t) != exact[-1]['sim_time_s']):
                 exact.append({'active': values.get('alarm') == 'true', 'sim_time_s': float(t),
                               'wall_s': time.monotonic() - started})
@@ -205,24 +222,24 @@ def launch_graph(options: GraphOptions) -> dict:
             alarms.append({'active': bool(msg.data), 'sim_time_s': counter.t_last,
                            'wall_s': time.monotonic() - started})
 
-    observer.create_subscription(Bool, CHATTER, on_alarm,
+    observer.create_subscription(Bool, in_namespace(CHATTER, ns), on_alarm,
                                  QoSProfile(depth=100, durability=ALARM_QOS.durability,
                                             reliability=ALARM_QOS.reliability))
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(observer)
     procs = {}
     if compiled:
-        procs['monitor'] = _child('monitor_node', options.monitor_args, env)
+        procs['monitor'] = _child('monitor_node', options.monitor_args, env, ns)
         if options.record_args is not None:
-            procs['record'] = _child('record_node', options.record_args, env)
+            procs['record'] = _child('record_node', options.record_args, env, ns)
         if options.viz_args is not None:
-            procs['viz'] = _child('viz_node', options.viz_args, env)
+            procs['viz'] = _child('viz_node', options.viz_args, env, ns)
     if compiled and options.replay_args is None:   # the sim holds t = 0 until the monitor,
         listeners = 2 + (options.record_args is not None) + (options.viz_args is not None)
         procs['sim'] = _child('sim_node', options.sim_args +
                               ['-p', f'wait_subscribers:={float(listeners)}',
-                               '-p', 'wait_commands:=1.0'], env)
-        procs['dyno'] = _child('dyno_node', options.dyno_args, env)
+                               '-p', 'wait_commands:=1.0'], env, ns)
+        procs['dyno'] = _child('dyno_node', options.dyno_args, env, ns)
     started = time.monotonic()
     replay_pending = compiled and options.replay_args is not None
     finished_replay = False
@@ -233,7 +250,7 @@ def launch_graph(options: GraphOptions) -> dict:
         while compiled and stop['signal'] is None:
             now = time.monotonic()
             if replay_pending and (alarm_ready['seen'] or now - started > STARTUP_TIMEOUT_S):
-                procs['replay'] = _child('replay_node', options.replay_args, env)
+                procs['replay'] = _child('replay_node', options.replay_args, env, ns)
                 replay_pending = False
             if wall0 is None and counter.received:
                 wall0 = now                       # the graph runs: the duration starts
@@ -267,8 +284,8 @@ def launch_graph(options: GraphOptions) -> dict:
         rclpy.try_shutdown(context=ctx)
         for s, handler in old.items():
             signal.signal(s, handler)
-    timing = last_diag.get(STATUS_SIM, {})
-    chatter = last_diag.get(STATUS_MONITOR, {})
+    timing = last_diag.get(names['sim'], {})
+    chatter = last_diag.get(names['monitor'], {})
     if exact:                 # the monitor publishes its figures at once on every change
         alarms = exact        # (the Bool topic only has the observer's sim time)
     lock = [float(timing.get(k, 'nan')) for k in LOCK_KEYS]
@@ -294,8 +311,8 @@ def launch_graph(options: GraphOptions) -> dict:
         if wall > 0 else {},
         'alarms': alarms,
         'monitor': chatter,
-        'recorder': last_diag.get(STATUS_RECORD, {}),
-        'viz': last_diag.get(STATUS_VIZ, {}),
+        'recorder': last_diag.get(names['record'], {}),
+        'viz': last_diag.get(names['viz'], {}),
         'files': [],
         'exit_codes': codes,
         'cleanup_timeouts': sorted(n for n, rc in codes.items() if cleanup_timed_out(rc)),

@@ -40,7 +40,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.parameter import Parameter
 from std_msgs.msg import Bool, Float64MultiArray, String
 
-from valve_twin.contract import LOCK_KEYS, Q, STATUS_MONITOR, STATUS_SIM, T
+from valve_twin.contract import (LOCK_KEYS, Q, relative, status_name, STATUS_MONITOR,
+                                 STATUS_SIM, T)
 from valve_twin.core.model import ValveModel, si_to_lpm
 from valve_twin.core.params import ValveParams
 from valve_twin.core.run_config import SimConfig
@@ -81,14 +82,14 @@ class MonitorNode(Node):
         self.resets_followed = 0
         self.lags: collections.deque[float] = collections.deque(maxlen=LAG_KEEP)
         self.estimator = ThreadedEstimator(self.config_params.current.ftle_budget)
-        self.pub_alarm = self.create_publisher(Bool, CHATTER, ALARM_QOS)
+        self.pub_alarm = self.create_publisher(Bool, relative(CHATTER), ALARM_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DEFAULT_QOS)
         self.pub_alarm.publish(Bool(data=False))
-        self.create_subscription(Float64MultiArray, TELEMETRY, self.on_telemetry,
+        self.create_subscription(Float64MultiArray, relative(TELEMETRY), self.on_telemetry,
                                  TELEMETRY_QOS)
         self.create_subscription(DiagnosticArray, DIAGNOSTICS, self.on_diagnostics,
                                  DEFAULT_QOS)
-        self.create_subscription(String, MODEL, self.on_model, MODEL_QOS)
+        self.create_subscription(String, relative(MODEL), self.on_model, MODEL_QOS)
         self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics)
         self.create_timer(0.02, self._collect)
 
@@ -139,7 +140,7 @@ class MonitorNode(Node):
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
         """The sim's clock lock: sample t is due at wall0 + (t - sim0) / rtf."""
         for status in msg.status:
-            if status.name == STATUS_SIM:
+            if status.name == status_name(STATUS_SIM, self.get_namespace()):
                 values = {kv.key: kv.value for kv in status.values}
                 self._note_reset(values.get('reset_sim_time'))
                 try:
@@ -264,7 +265,9 @@ class MonitorNode(Node):
         message = (f"chatter ({figures.get('label')}, {figures.get('dominant_hz', 0):.0f} Hz)"
                    if active else 'no chatter')
         node = self.get_fully_qualified_name()
-        status = DiagnosticStatus(level=level, name=STATUS_MONITOR, hardware_id=node,
+        status = DiagnosticStatus(level=level,
+                                  name=status_name(STATUS_MONITOR, self.get_namespace()),
+                                  hardware_id=node,
                                   message=message)
         status.values = [KeyValue(key='node', value=node)] + [
             KeyValue(key=k, value=v if isinstance(v, str) else repr(float(v)))

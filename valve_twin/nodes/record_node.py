@@ -34,7 +34,7 @@ from rclpy.serialization import deserialize_message
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Float64MultiArray
 
-from valve_twin.contract import STATUS_RECORD, T
+from valve_twin.contract import in_namespace, status_name, STATUS_RECORD, T
 from valve_twin.errors import RecordingError
 from valve_twin.io.log_config import RecordConfig
 from valve_twin.io.mcap_writer import ChannelSpec, McapRecorder
@@ -63,7 +63,10 @@ class RecordNode(Node):
         super().__init__('valve_record', **kwargs)
         self.config_params = DataclassParameters(self, RecordConfig(), read_only=True)
         cfg = self.config_params.current
-        self.wanted = cfg.topic_list() or list(GRAPH_TOPICS)
+        ns = self.get_namespace()              # the graph's topics of the twin it is in
+        self._known = {in_namespace(t, ns): spec for t, spec in GRAPH_TOPICS.items()}
+        self._telemetry = in_namespace(TELEMETRY, ns)
+        self.wanted = cfg.topic_list() or list(self._known)
         try:
             self.recorder = McapRecorder(cfg.path or default_path(), cfg)
         except RecordingError as exc:
@@ -96,7 +99,7 @@ class RecordNode(Node):
     # -- subscriptions -------------------------------------------------------------------
     def _subscribe_known(self) -> None:
         for topic in self.wanted:
-            spec = GRAPH_TOPICS.get(topic)
+            spec = self._known.get(topic)
             if spec is not None:
                 self._subscribe(topic, spec.type_name, spec.qos)
 
@@ -167,7 +170,7 @@ class RecordNode(Node):
         except RecordingError as exc:
             raise NodeStopRequest(f'recording stopped: {exc}') from exc
         self.counts[topic] += 1
-        if topic == TELEMETRY:              # its continuity is checked (samples lost here)
+        if topic == self._telemetry:        # its continuity is checked (samples lost here)
             self._check_continuity(data)
 
     def _check_continuity(self, data: bytes) -> None:
@@ -210,7 +213,8 @@ class RecordNode(Node):
         missing = [t for t in self.wanted if t not in self._subscribed]
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if missing else DiagnosticStatus.OK,
-            name=STATUS_RECORD, hardware_id='valve_twin',
+            name=status_name(STATUS_RECORD, self.get_namespace()),
+            hardware_id=self.get_fully_qualified_name(),
             message=f'waiting for {", ".join(missing)}' if missing else 'recording')
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         if self.telemetry_gaps:

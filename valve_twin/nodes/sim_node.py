@@ -60,8 +60,8 @@ from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import Trigger
 
-from valve_twin.contract import (LOCK_KEYS, SIM_PAUSE, SIM_RESET, SIM_RESET_TO_STATE,
-                                 SIM_RESUME, SIM_STEP, STATUS_SIM)
+from valve_twin.contract import (LOCK_KEYS, relative, SIM_PAUSE, SIM_RESET, SIM_RESET_TO_STATE,
+                                 SIM_RESUME, SIM_STEP, status_name, STATUS_SIM)
 from valve_twin.core.command_table import CommandTable
 from valve_twin.core.decimation import Decimator
 from valve_twin.core.flow_input import constant_flow
@@ -121,19 +121,22 @@ class SimNode(Node):
         now = time.monotonic()
         self.pacer = Pacer(cfg.real_time_factor, 0.0, now, self._max_lag(cfg))
         self._wall0, self._sim0 = now, 0.0
-        self.pub_telemetry = self.create_publisher(Float64MultiArray, TELEMETRY, TELEMETRY_QOS)
-        self.pub_envelope = self.create_publisher(Float64MultiArray, ENVELOPE, TELEMETRY_QOS)
-        self.pub_x = self.create_publisher(Float64, DISPLACEMENT, SCALAR_QOS)
-        self.pub_v = self.create_publisher(Float64, VELOCITY, SCALAR_QOS)
-        self.pub_p = self.create_publisher(FluidPressure, PRESSURE, SCALAR_QOS)
-        self.pub_joint = self.create_publisher(JointState, JOINT_STATES, SCALAR_QOS)
-        self.pub_clock = self.create_publisher(Clock, CLOCK, DEFAULT_QOS)
+        self.pub_telemetry = self.create_publisher(Float64MultiArray, relative(TELEMETRY),
+                                                   TELEMETRY_QOS)
+        self.pub_envelope = self.create_publisher(Float64MultiArray, relative(ENVELOPE),
+                                                  TELEMETRY_QOS)
+        self.pub_x = self.create_publisher(Float64, relative(DISPLACEMENT), SCALAR_QOS)
+        self.pub_v = self.create_publisher(Float64, relative(VELOCITY), SCALAR_QOS)
+        self.pub_p = self.create_publisher(FluidPressure, relative(PRESSURE), SCALAR_QOS)
+        self.pub_joint = self.create_publisher(JointState, relative(JOINT_STATES), SCALAR_QOS)
+        self.pub_clock = self.create_publisher(Clock, relative(CLOCK), DEFAULT_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DEFAULT_QOS)
-        self.pub_model = self.create_publisher(String, MODEL, MODEL_QOS)
+        self.pub_model = self.create_publisher(String, relative(MODEL), MODEL_QOS)
         self._publish_model(self.model_params.current)
         self._plain_sub = None
         self._listen_plain(True)
-        self.create_subscription(Float64MultiArray, FLOW_COMMAND, self._on_command_block,
+        self.create_subscription(Float64MultiArray, relative(FLOW_COMMAND),
+                                 self._on_command_block,
                                  COMMAND_BLOCK_QOS)
         self._waiting_since = now if cfg.wait_subscribers > 0 or cfg.wait_commands >= 1 \
             else None
@@ -214,7 +217,7 @@ class SimNode(Node):
     def _listen_plain(self, on: bool) -> None:
         """Subscribe to plain /dyno/flow_rate commands (on) or stop (off)."""
         if on and self._plain_sub is None:
-            self._plain_sub = self.create_subscription(Float64, FLOW_RATE, self._on_flow,
+            self._plain_sub = self.create_subscription(Float64, relative(FLOW_RATE), self._on_flow,
                                                        COMMAND_QOS)
         elif not on and self._plain_sub is not None:
             self.destroy_subscription(self._plain_sub)
@@ -285,7 +288,7 @@ class SimNode(Node):
         now = time.monotonic()
         matched = self.pub_telemetry.get_subscription_count()
         dyno_pending = not self.commands.active and (
-            cfg.wait_commands >= 1 or self.count_publishers(FLOW_COMMAND) > 0)
+            cfg.wait_commands >= 1 or self.count_publishers(relative(FLOW_COMMAND)) > 0)
         if (matched < cfg.wait_subscribers or dyno_pending) and \
                 now - self._waiting_since < cfg.wait_timeout:
             return True
@@ -557,7 +560,9 @@ class SimNode(Node):
         else:
             level, message = OK, self.state_text()
         node = self.get_fully_qualified_name()
-        status = DiagnosticStatus(level=bytes([level]), name=STATUS_SIM, hardware_id=node,
+        status = DiagnosticStatus(level=bytes([level]),
+                                  name=status_name(STATUS_SIM, self.get_namespace()),
+                                  hardware_id=node,
                                   message=message)
         status.values = [KeyValue(key='node', value=node)] + [
             KeyValue(key=k, value=repr(float(v))) for k, v in stats.items()]
