@@ -44,3 +44,20 @@ def test_the_replay_follows_rate_and_loop_live_and_refuses_a_new_file(context):
         assert not node.describe_parameter('rate').read_only
     finally:
         node.destroy_node()
+
+
+def test_the_sim_refuses_what_it_reads_at_start_and_applies_the_rest_live(context):
+    from valve_twin.core.run_config import SimConfig
+    from valve_twin.nodes.sim_node import READ_AT_START, SimNode
+    node = SimNode(context=context)
+    try:
+        for name in READ_AT_START:
+            assert node.describe_parameter(name).read_only, name
+            value = getattr(SimConfig(), name) + 1.0
+            assert not node.set_parameters([Parameter(name, value=value)])[0].successful
+        live = set(field_names(SimConfig)) - READ_AT_START
+        assert not any(node.describe_parameter(n).read_only for n in live)
+        assert node.set_parameters([Parameter('diagnostics_rate', value=4.0)])[0].successful
+        assert node._diag_timer.timer_period_ns == 250_000_000      # applied, not stored
+    finally:
+        node.destroy_node()

@@ -91,13 +91,18 @@ FAST_WAIT_S = 1.0           # [s] wall: as fast as possible, wait this long for 
 STEP_DURATION_S = 0.01      # [s] sim time: default of the step_duration parameter
 
 
+READ_AT_START = frozenset({'initial_flow', 'wait_subscribers', 'wait_commands', 'wait_timeout'})
+"""SimConfig fields the sim uses once, before its first chunk (read-only parameters); every
+other field applies live."""
+
 class SimNode(Node):
     """The valve twin's simulation node (see the module docstring for its interface)."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__('valve_sim', **kwargs)
         self.model_params = DataclassParameters(self, ValveParams(), self._on_model)
-        self.config_params = DataclassParameters(self, SimConfig(), self._on_config)
+        self.config_params = DataclassParameters(self, SimConfig(), self._on_config,
+                                                 read_only=READ_AT_START)
         cfg = self.config_params.current
         self.rejected_commands = 0
         self.last_rejection = ''
@@ -189,6 +194,7 @@ class SimNode(Node):
         self.pacer = Pacer(cfg.real_time_factor, t, time.monotonic(), self._max_lag(cfg))
         self._wall0, self._sim0 = time.monotonic(), t
         self._timer.timer_period_ns = int(cfg.chunk_period * 1e9)
+        self._diag_timer.timer_period_ns = int(1e9 / cfg.diagnostics_rate)
         self.holding = False
 
     # -- input ---------------------------------------------------------------------------
