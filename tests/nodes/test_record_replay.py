@@ -333,3 +333,25 @@ def test_replay_start_offset_and_loop():
     assert looping.returncode == 0, err
     plays = int(err.split(' play(s)')[0].rsplit(' in ', 1)[1])
     assert plays >= 3, err
+
+
+def test_a_recording_on_sim_time_has_the_sim_times_as_log_times(tmp_path, context):
+    """record --sim-time with the sample replayed (its /clock: sim time 0-0.6 s): every log
+    time is a time of that clock, not the wall clock's."""
+    out = tmp_path / 'sim_time'
+    status = _RecorderStatus(context)
+    recorder = _start(['record', str(out), '--sim-time'], context.get_domain_id())
+    _wait_for_file(out)
+    replay = _start(['replay', str(SAMPLE), '--wait-subscribers', '1'], context.get_domain_id())
+    _, err = replay.communicate(timeout=60)
+    assert replay.returncode == 0, err
+    expected = sum(1 for m in RecordingReader(SAMPLE).messages() if m.topic == TELEMETRY)
+    status.wait_until(lambda s: s.count(TELEMETRY) >= expected)
+    status.close()
+    recorder.send_signal(signal.SIGINT)
+    _, err = recorder.communicate(timeout=30)
+    assert recorder.returncode == 0, err
+    log_times = np.array([m.log_time_ns for m in RecordingReader(out).messages([TELEMETRY])])
+    assert log_times.size == expected
+    assert 0 <= log_times.min() and log_times.max() <= 0.6e9 + 1
+    assert np.all(np.diff(log_times) >= 0)

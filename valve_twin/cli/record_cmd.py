@@ -26,6 +26,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--chunk-size', type=float, metavar='BYTES',
                         help=f'chunk size (default {RecordConfig().chunk_size:.0f})')
     parser.add_argument('--compression', choices=('zstd', 'lz4', 'none'))
+    parser.add_argument('--sim-time', action='store_true',
+                        help="log times on the sim's /clock instead of wall time, as ros2 bag "
+                        'record --use-sim-time does')
 
 
 def run(args: argparse.Namespace) -> int:
@@ -38,4 +41,6 @@ def run(args: argparse.Namespace) -> int:
     _checks.new_recording(args.path, 'recording',        # the node would refuse it later
                           split=config.split_size > 0 or config.split_duration > 0)
     from valve_twin.nodes.record_node import main
+    if args.sim_time:
+        items['use_sim_time'] = True
     return main(node_argv('valve-twin record', items, args.ros_args))

@@ -6,8 +6,10 @@ one bare MCAP file when it ends in `.mcap` (see valve_twin/io/mcap_writer.py).
 Subscribes raw (no deserialisation) to `topics` (default: every topic of the graph, with
 the QoS its publisher offers: telemetry reliable keep-last 200, the alarm transient-local,
 ...); a topic outside the graph is picked up when a publisher appears, with its QoS.
-Writes `log_time` = `publish_time` = receive time [ns] (the events executor it spins for
-speed does not hand over the DDS source timestamp). On SIGINT/SIGTERM
+Writes `log_time` = `publish_time` = receive time [ns]: wall time, or with `use_sim_time`
+(`record --sim-time`, as `ros2 bag record --use-sim-time`) the time of the last /clock
+message (the sim's, one per chunk; 0 before the first); the events executor it spins for
+speed does not hand over the DDS source timestamp. On SIGINT/SIGTERM
 the file is finished (summary, footer) and the bag's metadata.yaml written; after SIGKILL
 or power loss it is readable up to the last complete chunk (`valve-twin info` recovers it;
 metadata.yaml is then that of the last split or the start). A write error (disk full, file
@@ -26,6 +28,7 @@ import signal
 import sys
 import time
 
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -66,6 +69,7 @@ class RecordNode(Node):
         ns = self.get_namespace()              # the graph's topics of the twin it is in
         self._known = {in_namespace(t, ns): spec for t, spec in GRAPH_TOPICS.items()}
         self._telemetry = in_namespace(TELEMETRY, ns)
+        self._sim_time = bool(self.get_parameter('use_sim_time').value)   # log on /clock
         self.wanted = cfg.topic_list() or list(self._known)
         try:
             self.recorder = McapRecorder(cfg.path or default_path(), cfg)
@@ -91,8 +95,9 @@ class RecordNode(Node):
         self._telemetry_dt = 0.0
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DEFAULT_QOS)
         self._subscribe_known()
-        self.create_timer(DISCOVERY_PERIOD, self._discover)
-        self.create_timer(STATUS_PERIOD, self._tick)
+        wall = Clock(clock_type=ClockType.STEADY_TIME)   # chunks, fsync and status on wall
+        self.create_timer(DISCOVERY_PERIOD, self._discover, clock=wall)   # time, sim time
+        self.create_timer(STATUS_PERIOD, self._tick, clock=wall)          # or not
         self.get_logger().info(f'recording {len(self.wanted)} topic(s) to '
                                f'{self.recorder.target}')
 
@@ -160,7 +165,7 @@ class RecordNode(Node):
 
     # -- writing -------------------------------------------------------------------------
     def _on_message(self, topic: str, data: bytes) -> None:
-        now = time.time_ns()
+        now = self.get_clock().now().nanoseconds if self._sim_time else time.time_ns()
         if self._cpu_mark is None:
             self._cpu_mark = (time.monotonic(), time.process_time())
         try:
