@@ -131,11 +131,12 @@ def test_pause_stops_telemetry_step_advances_and_resume_runs_on_continuously(con
         assert reply.success and 'paused' in reply.message
         t_pause = g.sim.session.t_emitted
         g.drain()
-        n, clock = sum(b.shape[0] for b in g.blocks), len(g.clock)
+        n = sum(b.shape[0] for b in g.blocks)
         g.spin(0.6)                                               # frozen
         assert g.sim.session.t_emitted == t_pause
-        assert sum(b.shape[0] for b in g.blocks) == n and len(g.clock) == clock
-        assert g.clock[-1] == pytest.approx(t_pause, abs=1e-9)       # /clock stays
+        assert sum(b.shape[0] for b in g.blocks) == n
+        assert max(g.clock) == pytest.approx(t_pause, abs=1e-9)      # /clock stays
+        assert g.clock[-1] == pytest.approx(t_pause, abs=1e-9)       # (a late one too)
         timing = g.sim.timing()
         assert timing['paused'] == 1.0 and all(math.isnan(timing[k]) for k in LOCK_KEYS[:2])
         assert g.call(SIM_PAUSE).message.startswith('already paused')

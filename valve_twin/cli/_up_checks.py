@@ -20,7 +20,8 @@ def _node_classes() -> dict[str, tuple[type, ...]]:
     from valve_twin.core.run_config import DynoConfig, SimConfig
     from valve_twin.io.log_config import RecordConfig, ReplayConfig, VizConfig
     from valve_twin.monitor.config import MonitorConfig
-    return {'valve_sim': (ValveParams, SimConfig), 'valve_dyno': (DynoConfig,),
+    from valve_twin.nodes._sim_control import SimControl
+    return {'valve_sim': (ValveParams, SimConfig, SimControl), 'valve_dyno': (DynoConfig,),
             'valve_monitor': (ValveParams, MonitorConfig), 'valve_record': (RecordConfig,),
             'valve_replay': (ReplayConfig,), 'valve_viz': (VizConfig,)}
 

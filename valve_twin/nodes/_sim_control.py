@@ -8,9 +8,30 @@ step on the output grid.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
+
+from valve_twin.core.params import CheckedFields, param_field
+
+CONTROL = "choice: the sim's control services (docs/topics.md)"
+
+
+@dataclasses.dataclass(frozen=True)
+class SimControl(CheckedFields):
+    """The sim's parameters for its step and reset_to_state services (read at each call)."""
+
+    step_duration: float = param_field(
+        0.01, 's', '', CONTROL, 'sim time one ~/step call advances (rounded to whole output '
+        'samples)', min=0.0, max=3600.0, min_open=True)
+    reset_x: float = param_field(0.0, 'm', '', CONTROL, 'lift ~/reset_to_state puts the '
+                                 'valve at', min=-1.0, max=1.0)
+    reset_v: float = param_field(0.0, 'm/s', '', CONTROL, 'velocity ~/reset_to_state gives '
+                                 'the valve', min=-1e3, max=1e3)
+    reset_p: float = param_field(0.0, 'Pa', '', CONTROL, 'pressure ~/reset_to_state puts the '
+                                 'valve at', min=0.0, max=1e9)
+
 
 OK, WARN, ERROR = 0, 1, 2
 """Levels, as diagnostic_msgs/DiagnosticStatus numbers them."""

@@ -49,7 +49,6 @@ import sys
 import time
 
 import numpy as np
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.task import Future
@@ -75,8 +74,8 @@ from valve_twin.integrate.status import Status
 from valve_twin.nodes._convert import (command_array, envelope_block, model_message,
                                        scalar_messages, stamp, telemetry_block)
 from valve_twin.nodes._ros_params import DataclassParameters
-from valve_twin.nodes._sim_control import (ERROR, HeldLevel, OK, reset_state, step_target,
-                                           WARN)
+from valve_twin.nodes._sim_control import (ERROR, HeldLevel, OK, reset_state, SimControl,
+                                           step_target, WARN)
 from valve_twin.nodes._spin import run_node
 from valve_twin.nodes.graph_topics import (CLOCK, COMMAND_BLOCK_QOS, COMMAND_QOS, DEFAULT_QOS,
                                            DIAGNOSTICS, DISPLACEMENT, ENVELOPE, FLOW_COMMAND,
@@ -88,7 +87,6 @@ FAST_SPAN_CHUNKS = 5.0      # as fast as possible: sim time per chunk = 5 chunk 
 FAST_BUDGET = 0.8           # ... and chunks back to back for 80 % of each timer period
 PLAIN_AFTER_S = 1.0         # [s] sim time past the last block's end: plain commands again
 FAST_WAIT_S = 1.0           # [s] wall: as fast as possible, wait this long for a block
-STEP_DURATION_S = 0.01      # [s] sim time: default of the step_duration parameter
 
 
 READ_AT_START = frozenset({'initial_flow', 'wait_subscribers', 'wait_commands', 'wait_timeout'})
@@ -118,7 +116,7 @@ class SimNode(Node):
         self.reset_sim_time = math.nan      # the first sample of the last reset's state
         self._step_to: float | None = None  # while a ~/step runs: the sim time it ends at
         self._step_done: Future | None = None
-        self._declare_control_parameters()
+        self.control_params = DataclassParameters(self, SimControl())   # read at each call
         self._chunk_ms: list[float] = []
         self._announced = False
         compile_part('sim')         # load (or compile, saying so) before the clock starts
@@ -392,20 +390,6 @@ class SimNode(Node):
         self.pub_clock.publish(Clock(clock=stamp(chunk.t[-1])))
 
     # -- control services ------------------------------------------------------------------
-    def _declare_control_parameters(self) -> None:
-        def number(name: str, value: float, text: str, low: float, high: float) -> None:
-            self.declare_parameter(name, value, ParameterDescriptor(
-                description=text, dynamic_typing=True, floating_point_range=[
-                    FloatingPointRange(from_value=low, to_value=high, step=0.0)]))
-        number('step_duration', STEP_DURATION_S,
-               'sim time one ~/step call advances (rounded to whole output samples) [s]',
-               0.0, 3600.0)
-        number('reset_x', 0.0, 'lift ~/reset_to_state puts the valve at [m]', -1.0, 1.0)
-        number('reset_v', 0.0, 'velocity ~/reset_to_state gives the valve [m/s]', -1e3, 1e3)
-        number('reset_p', 0.0, 'pressure ~/reset_to_state puts the valve at [Pa]', 0.0, 1e9)
-
-    def _number(self, name: str) -> float:
-        return float(self.get_parameter(name).value)
 
     def pause(self) -> None:
         """Freeze: no chunk, no /clock, no clock lock (published at once)."""
@@ -473,7 +457,7 @@ class SimNode(Node):
                   'a step is in progress' if self._step_to is not None else
                   'the integrator holds after a failure' if self.holding else '')
         try:
-            target = step_target(t, self._number('step_duration'), cfg.output_rate)
+            target = step_target(t, self.control_params.current.step_duration, cfg.output_rate)
         except ValueError as exc:
             reason = reason or str(exc)
         if reason:
@@ -496,8 +480,9 @@ class SimNode(Node):
     def _srv_reset_to_state(self, request: Trigger.Request, response: Trigger.Response):
         params = self.model_params.current
         try:
-            y0 = reset_state(self._number('reset_x'), self._number('reset_v'),
-                             self._number('reset_p'), params.lift_min, params.lift_max)
+            ctl = self.control_params.current
+            y0 = reset_state(ctl.reset_x, ctl.reset_v, ctl.reset_p, params.lift_min,
+                             params.lift_max)
         except ValueError as exc:
             response.success, response.message = False, str(exc)
             return response
