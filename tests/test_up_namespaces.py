@@ -1,6 +1,6 @@
-"""Two twins in one graph: `valve-twin up --namespace` twice on one ROS domain, a
-chattering heavy poppet beside a quiet valve, each with its own topics, clock, monitor
-and status names; neither sees the other's telemetry."""
+"""Two twins in one graph: `valve-twin up --twin NS --twin NS` with one params file, a
+chattering heavy poppet (compression) beside a quiet valve (rebound), each with its own
+topics, clock, monitor and status names; neither sees the other's telemetry."""
 
 from __future__ import annotations
 
@@ -14,33 +14,30 @@ from conftest import REPO, ros_domain
 
 VALVE_TWIN = [sys.executable, '-m', 'valve_twin.cli']
 pytestmark = pytest.mark.xdist_group('live_graph')   # real-time graphs: one at a time
+PARAMS = """\
+/damper/compression/valve_sim:
+  ros__parameters: {mass: 0.0205}
+/damper/compression/valve_monitor:
+  ros__parameters: {mass: 0.0205}
+/damper/compression/valve_dyno:
+  ros__parameters: {profile: step, q1: 0.0016667, t_step: 0.5}
+/damper/rebound/valve_dyno:
+  ros__parameters: {profile: constant, q: 0.000167}
+"""
 
 
-@pytest.fixture(scope='module', autouse=True)
-def compiled():
-    """Compile (or load) what the nodes use here, so both graphs start from the cache."""
-    from valve_twin.core.model import ValveModel
-    from valve_twin.integrate.session import warm_up
-    from valve_twin.monitor.online_ftle import StreamedExponent
-    warm_up()
-    StreamedExponent(ValveModel()).warm_up()
-
-
-def test_two_namespaced_twins_share_a_domain_without_cross_talk():
-    domain = str(ros_domain(19))
-    heavy = subprocess.Popen(
-        VALVE_TWIN + ['up', '--namespace', '/damper/compression', '--duration', '3', '--json',
-                      '--domain-id', domain, '--set', 'mass=0.0205', '--profile', 'step',
-                      '--dyno-set', 'q1=0.0016667', '--dyno-set', 't_step=0.5'],
-        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    quiet = subprocess.run(
-        VALVE_TWIN + ['up', '--namespace', '/damper/rebound', '--duration', '3', '--json',
-                      '--domain-id', domain, '--profile', 'constant', '--dyno-set', 'q=0.000167'],
+def test_two_twins_in_one_up_share_the_graph_without_cross_talk(tmp_path):
+    params = tmp_path / 'damper.yaml'
+    params.write_text(PARAMS)
+    proc = subprocess.run(
+        VALVE_TWIN + ['up', '--twin', '/damper/compression', '--twin', '/damper/rebound',
+                      '--params', str(params), '--duration', '3', '--json',
+                      '--domain-id', str(ros_domain(19))],
         cwd=REPO, capture_output=True, text=True, timeout=300)
-    out, err = heavy.communicate(timeout=300)
-    assert heavy.returncode == 0, err
-    assert quiet.returncode == 0, quiet.stderr
-    runs = {'compression': json.loads(out), 'rebound': json.loads(quiet.stdout)}
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout)
+    assert summary['exit_codes'] == {'/damper/compression': 0, '/damper/rebound': 0}
+    runs = {ns.rsplit('/', 1)[1]: twin for ns, twin in summary['twins'].items()}
     for name, run in runs.items():
         # one twin's stream each: another twin's blocks would show as gaps in sim time
         assert run['samples_received'] > 0 and run['telemetry_gaps'] == 0, name
@@ -49,3 +46,14 @@ def test_two_namespaced_twins_share_a_domain_without_cross_talk():
         assert float(run['monitor']['samples_received']) == run['samples_received'], name
     assert [a['active'] for a in runs['compression']['alarms']][:1] == [True]
     assert runs['rebound']['alarms'] == []
+
+
+@pytest.mark.parametrize('args, fragment', [
+    (['--twin', 'damper'], "--twin 'damper': not a ROS namespace"),
+    (['--twin', '/a', '--twin', '/a'], 'a namespace named twice'),
+    (['--twin', '/a', '--record', 'run'], '--record run: not with --twin'),
+])
+def test_bad_twins_are_refused_before_anything_starts(args, fragment):
+    proc = subprocess.run(VALVE_TWIN + ['up', *args], cwd=REPO, capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 2 and fragment in proc.stderr, proc.stderr

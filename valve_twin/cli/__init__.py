@@ -78,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     if ros_tail and not getattr(importlib.import_module(VERBS[args.verb]), 'NODE', False):
         parser.error(f'{args.verb} runs no node: --ros-args is not accepted')
     args.ros_args = ros_tail
+    args.raw_argv = argv
     try:
         return args.run(args)
     except ValveTwinError as exc:

@@ -8,6 +8,7 @@ mistakes are one line (exit status 2) and nothing starts.
 from __future__ import annotations
 
 import argparse
+import os
 from typing import Any
 
 from valve_twin.cli import _checks
@@ -36,8 +37,8 @@ def _running(args: argparse.Namespace) -> list[str]:
     return nodes
 
 
-def check_params_file(path: str, running: list[str],
-                      namespace: str = '') -> dict[str, dict[str, Any]]:
+def check_params_file(path: str, running: list[str], namespace: str = '',
+                      twins: list[str] = ()) -> dict[str, dict[str, Any]]:
     """A params file for every node of the graph: the ROS layout, node names of the graph
     (or wildcards), parameters those nodes declare, values within their bounds. Returns
     what it sets per running node ({node name: {parameter: value}})."""
@@ -49,6 +50,8 @@ def check_params_file(path: str, running: list[str],
     for node, block in _read(path).items():
         base = node.rsplit('/', 1)[-1]
         ns = namespace.strip('/')
+        if any(node.strip('/') == f'{t.strip("/")}/{base}' for t in twins if t != namespace):
+            continue                             # another twin's node: that twin's check
         if ns and '*' not in node and node.strip('/') != f'{ns}/{base}':
             raise ParameterError(f'--params {path}: node {node!r} is not a node of the twin in '
                                  f'/{ns} (name it /{ns}/{base}, or /** for all)')
@@ -107,7 +110,7 @@ def _validate(cls: type, values: dict[str, Any], path: str, node: str) -> dict[s
     return coerced
 
 
-def check_up(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
+def check_up(args: argparse.Namespace, twins: list[str] = ()) -> dict[str, dict[str, Any]]:
     """Every path, id and file of `up` (the numbers are checked by run() itself); returns
     what the --params file sets per running node."""
     if args.domain_id is not None:
@@ -126,5 +129,11 @@ def check_up(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
         sink_kind(args.rerun)
         _checks.rerun_save_target(args.rerun)
     if args.params is not None:
-        return check_params_file(args.params, _running(args), args.namespace or '')
+        if twins:                                # each twin's own values, checked by each
+            for ns in twins:
+                check_params_file(args.params, _running(args), ns, twins)
+            return {}
+        from valve_twin.cli._twins import TWINS_ENV
+        others = [ns for ns in os.environ.get(TWINS_ENV, '').split(',') if ns]
+        return check_params_file(args.params, _running(args), args.namespace or '', others)
     return {}

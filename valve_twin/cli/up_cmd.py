@@ -49,6 +49,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the twin's namespace (e.g. /damper/compression): its topics, "
                         'its /clock and its status names are its own, so twins in other '
                         'namespaces share the graph without cross-talk'),
+    parser.add_argument('--twin', action='append', metavar='NS', default=[],
+                        help='run a twin in namespace NS (repeat for several in one graph, '
+                        'each with the other options; one summary of all)'),
     parser.add_argument('--network', action='store_true', default=None,
                         help='DDS on every interface, discovery over the subnet (default: '
                         'loopback only; also VALVE_TWIN_NETWORK=1)')
@@ -59,7 +62,10 @@ def run(args: argparse.Namespace) -> int:
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise ParameterError(f'--duration = {args.duration} s must be positive')
     from valve_twin.cli._up_checks import check_up
-    from_file = check_up(args)                       # paths, ids, the params file
+    if args.twin:
+        from valve_twin.cli._twins import check_twins
+        check_twins(args.twin, args)
+    from_file = check_up(args, args.twin)            # paths, ids, the params file
     record_args = replay_args = None
     if args.record:
         RecordConfig().replace(path=args.record)
@@ -94,6 +100,8 @@ def run(args: argparse.Namespace) -> int:
     MonitorConfig().replace(**monitor_items)                           # validate early
     model_items = {k: v for k, v in sim_items.items() if k not in field_names(SimConfig)}
     common = ['--params-file', args.params] if args.params else []
+    if args.twin:
+        return _run_twins(args)
     from valve_twin.nodes.graph_launcher import GraphOptions, launch_graph
     output_rate = float(sim_items.get('output_rate', SimConfig().output_rate))
     summary = launch_graph(GraphOptions(
@@ -128,6 +136,23 @@ def run(args: argparse.Namespace) -> int:
                   f'{recorder.get("telemetry_samples_lost", "?")} samples lost in '
                   f'{recorder.get("telemetry_gaps", "?")} gaps')
         print(_stop_reason(summary))
+    return 1 if failed else 0
+
+
+def _run_twins(args: argparse.Namespace) -> int:
+    from valve_twin.cli._twins import run_twins
+    summary, failed = run_twins(args.twin, args.raw_argv[1:])
+    if args.json:
+        emit_json(summary)
+        return 1 if failed else 0
+    for ns, twin in summary['twins'].items():
+        if 'samples_received' not in twin:
+            print(f'{ns}: {twin.get("stopped_by")}')
+            continue
+        print(f'{ns}: sim time {twin["sim_time_s"]:.3f} s, achieved RTF '
+              f'{twin["rtf_achieved"]:.3f}; telemetry: {twin["samples_received"]} samples, '
+              f'{twin["samples_lost"]} lost; chatter alarms {len(twin["alarms"])}; '
+              f'{_stop_reason(twin)}')
     return 1 if failed else 0
 
 

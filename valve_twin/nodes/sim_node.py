@@ -272,8 +272,9 @@ class SimNode(Node):
         cfg = self.config_params.current
         if not self._announced:                    # the line a user (or a test) waits for
             self._announced = True
-            self.get_logger().info(f'running: {TELEMETRY} at {cfg.output_rate:g} Hz, '
-                                   f'real-time factor {cfg.real_time_factor:g}')
+            self.get_logger().info(f'running: {self.pub_telemetry.topic_name} at '
+                                   f'{cfg.output_rate:g} Hz, real-time factor '
+                                   f'{cfg.real_time_factor:g}')
         start = time.perf_counter()
         stepping = self._step_to is not None
         while self.run_chunk() and (stepping or cfg.real_time_factor == 0):
