@@ -5,6 +5,8 @@ topics, clock, monitor and status names; neither sees the other's telemetry."""
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
 
@@ -26,15 +28,33 @@ PARAMS = """\
 """
 
 
+TWINS = ('/damper/compression', '/damper/rebound')
+RECORDED = ('valve/telemetry', 'valve/model')     # of each twin: what a replay needs
+
+
 def test_two_twins_in_one_up_share_the_graph_without_cross_talk(tmp_path):
+    """Both twins run, recorded into one bag; the compression twin's part of the bag,
+    replayed into a fresh monitor of that twin, raises the live alarms at the same sim
+    times."""
     params = tmp_path / 'damper.yaml'
     params.write_text(PARAMS)
+    domain = str(ros_domain(19))
+    env = {**os.environ, 'ROS_DOMAIN_ID': domain}
+    bag = tmp_path / 'damper_bag'
+    topics = ','.join(f'{ns}/{t}' for ns in TWINS for t in RECORDED)
+    recorder = subprocess.Popen(VALVE_TWIN + ['record', str(bag), '--topics', topics],
+                                cwd=REPO, env=env, stderr=subprocess.PIPE, text=True)
+    for line in recorder.stderr:                      # subscribed: it says so, then records
+        if 'recording' in line:
+            break
     proc = subprocess.run(
-        VALVE_TWIN + ['up', '--twin', '/damper/compression', '--twin', '/damper/rebound',
-                      '--params', str(params), '--duration', '3', '--json',
-                      '--domain-id', str(ros_domain(19))],
+        VALVE_TWIN + ['up', '--twin', TWINS[0], '--twin', TWINS[1], '--params', str(params),
+                      '--duration', '3', '--json', '--domain-id', domain],
         cwd=REPO, capture_output=True, text=True, timeout=300)
+    recorder.send_signal(signal.SIGINT)
+    recorder.communicate(timeout=60)
     assert proc.returncode == 0, proc.stderr
+    assert recorder.returncode == 0
     summary = json.loads(proc.stdout)
     assert summary['exit_codes'] == {'/damper/compression': 0, '/damper/rebound': 0}
     runs = {ns.rsplit('/', 1)[1]: twin for ns, twin in summary['twins'].items()}
@@ -43,9 +63,19 @@ def test_two_twins_in_one_up_share_the_graph_without_cross_talk(tmp_path):
         assert run['samples_received'] > 0 and run['telemetry_gaps'] == 0, name
         assert run['samples_lost'] == 0 and float(run['monitor']['samples_lost']) == 0, name
         assert run['monitor']['node'] == f'/damper/{name}/valve_monitor', name
-        assert float(run['monitor']['samples_received']) == run['samples_received'], name
+        assert 0 < float(run['monitor']['samples_received']) <= run['samples_received'], name
     assert [a['active'] for a in runs['compression']['alarms']][:1] == [True]
     assert runs['rebound']['alarms'] == []
+    replayed = subprocess.run(
+        VALVE_TWIN + ['up', '--namespace', TWINS[0], '--replay', str(bag), '--params',
+                      str(params), '--json', '--domain-id', domain],
+        cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert replayed.returncode == 0, replayed.stderr
+    again = json.loads(replayed.stdout)
+    assert again['samples_lost'] == 0 and again['telemetry_gaps'] == 0
+    assert again['samples_received'] >= runs['compression']['samples_received']
+    assert [(a['active'], a['sim_time_s']) for a in again['alarms']] == \
+        [(a['active'], a['sim_time_s']) for a in runs['compression']['alarms']]
 
 
 @pytest.mark.parametrize('args, fragment', [

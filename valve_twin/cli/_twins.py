@@ -16,11 +16,6 @@ import sys
 
 from valve_twin.errors import ParameterError
 
-TWINS_ENV = 'VALVE_TWIN_TWINS'
-"""The namespaces of all twins of the run, for each twin's check of the params file: a
-node named for another twin is that twin's, not a mistake."""
-
-
 def twin_argv(argv: list[str]) -> list[str]:
     """`up`'s arguments without the --twin options and --json (each twin gets its own)."""
     out, skip = [], False
@@ -56,7 +51,7 @@ def run_twins(namespaces: list[str], argv: list[str]) -> tuple[dict, bool]:
     compiled = subprocess.run([sys.executable, '-m', 'valve_twin.nodes._compile'])
     if compiled.returncode:
         return {'twins': {}, 'stopped_by': 'compile failed'}, True
-    env = {**os.environ, TWINS_ENV: ','.join(namespaces)}
+    env = dict(os.environ)
     procs = {ns: subprocess.Popen(
         [sys.executable, '-m', 'valve_twin.cli', 'up', '--namespace', ns, '--json',
          *twin_argv(argv)], env=env, stdout=subprocess.PIPE, text=True,

@@ -8,7 +8,6 @@ mistakes are one line (exit status 2) and nothing starts.
 from __future__ import annotations
 
 import argparse
-import os
 from typing import Any
 
 from valve_twin.cli import _checks
@@ -37,11 +36,13 @@ def _running(args: argparse.Namespace) -> list[str]:
     return nodes
 
 
-def check_params_file(path: str, running: list[str], namespace: str = '',
-                      twins: list[str] = ()) -> dict[str, dict[str, Any]]:
+def check_params_file(path: str, running: list[str],
+                      namespace: str = '') -> dict[str, dict[str, Any]]:
     """A params file for every node of the graph: the ROS layout, node names of the graph
-    (or wildcards), parameters those nodes declare, values within their bounds. Returns
-    what it sets per running node ({node name: {parameter: value}})."""
+    (or wildcards), parameters those nodes declare, values within their bounds; nodes in
+    a namespace other than the twin's belong to another twin and are left to it, and in a
+    namespace a node must be named with it (ROS would not apply /valve_sim there).
+    Returns what it sets per running node ({node name: {parameter: value}})."""
     from valve_twin.core.params import field_names
     _checks.input_file(path, '--params')
     classes = _node_classes()
@@ -50,8 +51,9 @@ def check_params_file(path: str, running: list[str], namespace: str = '',
     for node, block in _read(path).items():
         base = node.rsplit('/', 1)[-1]
         ns = namespace.strip('/')
-        if any(node.strip('/') == f'{t.strip("/")}/{base}' for t in twins if t != namespace):
-            continue                             # another twin's node: that twin's check
+        node_ns = node.strip('/').rpartition('/')[0]
+        if '*' not in node and node_ns and node_ns != ns:
+            continue              # a node of a twin in another namespace: not this twin's
         if ns and '*' not in node and node.strip('/') != f'{ns}/{base}':
             raise ParameterError(f'--params {path}: node {node!r} is not a node of the twin in '
                                  f'/{ns} (name it /{ns}/{base}, or /** for all)')
@@ -131,9 +133,7 @@ def check_up(args: argparse.Namespace, twins: list[str] = ()) -> dict[str, dict[
     if args.params is not None:
         if twins:                                # each twin's own values, checked by each
             for ns in twins:
-                check_params_file(args.params, _running(args), ns, twins)
+                check_params_file(args.params, _running(args), ns)
             return {}
-        from valve_twin.cli._twins import TWINS_ENV
-        others = [ns for ns in os.environ.get(TWINS_ENV, '').split(',') if ns]
-        return check_params_file(args.params, _running(args), args.namespace or '', others)
+        return check_params_file(args.params, _running(args), args.namespace or '')
     return {}

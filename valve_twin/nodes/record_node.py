@@ -37,7 +37,8 @@ from rclpy.serialization import deserialize_message
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Float64MultiArray
 
-from valve_twin.contract import in_namespace, status_name, STATUS_RECORD, T
+from valve_twin.contract import (GLOBAL_TOPICS, in_namespace, status_name, STATUS_RECORD,
+                                 T)
 from valve_twin.errors import RecordingError
 from valve_twin.io.log_config import RecordConfig
 from valve_twin.io.mcap_writer import ChannelSpec, McapRecorder
@@ -103,8 +104,13 @@ class RecordNode(Node):
 
     # -- subscriptions -------------------------------------------------------------------
     def _subscribe_known(self) -> None:
+        """Subscribe at once to the graph's topics, of this twin or of a twin in another
+        namespace (NS/valve/telemetry is a telemetry topic), so that nothing they publish
+        after the recorder started is missed; other topics wait for their publisher."""
         for topic in self.wanted:
-            spec = self._known.get(topic)
+            spec = self._known.get(topic) or next(
+                (spec for name, spec in GRAPH_TOPICS.items()
+                 if name not in GLOBAL_TOPICS and topic.endswith(name)), None)
             if spec is not None:
                 self._subscribe(topic, spec.type_name, spec.qos)
 
