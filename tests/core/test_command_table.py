@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from valve_twin.core.command_table import CommandTable
 from valve_twin.core.flow_input import flow_at
@@ -50,3 +51,60 @@ def test_starvation_counts_the_time_beyond_the_last_sample_once():
     assert abs(table.note_advance(0.08, 0.14) - 0.04) < 1e-12
     assert abs(table.note_advance(0.14, 0.2) - 0.06) < 1e-12
     assert abs(table.starved_s - 0.1) < 1e-12
+
+
+def test_the_look_ahead_limit_is_sixty_seconds_past_the_sim_time():
+    table = CommandTable()
+    assert table.check(np.array([[70.0, 0.0], [71.0, 0.0]]), 10.0) is None      # 60 s ahead
+    message = table.check(np.array([[70.001, 0.0], [71.0, 0.0]]), 10.0)
+    assert message == ('flow command block at t = 70.001 s lies more than 60 s ahead of '
+                       'the sim (t = 10 s): is its sender on sim time?')
+
+
+def test_block_shape_and_time_messages():
+    table = CommandTable()
+    assert table.check(np.zeros((0, 2)), 0.0) == \
+        'flow command block of shape (0, 2) is not (n, 2) rows of t, q'
+    assert table.check(np.zeros(2), 0.0) == \
+        'flow command block of shape (2,) is not (n, 2) rows of t, q'
+    assert table.check(np.array([[0.0, 1.0], [0.0, 1.0]]), 0.0) == \
+        'flow command block times [s] are not finite and increasing'
+    assert table.check(np.array([[0.0, 1.0], [np.inf, 1.0]]), 0.0) == \
+        'flow command block times [s] are not finite and increasing'
+    assert table.check(np.array([[0.0, 1.0], [0.5, np.inf]]), 0.0) == \
+        'flow command inf m^3/s at t = 0.5 s is not finite'
+    assert table.check(np.array([[0.25, 1.0]]), 0.0) is None        # one sample is a block
+
+
+def test_an_empty_table_is_inactive_and_ends_at_minus_infinity():
+    table = CommandTable()
+    assert not table.active and table.end == -np.inf
+    table.merge(_block(0.0, 0.01), t_keep=0.0)
+    assert table.active and table.end == 0.01
+    table.clear()
+    assert not table.active and table.t.size == table.q.size == 0
+
+
+def test_merge_keeps_one_sample_before_t_keep():
+    table = CommandTable()
+    table.merge(_block(0.0, 0.01), t_keep=0.0045)
+    assert table.t[0] == 0.004 and table.t.size == 7                  # 0.004 .. 0.010
+    table.merge(_block(0.02, 0.03), t_keep=0.0)                         # a later block
+    assert table.t[0] == 0.004 and table.t[-1] == 0.03
+    table.merge(_block(0.02, 0.03), t_keep=0.025)                       # exactly at a sample
+    assert table.t[0] == 0.025 and table.blocks == 3
+    before = CommandTable()
+    before.merge(_block(0.1, 0.2), t_keep=0.0)                          # t_keep before all
+    assert before.t[0] == 0.1
+
+
+def test_starvation_starts_at_the_last_sample_even_mid_step():
+    table = CommandTable()
+    table.merge(_block(0.0, 0.1), t_keep=0.0)
+    assert table.note_advance(0.05, 0.25) == pytest.approx(0.15, abs=1e-12)
+    assert table.note_advance(0.2, 0.25) == 0.0                        # counted already
+    assert table.note_advance(0.3, 0.2) == 0.0                         # never negative
+    assert table.starved_s == pytest.approx(0.15, abs=1e-12)
+    later = CommandTable()
+    later.merge(_block(0.0, 0.1), t_keep=0.0)
+    assert later.note_advance(0.5, 0.6) == pytest.approx(0.1, abs=1e-12)   # from t_from

@@ -72,3 +72,40 @@ def test_the_reported_delay_is_the_filter_delay():
     lag = np.median(out.t[late] - out.values[late, 0])
     assert lag == pytest.approx(dec.delay_s, rel=0.02)
     assert 1e-3 < dec.delay_s < 5e-3
+
+
+def test_factor_one_passes_every_sample_unfiltered_with_no_delay():
+    dec = Decimator(RATE, 1, 2)
+    assert dec.rate_out == RATE and dec.delay_s == 0.0
+    x = np.arange(10.0).reshape(5, 2)
+    out = dec.push(np.arange(5) / RATE, x)
+    np.testing.assert_array_equal(out.values, x)
+    np.testing.assert_array_equal(out.low, x)
+    np.testing.assert_array_equal(out.high, x)
+    np.testing.assert_array_equal(out.t, np.arange(5) / RATE)
+    with pytest.raises(ValueError, match=r'^factor = 0 must be >= 1$'):
+        Decimator(RATE, 0, 1)
+
+
+def test_a_steady_signal_reads_true_from_the_first_sample():
+    """Unit gain at DC and a filter state started on the first sample: no start-up ramp."""
+    dec = Decimator(RATE, FACTOR, 2)
+    assert dec.rate_out == pytest.approx(1000.0)
+    x = np.tile([2.5e5, -3.0], (4000, 1))
+    out = dec.push(np.arange(4000) / RATE, x)
+    np.testing.assert_allclose(out.values, x[::FACTOR], rtol=1e-9)
+
+
+def test_an_empty_block_changes_nothing_and_the_envelope_spans_blocks():
+    dec = Decimator(RATE, 4, 1)
+    empty = dec.push(np.empty(0), np.empty((0, 1)))
+    assert empty.t.size == 0 and empty.values.shape == (0, 1) and empty.low.shape == (0, 1)
+    first = dec.push(np.arange(1) / RATE, [[5.0]])          # sample 0: an output
+    assert first.t.size == 1 and first.low[0, 0] == first.high[0, 0] == 5.0
+    part = dec.push(np.arange(1, 3) / RATE, [[9.0], [-1.0]])   # samples 1-2: no output
+    assert part.t.size == 0 and part.low.shape == (0, 1)
+    out = dec.push(np.arange(3, 9) / RATE, [[2.0], [3.0], [4.0], [0.5], [7.0], [6.0]])
+    # output samples 4 and 8: intervals 1..4 and 5..8
+    np.testing.assert_array_equal(out.t, np.array([4, 8]) / RATE)
+    np.testing.assert_array_equal(out.low[:, 0], [-1.0, 0.5])
+    np.testing.assert_array_equal(out.high[:, 0], [9.0, 7.0])

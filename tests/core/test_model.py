@@ -129,3 +129,67 @@ def test_rebound_states_give_finite_derivatives(law):
         y = np.array([x, 0.0, p])
         assert np.isfinite(model.rhs(y, q)).all()
         assert np.isfinite(model.jacobian(y)).all()
+
+
+def test_flow_units_convert_exactly():
+    from valve_twin.core.model import lpm_to_si, si_to_lpm
+    assert lpm_to_si(60.0) == pytest.approx(1e-3, rel=1e-15)
+    assert si_to_lpm(1e-3) == pytest.approx(60.0, rel=1e-15)
+    np.testing.assert_allclose(si_to_lpm(lpm_to_si(np.array([7.0, -500.0]))), [7.0, -500.0])
+
+
+def test_pack_puts_every_parameter_and_derived_constant_in_its_slot():
+    from valve_twin.core import kernels as kn
+    from valve_twin.core.model import pack
+    prm = ValveParams(mass=2e-3, spring_stiffness=150.0, impact_stiffness=2e9, damping=3.0,
+                      pretension=0.5, pressure_area=8e-5, bleed_area=3e-6, cd_valve_max=0.7,
+                      cd_bleed_max=0.65, momentum_coefficient=0.25, density=850.0,
+                      compressibility=8e-10, viscosity=3e-5, control_volume=2e-4,
+                      lift_min=1e-4, lift_max=2e-3, discharge_law='tanh',
+                      critical_flow_number=900.0, pressure_regularisation=20.0)
+    pv = pack(prm)
+    want = {kn.P_MASS: 2e-3, kn.P_K: 150.0, kn.P_KI: 2e9, kn.P_C: 3.0, kn.P_F0: 0.5,
+            kn.P_AP: 8e-5, kn.P_AB: 3e-6, kn.P_CDV: 0.7, kn.P_CDB: 0.65, kn.P_CF: 0.25,
+            kn.P_RHO: 850.0, kn.P_BETA_V: 8e-10 * 2e-4, kn.P_NU: 3e-5, kn.P_X1: 1e-4,
+            kn.P_X2: 2e-3, kn.P_S: prm.flow_area_factor * np.pi * prm.valve_diameter,
+            kn.P_LAW: 1.0, kn.P_LCRIT: 900.0, kn.P_PREG: 20.0,
+            kn.P_DHB: np.sqrt(4 * 3e-6 / np.pi), kn.P_UREG: np.sqrt(2 * 20.0 / 850.0),
+            kn.P_INV_RHO: 1 / 850.0, kn.P_INV_PREG: 1 / 20.0, kn.P_INV_MASS: 1 / 2e-3,
+            kn.P_INV_BETA_V: 1 / (8e-10 * 2e-4), kn.P_GAIN_FM: 2 * 0.25 / 8e-5}
+    assert pv.shape == (kn.N_PACKED,) and len(want) == kn.N_PACKED
+    for slot, value in want.items():
+        assert pv[slot] == pytest.approx(value, rel=1e-15), slot
+    assert pack(ValveParams())[kn.P_LAW] == 0.0                     # 'constant'
+
+
+def test_flows_and_net_force_at_a_known_state(model):
+    prm = model.params
+    y = np.array([0.5 * prm.lift_max, 0.0, 2e5])
+    q_v, q_b = model.flows(y)
+    # above p_r the orifices are sqrt laws: Q = C_d A sqrt(2 p / rho)
+    root = np.sqrt(2 * 2e5 / prm.density)
+    assert q_b == pytest.approx(prm.cd_bleed_max * prm.bleed_area * root, rel=1e-12)
+    assert q_v == pytest.approx(prm.cd_valve_max * prm.perimeter * y[0] * root, rel=1e-12)
+    # m v' = A_p p + F_m - k x - F_0 - c v with F_m = 2 C_f (C_d S x)^2 p / A_p
+    f_m = 2 * prm.momentum_coefficient * (prm.cd_valve_max * prm.perimeter * y[0]) ** 2 \
+        * 2e5 / prm.pressure_area
+    want = prm.pressure_area * 2e5 + f_m - prm.spring_stiffness * y[0] - prm.pretension
+    assert model.net_force(y) == pytest.approx(want, rel=1e-12)
+    assert model.rhs(y, 0.0)[1] == pytest.approx(want / prm.mass, rel=1e-12)
+
+
+def test_the_scaled_residual_of_each_imbalance():
+    from valve_twin.core.equilibria import solve_equilibria
+    model = ValveModel(ValveParams())
+    prm = model.params
+    eq = solve_equilibria(model, 50 * 1 / 60000)[0]
+    assert model.residual_scaled(eq.y, eq.q) < 1e-9
+    omega = np.sqrt(prm.spring_stiffness / prm.mass)
+    moving = eq.y + np.array([0.0, 1e-3, 0.0])          # only x' = v is off
+    assert model.residual_scaled(moving, eq.q) >= 1e-3 / (prm.stroke * omega) * 0.999
+    # a seated valve at rest with no flow and no pressure: the pretension balances the seat
+    rest = np.zeros(3)
+    q = 1e-4
+    res = model.residual_scaled(rest, q)
+    # p' = q / (beta V) there, so beta V |p'| / (|q| + 0 + 0) = 1
+    assert res == pytest.approx(1.0, rel=1e-9)

@@ -115,3 +115,151 @@ def test_a_gap_in_chatter_does_not_clear_or_spike():
     keep = (t < 0.1) | (t > 0.14)                      # 40 ms of blocks lost
     events = feed(det, t[keep], x[keep])
     assert [e.active for e in events] == [True]
+
+
+def amplitude_of(amp):
+    """The amplitude feature (high-passed peak-to-peak / stroke) of the test tone."""
+    det = ChatterDetector(MonitorConfig(), 0.0, X2, RATE)
+    feed(det, *signal(0.05, amp=amp))
+    return det.last.amplitude
+
+
+def test_the_amplitude_feature_is_the_tones_peak_to_peak_over_the_stroke():
+    # 2 kHz at 20 kHz: 10 samples a cycle catch at least cos(pi/10) of the crest; the
+    # 300 Hz high-pass passes 2 kHz at 1/sqrt(1 + (0.3/2)^4) = 0.99975
+    for amp in (0.004, 0.1):
+        assert np.cos(np.pi / 10) * amp * 0.999 < amplitude_of(amp) <= amp * 1.001
+
+
+def test_the_amplitude_threshold_just_above_and_below():
+    a = amplitude_of(0.02)
+    above = MonitorConfig(amplitude_on=a * 1.001, amplitude_off=0.5 * a)
+    below = MonitorConfig(amplitude_on=a * 0.999, amplitude_off=0.5 * a)
+    t, x = signal(0.2, amp=0.02)
+    assert feed(ChatterDetector(above, 0.0, X2, RATE), t, x) == []
+    assert [e.active for e in feed(ChatterDetector(below, 0.0, X2, RATE), t, x)] == [True]
+
+
+def test_the_alarm_holds_between_amplitude_off_and_on_and_clears_below_off():
+    """Hysteresis: once up, a tone between amplitude_off and amplitude_on keeps chattering."""
+    cfg = MonitorConfig(clear_windows=10)          # longer than the windows that straddle
+    t, x = signal(0.6)
+    middle = (t >= 0.2) & (t < 0.4)
+    x[middle] = signal(0.6, amp=0.007)[1][middle]              # 0.005 < 0.007 < 0.01
+    x[t >= 0.4] = signal(0.6, amp=0.003)[1][t >= 0.4]          # below amplitude_off
+    events = feed(ChatterDetector(cfg, 0.0, X2, RATE), t, x)
+    assert [e.active for e in events] == [True, False]
+    assert events[1].t > 0.4 + (cfg.clear_windows - 1) * cfg.hop
+    # the same middle tone does not raise a fresh alarm
+    fresh = ChatterDetector(cfg, 0.0, X2, RATE)
+    assert feed(fresh, *signal(0.2, amp=0.007)) == []
+    assert fresh.last.amplitude > cfg.amplitude_off and not fresh.last.chattering
+
+
+def test_the_debounce_counts_consecutive_windows():
+    for n in (1, 4):
+        cfg = MonitorConfig(set_windows=n)
+        events = feed(ChatterDetector(cfg, 0.0, X2, RATE), *signal(0.1))
+        assert events[0].t == pytest.approx(cfg.window + (n - 1) * cfg.hop)
+    cfg = MonitorConfig(clear_windows=2)
+    t, x = signal(0.3)
+    x[t > 0.15] = 0.3 * X2
+    events = feed(ChatterDetector(cfg, 0.0, X2, RATE), t, x)
+    assert [e.active for e in events] == [True, False]
+    # quiet from the first window without oscillation in its second half on
+    assert 0.15 + cfg.hop <= events[1].t <= 0.15 + cfg.window + 2 * cfg.hop
+
+
+def test_sustain_is_the_ratio_of_the_halves():
+    det = ChatterDetector(MonitorConfig(), 0.0, X2, RATE)
+    t, x = signal(0.3, amp=0.4, decay=20.0)
+    feed(det, t, x)
+    # the envelope falls by exp(-20 * window / 2) from one half to the next
+    assert det.last.sustain == pytest.approx(np.exp(-20.0 * 0.01), rel=0.05)
+    held = ChatterDetector(MonitorConfig(sustain_ratio=0.8), 0.0, X2, RATE)
+    assert [e.active for e in feed(held, t[t < 0.1], x[t < 0.1])] == [True]   # 0.82 >= 0.8
+    strict = ChatterDetector(MonitorConfig(sustain_ratio=0.84), 0.0, X2, RATE)
+    assert feed(strict, t[t < 0.1], x[t < 0.1]) == []
+
+
+def test_impacts_without_a_tone_make_chatter():
+    """Broadband bouncing between the stops: the impact test decides, not the spectrum."""
+    rng = np.random.default_rng(3)
+    t = np.arange(int(0.2 * RATE)) / RATE
+    x = X2 * np.clip(0.5 + 0.6 * rng.standard_normal(t.size), 0.0, 1.0)
+    cfg = MonitorConfig(peak_fraction_on=1.0)                 # no window is that tonal
+    det = ChatterDetector(cfg, 0.0, X2, RATE)
+    assert [e.active for e in feed(det, t, x)] == [True]
+    assert det.last.impacts_per_s > cfg.impact_rate_on
+    too_few = ChatterDetector(MonitorConfig(peak_fraction_on=1.0, impact_rate_on=1e6),
+                              0.0, X2, RATE)
+    assert feed(too_few, t, x) == []
+
+
+def test_a_pure_tone_is_tonal_and_reports_its_bands():
+    det = ChatterDetector(MonitorConfig(), 0.0, X2, RATE)
+    feed(det, *signal(0.2, f_hz=800.0))
+    assert det.last.window_peak_fraction > 0.9 and det.last.peak_fraction > 0.9
+    assert det.last.bands['heavy_poppet'] > 0.95 and det.last.bands['pretension'] < 0.01
+    assert det.last.impacts_per_s == 0.0
+    # off a bin centre (830 Hz: 16.6 cycles a window) the peak holds 0.99962 of the power
+    t, x = signal(0.2, f_hz=830.0)
+    below = ChatterDetector(MonitorConfig(peak_fraction_on=0.999), 0.0, X2, RATE)
+    assert [e.active for e in feed(below, t, x)] == [True]
+    assert 0.999 < below.last.window_peak_fraction < 0.9999
+    above = ChatterDetector(MonitorConfig(peak_fraction_on=0.9999), 0.0, X2, RATE)
+    assert feed(above, t, x) == []
+
+
+def test_the_label_waits_for_chaos_windows_in_a_row():
+    cfg = MonitorConfig(chaos_windows=3)
+    idle = ChatterDetector(cfg, 0.0, X2, RATE)
+    idle.push_exponent(1e4, 1e-3)                  # not active: no label
+    assert idle.label == 'none'
+    det = ChatterDetector(cfg, 0.0, X2, RATE)
+    feed(det, *signal(0.2))
+    assert det.label == 'unknown' and det.label_pending
+    per_cycle = cfg.chaos_per_cycle
+    det.push_exponent(per_cycle / 1e-3, 1e-3, sali=0.25)          # exactly at the threshold
+    assert det.label == 'periodic' and not det.label_pending
+    assert det.exponent == pytest.approx(per_cycle / 1e-3) and det.sali == 0.25
+    assert det.exponent_per_cycle == pytest.approx(per_cycle)
+    for _ in range(2):
+        det.push_exponent(1.01 * per_cycle / 1e-3, 1e-3)
+        assert det.label == 'periodic' and det.label_pending
+    det.push_exponent(1.01 * per_cycle / 1e-3, 1e-3)
+    assert det.label == 'chaotic' and not det.label_pending
+
+
+def test_clearing_resets_the_label_and_the_exponent():
+    cfg = MonitorConfig(chaos_windows=1)
+    det = ChatterDetector(cfg, 0.0, X2, RATE)
+    t, x = signal(0.4)
+    feed(det, t[t <= 0.2], x[t <= 0.2])
+    det.push_exponent(1e5, 1e-3)
+    assert det.label == 'chaotic'
+    events = feed(det, t[t > 0.2], np.full(np.sum(t > 0.2), 0.3 * X2))
+    assert [(e.active, e.label) for e in events] == [(False, 'none')]
+    assert np.isnan(det.exponent_per_cycle) and det.label_pending
+    assert det.events[-1] is events[0] and len(det.events) == 2
+
+
+def test_bad_rates_and_shapes_are_refused_with_the_value():
+    for rate in (0.0, -1.0, float('inf'), float('nan')):
+        with pytest.raises(ValueError, match=rf'^rate_hz = {rate} must be positive and finite$'):
+            ChatterDetector(MonitorConfig(), 0.0, X2, rate)
+    det = ChatterDetector(MonitorConfig(), 0.0, X2, RATE)
+    with pytest.raises(ValueError, match=r'^t and x must be 1-D arrays of one length, got '
+                                         r'\(3,\), \(2,\)$'):
+        det.push(np.zeros(3), np.zeros(2))
+    with pytest.raises(ValueError, match='1-D'):
+        det.push(np.zeros((2, 2)), np.zeros((2, 2)))
+    assert det.push([], []) == []
+
+
+def test_fewer_than_eight_samples_in_a_window_give_no_features():
+    det = ChatterDetector(MonitorConfig(), 0.0, X2, RATE)
+    assert det.features(0.01) is None
+    det.push(np.arange(8) * 0.0025, np.full(8, 0.3 * X2))       # 400 Hz samples
+    assert det.features(0.015) is None                           # 7 in (-0.005, 0.015]
+    assert det.features(0.0175) is not None                      # 8 in (-0.0025, 0.0175]
