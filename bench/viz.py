@@ -258,7 +258,8 @@ class SimClock:
 def live_lag(duration: float, png: Path | None, label: str,
              sink_port: int | None = None, domain: int = 77,
              viz_args: list[str] | None = None, frames: Path | None = None,
-             profile: Path | None = None, size: tuple[int, int] = (1600, 1000)) -> dict:
+             profile: Path | None = None, size: tuple[int, int] = (1600, 1000),
+             every_s: float = 2.0) -> dict:
     """The graph at RTF 1 for duration s, its viz node serving on 127.0.0.1 with the lag
     probe, the web viewer in headless Chromium on it: every few seconds a screenshot, the
     sim time its probe shows against the sim time on /clock right after it; the lag's
@@ -281,7 +282,7 @@ def live_lag(duration: float, png: Path | None, label: str,
                     profiling = False
                     last_png = None
                     while time.monotonic() - t0 < duration - 3:
-                        time.sleep(2.0)
+                        time.sleep(every_s)
                         data, image = page.screenshot()
                         sim_now = clock.latest
                         shown = read_lag_probe(image)
@@ -472,6 +473,8 @@ def main() -> None:
                         help='live: a parameter of the viz node (repeatable)')
     parser.add_argument('--domain-id', type=int, default=77, help='live: the ROS domain')
     parser.add_argument('--frames', type=Path, help='live: keep every screenshot here')
+    parser.add_argument('--every', type=float, default=2.0, help='live: seconds between '
+                        'screenshots (each one makes the viewer paint a frame)')
     parser.add_argument('--profile', type=Path, help="live: the viewer page's CPU profile "
                         '(DevTools Profiler, from the first probe read to the end) to this file')
     parser.add_argument('--json', type=Path)
@@ -503,7 +506,7 @@ def main() -> None:
         results['live'] = r = live_lag(args.duration, figures / 'dashboard_live.png',
                                        args.label, domain=args.domain_id, viz_args=params,
                                        frames=args.frames, profile=args.profile,
-                                       size=tuple(args.window))
+                                       size=tuple(args.window), every_s=args.every)
         lags = [s['lag_s'] for s in r['samples']]
         print(f"live ({args.label}), web viewer lag behind the run [s] every 2 s: {lags}; "
               f"median {r.get('lag_median_s')}, max {r.get('lag_max_s')}, last "
