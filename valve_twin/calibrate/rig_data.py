@@ -56,8 +56,8 @@ OPTIONAL = ('x',)
 
 PLAUSIBLE = {'q': 1.0, 'p': 1e9, 'x': 0.1}
 """Largest magnitude [SI] a damper valve's flow [m³/s], pressure [Pa] and lift [m] can
-reach: beyond it the unit is wrong (L/min read as m³/s, bar as Pa is caught by nothing,
-mm read as m is)."""
+reach: beyond it the unit is wrong (L/min read as m³/s, mm read as m); a pressure in bar
+read as Pa passes and needs a mapping file."""
 RATE_HZ_RANGE = (100.0, 1e7)
 """Sample rates [Hz] a rig's pressure may have; outside, the time unit is wrong."""
 

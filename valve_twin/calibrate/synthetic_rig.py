@@ -49,7 +49,7 @@ DEFAULT_DURATION = 0.4      #: [s]
 
 def default_profile() -> np.ndarray:
     """Flow spec [m³/s] of the default rig profile: steps, ramps and, with the heavy
-    poppet, a chattering segment after the step to 100 L/min (10-80 ms)."""
+    poppet, a chattering segment after the step to 100 L/min (from 10 ms to about 95 ms)."""
     t, q = zip(*DEFAULT_PROFILE_LPM, strict=True)
     return table_flow(t, np.asarray(q) * LPM)
 
