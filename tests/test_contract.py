@@ -94,7 +94,8 @@ def test_the_sim_publishes_the_contract_topics_columns_and_lock(context):
 def test_no_source_writes_a_contract_value_of_its_own():
     """Topic and status names, the output rate and the stroke appear as literals once:
     names and rates in contract.py, the stroke as ValveParams' default (tokens, so a
-    docstring that mentions a topic is no copy)."""
+    docstring that mentions a topic is no copy). A rig's sensors (`calibrate/`) have
+    sample rates of their own: a 20 kHz transducer there is no copy of the twin's rate."""
     import io
     import tokenize
     names = {getattr(contract, k) for k in dir(contract) if k.isupper()
@@ -108,7 +109,7 @@ def test_no_source_writes_a_contract_value_of_its_own():
             where = f'{path.relative_to(REPO)}:{tok.start[0]}'
             if tok.type == tokenize.STRING and tok.string[1:-1] in names:
                 copies.append(f'{where} {tok.string}')
-            elif tok.type == tokenize.NUMBER:
+            elif tok.type == tokenize.NUMBER and path.parent.name != 'calibrate':
                 value = ast.literal_eval(tok.string)
                 if value in numbers and numbers[value] != path.name:
                     copies.append(f'{where} {tok.string}')

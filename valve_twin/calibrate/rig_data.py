@@ -38,6 +38,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from valve_twin.contract import FLOW_RATE
 from valve_twin.errors import ParameterError, RecordingError
 
 LPM = 1.0 / 60000.0             #: 1 L/min in m³/s
@@ -61,7 +62,7 @@ read as Pa passes and needs a mapping file."""
 RATE_HZ_RANGE = (100.0, 1e7)
 """Sample rates [Hz] a rig's pressure may have; outside, the time unit is wrong."""
 
-FLOW_TOPIC = '/dyno/flow_rate'
+FLOW_TOPIC = FLOW_RATE                 # the dyno's measured flow: the graph's flow topic
 PRESSURE_TOPIC = '/rig/pressure'
 LIFT_TOPIC = '/rig/lift'
 FLOW_TYPE = 'std_msgs/msg/Float64'
