@@ -108,3 +108,12 @@ def test_starvation_starts_at_the_last_sample_even_mid_step():
     later = CommandTable()
     later.merge(_block(0.0, 0.1), t_keep=0.0)
     assert later.note_advance(0.5, 0.6) == pytest.approx(0.1, abs=1e-12)   # from t_from
+
+
+def test_a_block_replaces_the_sample_at_its_first_time_and_keeps_those_before():
+    table = CommandTable()
+    table.merge(_block(0.0, 0.01), t_keep=0.0)                  # q = 1e-3 t
+    table.merge(_block(0.005, 0.015, lambda t: 0 * t + 7.0), t_keep=0.0)
+    assert np.all(np.diff(table.t) > 0) and table.t.size == 16     # 0 .. 0.015, once each
+    np.testing.assert_array_equal(table.q[:5], 1e-3 * np.arange(5) / 1000)
+    assert table.q[5] == 7.0                                     # the newer sample at 0.005

@@ -109,3 +109,16 @@ def test_an_empty_block_changes_nothing_and_the_envelope_spans_blocks():
     np.testing.assert_array_equal(out.t, np.array([4, 8]) / RATE)
     np.testing.assert_array_equal(out.low[:, 0], [-1.0, 0.5])
     np.testing.assert_array_equal(out.high[:, 0], [9.0, 7.0])
+
+
+def test_the_envelope_carries_the_samples_after_the_last_output_into_the_next_block():
+    dec = Decimator(RATE, 4, 2)
+    x = np.array([[0.0, 0.0], [1.0, -1.0], [2.0, -2.0], [3.0, -3.0], [4.0, -4.0],
+                  [50.0, -60.0], [6.0, -6.0], [7.0, -7.0], [8.0, -8.0]])
+    first = dec.push(np.arange(6) / RATE, x[:6])        # outputs at samples 0 and 4
+    np.testing.assert_array_equal(first.t, np.array([0, 4]) / RATE)
+    empty = dec.push(np.empty(0), np.empty((0, 2)))
+    assert empty.high.shape == (0, 2) and empty.low.shape == (0, 2)
+    second = dec.push(np.arange(6, 9) / RATE, x[6:])    # output at sample 8: interval 5..8
+    np.testing.assert_array_equal(second.low, [[6.0, -60.0]])
+    np.testing.assert_array_equal(second.high, [[50.0, -6.0]])

@@ -97,6 +97,9 @@ def test_main_regenerates_the_shipped_types_and_adds_the_named_ones(share, tmp_p
     assert (repo / 'msg_schemas' / 'pkg' / 'msg' / 'C.msg').read_text() == 'char y\n'
     assert md.shipped_schema('pkg/msg/C') == repo / 'msg_schemas' / 'pkg' / 'msg' / 'C.msg'
     assert md.schema_text('pkg/msg/Root') == md.definition_text('pkg/msg/Root')   # unshipped
+    monkeypatch.setattr(md.sys, 'argv', ['msg_definitions', 'pkg/msg/Root'])
+    assert md.main() == 0                                       # the command line's types
+    assert capsys.readouterr().out.splitlines()[-1] == 'msg_schemas/pkg/msg/Root.msg'
 
 
 def test_a_loose_split_series_is_read_in_index_order_not_name_order(tmp_path):

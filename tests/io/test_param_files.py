@@ -51,8 +51,10 @@ def test_bad_files_are_one_line_errors_naming_the_file(tmp_path, text, message):
 
 def test_invalid_yaml_names_its_line(tmp_path):
     path = write(tmp_path, 'mass: 1\nmass: [\n')
-    with pytest.raises(ParameterError, match=r'invalid YAML: .* at line 3\)$'):
+    with pytest.raises(ParameterError) as info:
         read_overrides(path)
+    assert str(info.value) == (f"{path}: not a ROS params YAML file (invalid YAML: expected "
+                               f"the node content, but found '<stream end>' at line 3)")
 
 
 def test_unreadable_and_binary_files(tmp_path):
@@ -172,3 +174,100 @@ def test_the_dyno_config_sequence_and_csv_profiles(tmp_path):
     assert flow_at(1.5, csv) == pytest.approx(0.5e-3)
     held = profile_from_config(DynoConfig(profile='csv', csv_path=str(path)))
     assert flow_at(1.5, held) == pytest.approx(1e-3)
+
+
+def test_the_info_summary_of_the_sample_agrees_with_a_plain_mcap_read():
+    from collections import Counter
+
+    from mcap.reader import make_reader
+    from conftest import REPO
+    from valve_twin.io.recording_info import summarize
+    sample = REPO / 'recordings' / 'sample_chatter.mcap'
+    counts, first, last, types = Counter(), {}, {}, {}
+    with open(sample, 'rb') as f:
+        for schema, channel, message in make_reader(f).iter_messages():
+            counts[channel.topic] += 1
+            first.setdefault(channel.topic, message.log_time)
+            last[channel.topic] = message.log_time
+            types[channel.topic] = schema.name
+    info = summarize(sample)
+    assert info['path'] == str(sample) and info['bag'] is None
+    assert info['files'] == [str(sample)] and info['size_bytes'] == sample.stat().st_size
+    assert info['integrity'] == 'complete' and info['problems'] == []
+    assert info['messages'] == sum(counts.values())
+    assert info['start_time_ns'] == min(first.values())
+    assert info['duration_s'] == pytest.approx((max(last.values()) - min(first.values())) * 1e-9)
+    assert list(info['topics']) == sorted(counts)
+    for topic, entry in info['topics'].items():
+        span = (last[topic] - first[topic]) * 1e-9
+        assert entry['type'] == types[topic] and entry['count'] == counts[topic]
+        assert entry['rate_hz'] == pytest.approx((counts[topic] - 1) / span if span else 0.0)
+    # the sample: 0.6 s of 20 kHz telemetry, no gap (recordings/make_sample.py)
+    gaps = info['telemetry_gaps']
+    assert info['sim_time_s'] == [0.0, pytest.approx(0.6)]
+    assert gaps['samples'] == 12001 and gaps['count'] == 0 and gaps['undecodable_blocks'] == 0
+    assert gaps['period_s'] == pytest.approx(5e-5)
+
+
+def test_telemetry_gaps_at_their_edges():
+    two = telemetry_gaps(np.array([0.0, 1e-3]))                   # two samples: one step
+    assert two['period_s'] == pytest.approx(1e-3) and two['count'] == 0
+    # repeated times are no step of the period and no restart
+    repeated = telemetry_gaps(np.array([0.0, 0.0, 0.0, 1e-3, 2e-3]))
+    assert repeated['period_s'] == pytest.approx(1e-3) and repeated['restarts'] == 0
+    # exactly 1.5 periods is no gap, 2 periods is one (one sample missing)
+    assert telemetry_gaps(np.array([0.0, 1.0, 2.0, 3.5]))['count'] == 0
+    double = telemetry_gaps(np.array([0.0, 1.0, 2.0, 4.0, 5.0]))
+    assert double['count'] == 1 and double['samples_missing'] == 1
+
+
+def bag_with_messages(tmp_path, n=3, garbage=2):
+    from valve_twin.io.mcap_writer import ChannelSpec, McapRecorder
+    from valve_twin.io.msg_definitions import schema_text
+    bag = tmp_path / 'bag'
+    rec = McapRecorder(bag)
+    rec.add_channel(ChannelSpec('/note', 'std_msgs/msg/String',
+                                schema_text('std_msgs/msg/String')))
+    rec.add_channel(ChannelSpec('/valve/telemetry', 'std_msgs/msg/Float64MultiArray',
+                                schema_text('std_msgs/msg/Float64MultiArray')))
+    for i in range(n):
+        rec.write('/note', b'\x00\x01\x00\x00\x02\x00\x00\x00a\x00', 1000 + i, 1000 + i)
+    for i in range(garbage):                 # telemetry blocks that do not decode
+        rec.write('/valve/telemetry', b'\x00', 2000 + i, 2000 + i)
+    rec.close()
+    return bag
+
+
+def test_the_info_summary_of_a_bag_compares_its_metadata_with_its_files(tmp_path):
+    import yaml
+    from valve_twin.io.recording_info import summarize
+    bag = bag_with_messages(tmp_path)
+    info = summarize(bag)
+    assert info['bag'] == {'directory': str(bag), 'metadata': True, 'version': 9,
+                           'storage_identifier': 'mcap', 'message_count': 5,
+                           'relative_file_paths': ['bag_0.mcap']}
+    assert info['problems'] == [] and info['messages'] == 5
+    assert info['telemetry_gaps']['undecodable_blocks'] == 2
+    assert info['sim_time_s'] is None and info['profile'] == 'ros2'
+    assert info['chunks'] >= 1 and info['start_time_ns'] == 1000
+    assert info['duration_s'] == pytest.approx(1001 * 1e-9)
+    meta_path = bag / 'metadata.yaml'
+    meta = yaml.safe_load(meta_path.read_text())
+    for stated, tail in ((4, ' (the recorder did not finish: its metadata is that of its '
+                              'last split or start)'), (6, '')):
+        meta['rosbag2_bagfile_information']['message_count'] = stated
+        meta_path.write_text(yaml.safe_dump(meta))
+        assert summarize(bag)['problems'] == [
+            f'metadata.yaml counts {stated} messages, the files hold 5{tail}']
+    meta_path.unlink()
+    assert summarize(bag)['bag'] == {'directory': str(bag), 'metadata': False}
+
+
+def test_the_info_summary_of_a_bare_file_has_no_bag_entry(tmp_path):
+    from valve_twin.io.mcap_writer import McapRecorder
+    from valve_twin.io.recording_info import summarize
+    rec = McapRecorder(tmp_path / 'empty.mcap')
+    rec.close()
+    info = summarize(tmp_path / 'empty.mcap')
+    assert info['bag'] is None and info['messages'] == 0
+    assert info['start_time_ns'] == 0 and info['duration_s'] == 0.0 and info['topics'] == {}

@@ -120,6 +120,8 @@ def test_qos_from_yaml_reads_names_defaults_and_falls_back():
         (HistoryPolicy.KEEP_LAST, 10, ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE,
          LivelinessPolicy.AUTOMATIC)
     assert qos_from_yaml('- depth: 0\n', default).depth == 10     # 0: the default depth
+    manual = qos_from_yaml('- liveliness: 3\n', default)
+    assert manual.liveliness == LivelinessPolicy.MANUAL_BY_TOPIC
     for text in ('', '[]', '- 5\n', 'a: [\n', '- history: nonsense\n', '- depth: x\n',
                  '{a: 1}'):
         assert qos_from_yaml(text, default) is default, text

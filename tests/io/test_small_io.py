@@ -35,8 +35,8 @@ def trajectory(n=5):
 @pytest.mark.parametrize('suffix', ['.csv', '.parquet'])
 def test_a_trajectory_round_trips_with_unit_columns(tmp_path, suffix):
     traj = trajectory()
-    path = write_trajectory(traj, tmp_path / 'sub' / f'run{suffix}', {'rtol': 1e-6})
-    assert path == tmp_path / 'sub' / f'run{suffix}' and path.exists()
+    path = write_trajectory(traj, tmp_path / 'a' / 'b' / f'run{suffix}', {'rtol': 1e-6})
+    assert path == tmp_path / 'a' / 'b' / f'run{suffix}' and path.exists()
     cols = read_trajectory_columns(path)
     assert tuple(cols) == COLUMNS == ('t_s', 'x_m', 'v_m_s', 'p_pa', 'q_m3_s')
     for name, want in zip(COLUMNS, (traj.t, traj.x, traj.v, traj.p, traj.q), strict=True):
@@ -84,3 +84,13 @@ def test_latencies_against_the_wall_clock_lock():
     np.testing.assert_allclose(latencies(arrivals, 10.0, 1.0, 1.0), [1.2, 1.0])
     assert latencies(arrivals, 10.0, 0.0, 0.0).size == 0       # as fast as possible
     assert latencies([], 10.0, 0.0, 1.0).size == 0
+
+
+def test_the_csv_has_a_plain_header_and_shortest_exact_numbers(tmp_path):
+    t = np.array([0.0, 0.5])
+    traj = Trajectory(t=t, y=np.array([[1e-4, 0.0, 1e5], [2e-4, -1.5, 2.5e5]]),
+                      q=np.array([1.0 / 60000, 0.0]), stats=SolverStats(), solver='test')
+    lines = write_trajectory(traj, tmp_path / 'run.csv', {}).read_text().splitlines()
+    assert lines == ['t_s,x_m,v_m_s,p_pa,q_m3_s',
+                     '0,0.0001,0,100000,1.6666666666666667e-05',
+                     '0.5,0.00020000000000000001,-1.5,250000,0']

@@ -143,7 +143,7 @@ def test_a_closed_worker_refuses_jobs_and_stops():
 class FakeClock:
     """Stands in for the module's `time`: wall (monotonic) and CPU (thread_time) set by hand."""
 
-    def __init__(self, wall=0.5, cpu=5.0):
+    def __init__(self, wall=0.5, cpu=4.0):
         self.wall, self.cpu = wall, cpu
 
     def monotonic(self):
@@ -160,20 +160,19 @@ def test_the_rest_after_a_job_is_its_cpu_time_times_one_over_budget_minus_one(mo
     worker = ThreadedEstimator(budget=0.25)
     assert worker._thread.name == 'exponent-worker' and worker._thread.daemon
 
-    def job():                                   # 0.1 CPU seconds
-        clock.cpu += 0.1
+    def job():                                   # 0.5 CPU seconds (binary-exact figures)
+        clock.cpu += 0.5
         return 'done'
     assert worker.submit(1, job)                 # a fresh worker takes a job at once
     _wait(lambda: worker.collect() != [] or False)
-    assert worker.stats.last_cpu_s == pytest.approx(0.1)
-    assert worker.stats.cpu_s == pytest.approx(0.1)
-    # rest = 0.1 (1 / 0.25 - 1) = 0.3 s of wall time after the job ended at wall 0.5
-    clock.wall = 0.5 + 0.3 - 1e-9
+    assert worker.stats.last_cpu_s == 0.5 and worker.stats.cpu_s == 0.5
+    # rest = 0.5 (1 / 0.25 - 1) = 1.5 s of wall time after the job ended at wall 0.5
+    clock.wall = 2.0 - 1e-9
     assert not worker.submit(2, job) and worker.stats.skipped == 1
-    clock.wall = 0.5 + 0.3
+    clock.wall = 2.0                             # the rest is over at 2.0 exactly
     assert worker.submit(3, job)
     _wait(lambda: not worker.busy)
-    assert worker.stats.cpu_s == pytest.approx(0.2) and worker.stats.done == 2
+    assert worker.stats.cpu_s == 1.0 and worker.stats.done == 2
     worker.close()
 
 

@@ -85,7 +85,7 @@ def test_a_labelled_alarm_waits_ftle_interval_for_the_next_estimate():
     est.queued.append(Outcome((t_now, period), value=estimate(10.0)))   # periodic
     n = len(est.offered)
     feed(mon, chatter_rows(0.1, 0.12))                      # collects: labelled
-    assert mon.detector.label == 'periodic'
+    assert mon.detector.label == 'periodic' and mon.detector.sali == 0.5
     assert mon.next_exponent_t == pytest.approx(t_now + cfg.ftle_interval)
     assert len(est.offered) == n                             # paused
     feed(mon, chatter_rows(0.12, t_now + cfg.ftle_interval + 0.02))
@@ -113,6 +113,12 @@ def test_a_failed_estimate_is_logged_with_its_time_and_pauses():
     assert mon.next_exponent_t == pytest.approx(max(t_now + cfg.hop,
                                                     0.0987654 + cfg.ftle_interval))
     assert mon.detector.label == 'unknown'
+    # a failure does not hide the outcomes that follow it
+    est.queued += [Outcome((t_now, period), error=ValueError('short')),
+                   Outcome((t_now, period), value=estimate(10.0))]
+    mon.collect()
+    assert mon.exponent_failures[-1] == f't = {t_now:.4f} s: short'
+    assert mon.detector.label == 'periodic'
 
 
 def test_an_estimate_that_arrives_after_the_alarm_cleared_is_dropped():
@@ -136,5 +142,12 @@ def test_rows_without_a_time_and_rows_from_the_past_are_dropped():
     assert mon.push(rows) == []
     assert mon.samples == rows.shape[0] - 1
     assert mon.push(rows[:50]) == [] and mon.samples == rows.shape[0] - 1
+    assert mon.push(rows[-1:]) == [] and mon.samples == rows.shape[0] - 1   # the last, again
     assert mon.push(np.empty((0, 5))) == []
     assert mon.t_last == rows[-1, 0]
+
+
+def test_the_exponents_use_the_configured_tolerance():
+    mon = OnlineMonitor(ValveModel(), MonitorConfig(ftle_rtol=1e-6), RATE)
+    assert mon.exponents.rtol == 1e-6
+    assert type(mon.estimator).__name__ == 'InlineEstimator'     # offline by default
