@@ -263,3 +263,65 @@ def test_fewer_than_eight_samples_in_a_window_give_no_features():
     det.push(np.arange(8) * 0.0025, np.full(8, 0.3 * X2))       # 400 Hz samples
     assert det.features(0.015) is None                           # 7 in (-0.005, 0.015]
     assert det.features(0.0175) is not None                      # 8 in (-0.0025, 0.0175]
+
+
+def scripted(det, flags):
+    """Replace the window analysis by a script of chattering / quiet windows."""
+    from valve_twin.monitor.detector import WindowFeatures
+    it = iter(flags)
+    det.features = lambda t_end: WindowFeatures(
+        t=t_end, amplitude=0.0, sustain=1.0, impacts_per_s=0.0, dominant_hz=float('nan'),
+        peak_fraction=0.0, window_peak_fraction=0.0, bands={}, chattering=next(it))
+    return [det._evaluate(0.005 * k) for k in range(len(flags))]
+
+
+def test_the_alarm_state_machine_counts_consecutive_windows():
+    det = ChatterDetector(MonitorConfig(set_windows=3, clear_windows=5), 0.0, X2, RATE)
+    flags = [True, False, True, True, True,          # rises at the third in a row (4)
+             False, False, False, False, True,      # four quiet, then chatter again
+             False, False, False, False, False]     # clears at the fifth quiet (14)
+    events = scripted(det, flags)
+    changes = [(k, e.active, e.label) for k, e in enumerate(events) if e is not None]
+    assert changes == [(4, True, 'unknown'), (14, False, 'none')]
+    assert det.active is False and det.label == 'none'
+
+
+def test_a_new_alarm_starts_its_chaos_count_afresh():
+    det = ChatterDetector(MonitorConfig(set_windows=1, clear_windows=1, chaos_windows=2),
+                          0.0, X2, RATE)
+    scripted(det, [True])
+    det.push_exponent(1e6, 1e-3)                    # one chaotic estimate of two needed
+    scripted(det, [False, True])                    # cleared, raised again
+    assert det.label == 'unknown' and det.label_pending
+    det.push_exponent(1e6, 1e-3)
+    assert det.label == 'periodic' and det.label_pending       # 1 of 2, not 2 of 2
+
+
+SLOW = 256.0                   # a rate without the high-pass (300 Hz > 0.9 x 128 Hz)
+
+
+def slow_detector():
+    cfg = MonitorConfig(window=1 / 32, hop=1 / 256)          # 8 samples, binary-exact times
+    return ChatterDetector(cfg, 0.0, X2, SLOW)
+
+
+def test_the_window_is_open_at_its_start_and_closed_at_its_end():
+    det = slow_detector()
+    t = np.arange(17) / SLOW
+    x = np.full(17, 0.3 * X2)
+    x[8] = 0.9 * X2                                 # exactly at t_end - window
+    det.push(t, x)
+    assert det.features(16 / SLOW).amplitude == 0.0  # (8/256, 16/256]: not in it
+    assert det.features(15 / SLOW).amplitude == pytest.approx(0.6)   # at its end: in it
+
+
+def test_sustain_of_a_flat_first_half():
+    det = slow_detector()
+    t = np.arange(9) / SLOW
+    det.push(t, np.full(9, 0.3 * X2))
+    assert det.features(8 / SLOW).sustain == 1.0     # nothing moves: 1
+    moving = slow_detector()
+    x = np.full(9, 0.3 * X2)
+    x[7] = 0.4 * X2
+    moving.push(t, x)
+    assert moving.features(8 / SLOW).sustain == np.inf   # still, then moving: infinite
