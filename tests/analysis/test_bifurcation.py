@@ -12,14 +12,15 @@ import pytest
 from conftest import REPO
 from valve_twin.analysis import (equilibrium_branch, hopf_curve, hopf_points,
                                  regime_changes)
-from valve_twin.analysis.bifurcation import AnalysisError, RESIDUAL_TOL
+from valve_twin.analysis.bifurcation import AnalysisError, residual_tolerance
 from valve_twin.core.model import lpm_to_si, ValveModel
 from valve_twin.core.params import ValveParams
 from valve_twin.errors import ParameterError
 
-FLOWS_LPM = [1.0, 2.0, 5.0, 10.0, 20.0, 30.0, 50.0, 100.0, 200.0, 500.0]
+FLOWS_LPM = [1.0, 2.0, 5.0, 10.0, 18.84, 20.0, 30.0, 50.0, 100.0, 200.0, 500.0]
 VARIANTS = {'baseline': {}, 'heavy poppet': {'mass': 0.0205},
-            'pretension 30 N': {'pretension': 30.0}, 'pretension 90 N': {'pretension': 90.0},
+            'no pretension': {'pretension': 0.0}, 'pretension 30 N': {'pretension': 30.0},
+            'pretension 90 N': {'pretension': 90.0},
             'low damping': {'damping': 1.0}}
 
 
@@ -51,8 +52,8 @@ def test_branch_equilibria_satisfy_f_of_y_equals_zero(variant):
     params = ValveParams().replace(**VARIANTS[variant])
     model = ValveModel(params)
     branch = equilibrium_branch(params, lpm_to_si(np.array(FLOWS_LPM)))
-    assert np.all(branch.residual <= RESIDUAL_TOL)
     for i, q in enumerate(branch.q):
+        assert branch.residual[i] <= residual_tolerance(params, branch.x[i], branch.p[i])
         y = branch.y(i)
         f = model.rhs(y, q)
         # force imbalance against the forces, flow imbalance against the flow; on a stop

@@ -5,7 +5,7 @@ pressure p [Pa], eigenvalues [1/s], frequencies [Hz].
 
 * `equilibrium_branch` - at each flow, the full model's equilibrium
   (`valve_twin.core.equilibria.solve_equilibria`, the root nearest in lift to the previous
-  point where there are several), its scaled residual (checked below RESIDUAL_TOL), the
+  point where there are several), its scaled residual (checked: `residual_tolerance`), the
   eigenvalues of the analytic Jacobian (`ValveModel.jacobian`), the least-damped
   eigenvalue (growth rate, frequency, damping ratio), the leading complex pair and the
   regime: 'seat' (x <= lift_min, held by the penalty contact), 'open' (between the
@@ -34,7 +34,8 @@ from valve_twin.core.model import si_to_lpm, ValveModel
 from valve_twin.core.params import ValveParams
 from valve_twin.errors import ValveTwinError
 
-RESIDUAL_TOL = 1e-9        # largest accepted ValveModel.residual_scaled of an equilibrium [-]
+RESIDUAL_TOL = 1e-9        # largest accepted ValveModel.residual_scaled of an equilibrium
+                           # [-], plus the contact's resolution (residual_tolerance)
 FLOW_RTOL = 1e-12          # relative tolerance of the located Hopf and regime flows [-]
 FLOW_XTOL = 1e-16          # absolute tolerance of the located flows [m^3/s]
 SLOPE_STEP = 1e-6          # relative flow step of the slope d Re(lambda) / dq [-]
@@ -70,6 +71,19 @@ def _leading_pair(eigenvalues: NDArray[np.complex128]) -> complex | None:
     return complex(upper[np.argmax(upper.real)])
 
 
+def residual_tolerance(params: ValveParams, x: float, p: float) -> float:
+    """The largest accepted scaled residual at (x [m], p [Pa]): RESIDUAL_TOL plus, on a
+    stop, 4 k_i ulp(x) over the forces A_p |p| + F_0 + k |x| - the penalty contact
+    resolves the force to k_i times an ulp of the lift at best (2e-9 N at the upper stop
+    of 1.7 mm), which on the stop at low pressure exceeds 1e-9 of the forces."""
+    if params.lift_min < x < params.lift_max:
+        return RESIDUAL_TOL
+    forces = params.pressure_area * abs(p) + abs(params.pretension) \
+        + params.spring_stiffness * abs(x)
+    return RESIDUAL_TOL + 4.0 * params.impact_stiffness * float(np.spacing(abs(x))) \
+        / max(forces, np.finfo(float).tiny)
+
+
 def _equilibrium(model: ValveModel, q: float, x_near: float | None = None) -> tuple[
         Equilibrium, int]:
     """The equilibrium at q [m^3/s] (nearest in lift to x_near, else the primary one) and
@@ -81,9 +95,10 @@ def _equilibrium(model: ValveModel, q: float, x_near: float | None = None) -> tu
         eq = primary_equilibrium(found) if x_near is None else found[0]
     else:
         eq = min(found, key=lambda e: abs(e.x - x_near))
-    if not eq.residual <= RESIDUAL_TOL:
+    tol = residual_tolerance(model.params, eq.x, eq.p)
+    if not eq.residual <= tol:
         raise AnalysisError(f'equilibrium at q = {q:.6g} m^3/s has scaled residual '
-                            f'{eq.residual:.3g} > {RESIDUAL_TOL:g}')
+                            f'{eq.residual:.3g} > {tol:.3g}')
     return eq, len(found)
 
 
@@ -95,7 +110,7 @@ class Branch:
     q: NDArray[np.float64]                 #: flow rate [m^3/s]
     x: NDArray[np.float64]                 #: equilibrium lift [m]
     p: NDArray[np.float64]                 #: equilibrium gauge pressure [Pa]
-    residual: NDArray[np.float64]          #: scaled |f(y_e)| [-], <= RESIDUAL_TOL
+    residual: NDArray[np.float64]          #: scaled |f(y_e)| [-], <= residual_tolerance
     eigenvalues: NDArray[np.complex128]    #: (n, 3) of the Jacobian at y_e [1/s]
     regime: NDArray[np.str_]               #: 'seat', 'open' or 'upper'
     n_equilibria: NDArray[np.int64]        #: how many equilibria the model has at q
@@ -126,7 +141,7 @@ def equilibrium_branch(params: ValveParams, flows: Any) -> Branch:
     Flows are taken in the order given; where the model has several equilibria the one
     nearest in lift to the previous flow's is followed (at the first flow, the stable one
     of smallest lift). Raises AnalysisError where there is no equilibrium or its scaled
-    residual exceeds RESIDUAL_TOL.
+    residual exceeds `residual_tolerance` (RESIDUAL_TOL between the stops).
     """
     model = ValveModel(params)
     flows = np.atleast_1d(np.asarray(flows, dtype=float))
