@@ -45,7 +45,7 @@ test: $(STAMP)
 check: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q -m "not slow" tests/core tests/chaos tests/monitor \
-	    tests/integrate tests/calibrate tests/test_purity.py
+	    tests/integrate tests/calibrate tests/analysis tests/test_purity.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
