@@ -325,3 +325,86 @@ def test_sustain_of_a_flat_first_half():
     x[7] = 0.4 * X2
     moving.push(t, x)
     assert moving.features(8 / SLOW).sustain == np.inf   # still, then moving: infinite
+
+
+def unit_detector(**overrides):
+    """Stops at 1 m and 2 m (a 1 m stroke), 256 Hz samples, 8-sample windows: exact figures."""
+    cfg = MonitorConfig(**{'window': 1 / 32, 'hop': 1 / 256, **overrides})
+    return ChatterDetector(cfg, 1.0, 2.0, SLOW)
+
+
+def alternating(n=17, low=1.375, high=1.625):
+    t = np.arange(n) / SLOW
+    return t, np.where(np.arange(n) % 2 == 0, low, high)
+
+
+@pytest.mark.parametrize('overrides', [
+    dict(amplitude_on=0.25, amplitude_off=0.25, peak_fraction_on=0.0),   # p2p 0.25 of 1 m
+    dict(sustain_ratio=1.0, peak_fraction_on=0.0),                       # halves alike: 1
+    dict(peak_fraction_on=0.0),                                          # no tone: share 0
+])
+def test_a_window_exactly_at_a_threshold_chatters(overrides):
+    det = unit_detector(**overrides)
+    det.push(*alternating())
+    feats = det.features(16 / SLOW)
+    assert feats.t == 16 / SLOW
+    assert feats.amplitude == 0.25 and feats.sustain == 1.0 and feats.chattering
+
+
+def test_an_impact_rate_exactly_at_the_threshold_chatters():
+    det = unit_detector(peak_fraction_on=1.0)
+    t, x = alternating(low=1.0, high=2.0)           # stop to stop every sample
+    det.push(t, x)
+    rate = det.features(16 / SLOW).impacts_per_s
+    assert rate == 8 * 32.0                          # 8 impacts in the 1/32 s window
+    at = unit_detector(peak_fraction_on=1.0, impact_rate_on=rate)
+    at.push(t, x)
+    assert at.features(16 / SLOW).chattering
+
+
+def test_impacts_count_in_the_open_start_closed_end_window():
+    det = unit_detector()
+    t = np.arange(17) / SLOW
+    x = np.full(17, 1.5)
+    x[[8, 16]] = 2.0                                  # at t_end - window and at t_end
+    det.push(t, x)
+    assert det.features(16 / SLOW).impacts_per_s == 32.0     # one impact: the one at t_end
+
+
+def test_a_quiet_window_reports_no_spectrum():
+    det = unit_detector()
+    det.push(np.arange(17) / SLOW, np.full(17, 1.5))
+    feats = det.features(16 / SLOW)
+    assert np.isnan(feats.dominant_hz) and feats.peak_fraction == 0.0
+    assert feats.window_peak_fraction == 0.0
+    assert feats.bands == {'heavy_poppet': 0.0, 'pretension': 0.0}
+
+
+def test_a_fresh_detector_and_slow_rates():
+    det = ChatterDetector(MonitorConfig(), 0.0, X2, 0.5)        # half a hertz is a rate
+    assert det.active is False and det.last is None and det.label == 'none'
+    assert np.isnan(det.exponent) and np.isnan(det.exponent_per_cycle) and np.isnan(det.sali)
+    first = ChatterDetector(MonitorConfig(set_windows=1, chaos_windows=2), 0.0, X2, RATE)
+    scripted(first, [True])
+    first.push_exponent(1e6, 1e-3)
+    assert first.label == 'periodic'                            # 1 of 2 chaotic windows
+
+
+def test_a_gap_restarts_the_high_pass_so_a_level_change_across_it_is_no_spike():
+    # across blocks: 10 ms at one level, 5 ms lost, 10 ms at another
+    det = ChatterDetector(MonitorConfig(), 0.0, X2, RATE)
+    t1 = np.arange(200) / RATE
+    t2 = 0.015 + np.arange(200) / RATE
+    det.push(t1, np.full(200, 0.3 * X2))
+    det.push(t2, np.full(200, 0.6 * X2))
+    assert np.max(np.abs(det._xh[-200:])) < 1e-12 * X2
+    # inside one block
+    one = ChatterDetector(MonitorConfig(), 0.0, X2, RATE)
+    one.push(np.concatenate([t1, t2]), np.concatenate([np.full(200, 0.3 * X2),
+                                                       np.full(200, 0.6 * X2)]))
+    assert np.max(np.abs(one._xh[-200:])) < 1e-12 * X2
+    # without a gap the same jump rings through the filter
+    joined = ChatterDetector(MonitorConfig(), 0.0, X2, RATE)
+    joined.push(np.arange(400) / RATE, np.concatenate([np.full(200, 0.3 * X2),
+                                                        np.full(200, 0.6 * X2)]))
+    assert np.max(np.abs(joined._xh[-200:])) > 0.1 * X2
