@@ -8,7 +8,8 @@ import sys
 
 from conftest import REPO
 
-PURE_PACKAGES = ['core', 'integrate', 'chaos', 'monitor', 'studies', 'io', 'cli', 'calibrate', 'analysis']
+PURE_PACKAGES = ['core', 'integrate', 'chaos', 'monitor', 'studies', 'io', 'cli', 'calibrate',
+                 'analysis']
 ROS_MODULES = ('rclpy', 'std_msgs', 'sensor_msgs', 'diagnostic_msgs', 'rosgraph_msgs')
 
 
