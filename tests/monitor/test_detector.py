@@ -408,3 +408,22 @@ def test_a_gap_restarts_the_high_pass_so_a_level_change_across_it_is_no_spike():
     joined.push(np.arange(400) / RATE, np.concatenate([np.full(200, 0.3 * X2),
                                                         np.full(200, 0.6 * X2)]))
     assert np.max(np.abs(joined._xh[-200:])) > 0.1 * X2
+
+
+def test_the_cross_checks_of_the_configuration_name_both_values():
+    for kw, message in [
+            (dict(amplitude_on=0.01, amplitude_off=0.02),
+             'amplitude_off = 0.02 must not exceed amplitude_on = 0.01'),
+            (dict(contact_band=0.004, release_band=0.003),
+             'release_band = 0.003 must be >= contact_band = 0.004'),
+            (dict(window=0.05, spectrum_window=0.04),
+             'spectrum_window = 0.04 s must be >= window = 0.05 s'),
+            (dict(window=0.01, hop=0.02), 'hop = 0.02 s must not exceed window = 0.01 s')]:
+        with pytest.raises(ValueError) as info:
+            MonitorConfig(**kw)
+        assert str(info.value) == message
+    # equal is allowed
+    MonitorConfig(amplitude_on=0.01, amplitude_off=0.01)
+    MonitorConfig(contact_band=0.004, release_band=0.004)
+    MonitorConfig(window=0.05, spectrum_window=0.05)
+    MonitorConfig(window=0.01, hop=0.01)

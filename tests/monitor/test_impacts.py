@@ -122,3 +122,15 @@ def test_impacts_come_back_in_time_order_from_both_stops():
 def test_a_stroke_that_is_not_positive_is_refused_with_its_value(x_2):
     with pytest.raises(ValueError, match=rf'x_2 - x_1 = {x_2} m must be positive'):
         ImpactCounter(0.0, x_2, 0.002, 0.005)
+
+
+def test_band_edges_count_exactly_on_a_stroke_off_zero():
+    """Stops at 1 m and 2 m, bands 1/4 and 3/8 of the stroke: every edge is binary-exact."""
+    def hits(*xs):
+        counter = ImpactCounter(1.0, 2.0, 0.25, 0.375)
+        return counter.push(np.arange(len(xs) + 1.0), np.array([1.5, *xs])).size
+    assert hits(1.25) == 1 and hits(1.2500001) == 0            # seat: x <= x_1 + 0.25
+    assert hits(1.75) == 1 and hits(1.7499999) == 0            # top: x >= x_2 - 0.25
+    # leaving: exactly at the release edge counts as left
+    assert hits(1.0, 1.375, 1.0) == 2 and hits(1.0, 1.3749999, 1.0) == 1
+    assert hits(2.0, 1.625, 2.0) == 2 and hits(2.0, 1.6250001, 2.0) == 1
