@@ -341,15 +341,21 @@ def test_a_recording_on_sim_time_has_the_sim_times_as_log_times(tmp_path, contex
     out = tmp_path / 'sim_time'
     status = _RecorderStatus(context)
     recorder = _start(['record', str(out), '--sim-time'], context.get_domain_id())
-    _wait_for_file(out)
-    replay = _start(['replay', str(SAMPLE), '--wait-subscribers', '1'], context.get_domain_id())
-    _, err = replay.communicate(timeout=60)
-    assert replay.returncode == 0, err
-    expected = sum(1 for m in RecordingReader(SAMPLE).messages() if m.topic == TELEMETRY)
-    status.wait_until(lambda s: s.count(TELEMETRY) >= expected)
-    status.close()
-    recorder.send_signal(signal.SIGINT)
-    _, err = recorder.communicate(timeout=30)
+    try:
+        _wait_for_file(out)
+        replay = _start(['replay', str(SAMPLE), '--wait-subscribers', '1'],
+                        context.get_domain_id())
+        _, err = replay.communicate(timeout=60)
+        assert replay.returncode == 0, err
+        expected = sum(1 for m in RecordingReader(SAMPLE).messages() if m.topic == TELEMETRY)
+        status.wait_until(lambda s: s.count(TELEMETRY) >= expected)
+        status.close()
+        recorder.send_signal(signal.SIGINT)
+        _, err = recorder.communicate(timeout=30)
+    finally:
+        if recorder.poll() is None:           # a failed wait: never leave it recording
+            recorder.kill()
+            recorder.wait()
     assert recorder.returncode == 0, err
     log_times = np.array([m.log_time_ns for m in RecordingReader(out).messages([TELEMETRY])])
     assert log_times.size == expected
