@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test check lint bench clean
+.PHONY: run test check lint bench mutation clean
 
 $(STAMP): requirements.txt requirements-ros.txt requirements-dev.txt setup.py setup.cfg package.xml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -56,6 +56,13 @@ bench: $(STAMP)
 	$(BIN)/python bench/monitor.py --json bench/results/monitor.json
 	$(BIN)/python bench/recorder.py --json bench/results/recorder.json
 	$(BIN)/python bench/viz.py --json bench/results/viz.json
+
+# Mutation testing of the pure-Python modules (bench/results/mutation.md): hours on 2 cores;
+# it resumes where it stopped while mutants/ is kept.
+mutation: $(STAMP)
+	$(BIN)/python -m pip install --quiet 'mutmut==3.8.1'
+	$(BIN)/python bench/mutation.py run
+	$(BIN)/python bench/mutation.py report
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache .ruff_cache

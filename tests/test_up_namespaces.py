@@ -63,7 +63,9 @@ def test_two_twins_in_one_up_share_the_graph_without_cross_talk(tmp_path):
         assert run['samples_received'] > 0 and run['telemetry_gaps'] == 0, name
         assert run['samples_lost'] == 0 and float(run['monitor']['samples_lost']) == 0, name
         assert run['monitor']['node'] == f'/damper/{name}/valve_monitor', name
-        assert 0 < float(run['monitor']['samples_received']) <= run['samples_received'], name
+        # (the recorder beside them counts as a telemetry subscriber, so a sim may start
+        # before its launcher's observer listens: the monitor can see more than it)
+        assert float(run['monitor']['samples_received']) > 0, name
     assert [a['active'] for a in runs['compression']['alarms']][:1] == [True]
     assert runs['rebound']['alarms'] == []
     replayed = subprocess.run(
