@@ -8,6 +8,8 @@ from pathlib import Path
 import subprocess
 import sys
 import tempfile
+import threading
+import time
 import warnings
 
 import pytest
@@ -66,6 +68,37 @@ def pytest_configure(config):
 def model() -> ValveModel:
     """The baseline valve (paper Appendix A with the documented choices)."""
     return ValveModel(ValveParams())
+
+
+class ChildStderr:
+    """A child's stderr, read line by line on a thread, so that a test can wait for the
+    line that says the child reached a phase (readiness, never a sleep)."""
+
+    def __init__(self, proc: subprocess.Popen) -> None:
+        self.proc = proc
+        self.lines: list[str] = []
+        self._thread = threading.Thread(target=self._read, daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        for line in self.proc.stderr:
+            self.lines.append(line)
+
+    def wait_for(self, *texts: str, timeout: float = 120.0) -> None:
+        """Until a line holds one of texts; fails if the child ends first or timeout [s]
+        (a hang guard) passes."""
+        deadline = time.monotonic() + timeout
+        while not any(t in line for line in self.lines for t in texts):
+            assert self.proc.poll() is None, \
+                f'the child ended ({self.proc.returncode}) before {texts}:\n{self.text()}'
+            assert time.monotonic() < deadline, \
+                f'no {texts} from the child within {timeout} s:\n' + ''.join(self.lines)
+            time.sleep(0.05)
+
+    def text(self) -> str:
+        """Everything it wrote (waits for its stderr to close, 30 s at most)."""
+        self._thread.join(timeout=30)
+        return ''.join(self.lines)
 
 
 def run_cli(*args: str, check: bool = True, timeout: float = 300) -> subprocess.CompletedProcess:

@@ -13,12 +13,11 @@ import shutil
 import signal
 import subprocess
 import sys
-import threading
 import time
 
 import pytest
 
-from conftest import REPO, ros_domain
+from conftest import ChildStderr, REPO, ros_domain
 
 VENV_BIN = Path(sys.executable).parent
 EXECUTABLES = ('sim', 'dyno', 'monitor', 'record', 'replay', 'viz')
@@ -112,16 +111,10 @@ def test_installed_sim_runs_with_a_params_file_and_stops_cleanly_on_sigint(works
     env['ROS_DOMAIN_ID'] = str(ros_domain(18))
     proc = subprocess.Popen(['bash', '-c', cmd], cwd=workspace, env=env, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    lines: list[str] = []
-    reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
-    reader.start()
-    deadline = time.monotonic() + 120                 # a hang guard
+    stderr = ChildStderr(proc)
     # its parameters taken, it compiles (the install is a new path to numba's cache) or,
     # compiled before, runs: either line says the installed node got there
-    while not any('compiling' in line or 'running:' in line for line in lines):
-        assert proc.poll() is None, f'sim exited early: {proc.returncode} {"".join(lines)}'
-        assert time.monotonic() < deadline, f'the sim never ran:\n{"".join(lines)}'
-        time.sleep(0.05)
+    stderr.wait_for('compiling', 'running:')
     proc.send_signal(signal.SIGINT)
     try:
         proc.wait(timeout=30)
@@ -130,11 +123,9 @@ def test_installed_sim_runs_with_a_params_file_and_stops_cleanly_on_sigint(works
         time.sleep(2.0)
         proc.kill()
         proc.wait()
-        reader.join(timeout=10)
         raise AssertionError(f'sim still running 30 s after SIGINT; its threads:\n'
-                             f'{"".join(lines)}') from None
-    reader.join(timeout=10)
-    err = ''.join(lines)
+                             f'{stderr.text()}') from None
+    err = stderr.text()
     assert proc.returncode == 0, err
     assert 'Traceback' not in err
 

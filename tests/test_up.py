@@ -8,13 +8,12 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
-import threading
 import time
 
 import numpy as np
 import pytest
 
-from conftest import REPO, ros_domain
+from conftest import ChildStderr, REPO, ros_domain
 
 VALVE_TWIN = [sys.executable, '-m', 'valve_twin.cli']
 pytestmark = pytest.mark.xdist_group('live_graph')   # real-time graphs: one at a time
@@ -196,21 +195,6 @@ def _wait_until_loaded(proc: subprocess.Popen, library: str, timeout: float = 60
         time.sleep(0.02)
 
 
-def _wait_for_line(proc: subprocess.Popen, text: str,
-                   timeout: float = 120.0) -> tuple[list[str], threading.Thread]:
-    """Read the child's stderr until a line holds text; returns the lines read so far and
-    the thread that goes on reading them (it ends with the child's stderr)."""
-    lines: list[str] = []
-    reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
-    reader.start()
-    deadline = time.monotonic() + timeout
-    while not any(text in line for line in lines):
-        assert proc.poll() is None, ''.join(lines)
-        assert time.monotonic() < deadline, f'no {text!r} within {timeout} s: {lines}'
-        time.sleep(0.05)
-    return lines, reader
-
-
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_a_child_stopped_while_importing_exits_cleanly(sig):
     """A Ctrl-C that reaches the graph while a node is still importing (2-5 s) is a clean
@@ -318,13 +302,13 @@ def test_a_node_still_compiling_stops_at_once_on_a_signal(tmp_path, signum):
                             cwd=REPO, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        lines, reader = _wait_for_line(proc, 'compiling')   # its progress line, 5 s in
+        stderr = ChildStderr(proc)
+        stderr.wait_for('compiling')        # its progress line, 5 s into the compile
         proc.send_signal(signum)
         proc.wait(timeout=15)               # a hang guard: the compile takes far longer
     finally:
         proc.kill()                         # never leave a compiling process behind
         proc.wait()
-    reader.join(timeout=10)
-    err = ''.join(lines)
+    err = stderr.text()
     assert proc.returncode == 0, err
     assert 'Traceback' not in err

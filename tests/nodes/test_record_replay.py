@@ -9,14 +9,13 @@ import resource
 import signal
 import subprocess
 import sys
-import threading
 import time
 
 import numpy as np
 import pytest
 from mcap_ros2.decoder import DecoderFactory
 
-from conftest import REPO, ros_domain, run_cli
+from conftest import ChildStderr, REPO, ros_domain, run_cli
 from valve_twin.contract import CHATTER, CLOCK, DIAGNOSTICS, FLOW_RATE, TELEMETRY
 from valve_twin.io.mcap_reader import RecordingReader
 
@@ -36,31 +35,6 @@ def _domain(offset: int) -> int:
 def _start(args: list[str], domain: int, **kwargs) -> subprocess.Popen:
     return subprocess.Popen(VALVE_TWIN + args, cwd=REPO, env=_env(domain),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs)
-
-
-class _Stderr:
-    """The child's stderr, read line by line on a thread (so a test can wait for a line)."""
-
-    def __init__(self, proc: subprocess.Popen) -> None:
-        self.lines: list[str] = []
-        self._thread = threading.Thread(target=self._read, args=(proc.stderr,), daemon=True)
-        self._thread.start()
-
-    def _read(self, stream) -> None:
-        for line in stream:
-            self.lines.append(line)
-
-    def wait_for(self, text: str, timeout: float) -> None:
-        deadline = time.monotonic() + timeout
-        while not any(text in line for line in self.lines):
-            if time.monotonic() > deadline:
-                raise AssertionError(f'no {text!r} from the child within {timeout} s:\n'
-                                     + ''.join(self.lines))
-            time.sleep(0.05)
-
-    def text(self) -> str:
-        self._thread.join(timeout=30)
-        return ''.join(self.lines)
 
 
 def _telemetry(path) -> np.ndarray:
@@ -325,7 +299,7 @@ def test_replay_start_offset_and_loop():
     assert proc.returncode == 2 and 'past the end' in proc.stderr
     looping = _start(['replay', str(SAMPLE), '--loop', '--rate', '4', '--delay', '0'],
                      _domain(8))
-    stderr = _Stderr(looping)
+    stderr = ChildStderr(looping)
     stderr.wait_for('play 3 ', timeout=60)       # looped twice (a log line per play)
     looping.send_signal(signal.SIGINT)
     looping.wait(timeout=30)
