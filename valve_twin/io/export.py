@@ -164,15 +164,20 @@ def _write_mcap(rec: RecordingSamples, target: Path, progress: bool) -> int:
             if name not in figures:
                 figures[name] = writer.register_channel(MONITOR_PREFIX + name, 'cdr', float64)
             events.append((_ns(t), 2, figures[name], float64_cdr(value)))
-        events.sort(key=lambda e: (e[0], e[1]))
-        pending = iter(events)
-        event = next(pending, None)
+        events.sort(key=lambda e: (e[0], e[1]), reverse=True)   # the next one last
+
+        def flush(until: float) -> int:
+            """Write the events up to log time `until` [ns]; how many."""
+            n = 0
+            while events and events[-1][0] <= until:
+                stamp, _, channel, data = events.pop()
+                writer.add_message(channel, stamp, data, stamp)
+                n += 1
+            return n
+
         for i, row in enumerate(rec.samples):
             stamp = _ns(row[T])
-            while event is not None and event[0] <= stamp:     # log time order
-                writer.add_message(event[2], event[0], event[3], event[0])
-                count += 1
-                event = next(pending, None)
+            count += flush(stamp)                               # log time order
             for topic, column in EXPORT_TOPICS.items():
                 writer.add_message(channels[topic], stamp, float64_cdr(row[column]), stamp)
             count += len(EXPORT_TOPICS)
@@ -180,9 +185,6 @@ def _write_mcap(rec: RecordingSamples, target: Path, progress: bool) -> int:
                 shown = time.monotonic()
                 print(f'valve-twin export: {i + 1} of {rec.samples.shape[0]} samples',
                       file=sys.stderr, flush=True)
-        while event is not None:
-            writer.add_message(event[2], event[0], event[3], event[0])
-            count += 1
-            event = next(pending, None)
+        count += flush(float('inf'))
         writer.finish()
     return count
