@@ -47,11 +47,16 @@ def hopf30():
     return params, hopf_points(params, lpm_to_si(10.0), lpm_to_si(150.0), n_flows=25)
 
 
-@pytest.mark.parametrize('variant', VARIANTS)
-def test_branch_equilibria_satisfy_f_of_y_equals_zero(variant):
-    params = ValveParams().replace(**VARIANTS[variant])
-    model = ValveModel(params)
-    branch = equilibrium_branch(params, lpm_to_si(np.array(FLOWS_LPM)))
+@pytest.fixture(scope='module', params=list(VARIANTS))
+def variant_branch(request):
+    """(params, model, the branch over FLOWS_LPM) of one variant, computed once."""
+    params = ValveParams().replace(**VARIANTS[request.param])
+    return params, ValveModel(params), equilibrium_branch(params,
+                                                          lpm_to_si(np.array(FLOWS_LPM)))
+
+
+def test_branch_equilibria_satisfy_f_of_y_equals_zero(variant_branch):
+    params, model, branch = variant_branch
     for i, q in enumerate(branch.q):
         assert branch.residual[i] <= residual_tolerance(params, branch.x[i], branch.p[i])
         y = branch.y(i)
@@ -67,11 +72,8 @@ def test_branch_equilibria_satisfy_f_of_y_equals_zero(variant):
             assert branch.residual[i] < 1e-13
 
 
-@pytest.mark.parametrize('variant', VARIANTS)
-def test_eigenvalues_match_finite_difference_jacobian(variant):
-    params = ValveParams().replace(**VARIANTS[variant])
-    model = ValveModel(params)
-    branch = equilibrium_branch(params, lpm_to_si(np.array(FLOWS_LPM)))
+def test_eigenvalues_match_finite_difference_jacobian(variant_branch):
+    params, model, branch = variant_branch
     for i, q in enumerate(branch.q):
         fd = np.sort_complex(np.linalg.eigvals(_fd_jacobian(model, branch.y(i), q)))
         ours = np.sort_complex(branch.eigenvalues[i])
