@@ -154,6 +154,14 @@ CASES = [
     (['export', 'existing.mcap', '--to', ''], "--to '': an empty path"),
     (['export', 'existing.mcap', '--to', '/dev/null/x.csv'], 'cannot write there'),
     (['export', 'existing.mcap'], 'the following arguments are required: --to'),
+    # track
+    (['track', 'missing.csv'], 'recording missing.csv: no such file'),
+    (['track', 'some.png'], 'recording some.png: not an MCAP file'),
+    (['track', 'existing.mcap', '--window', 'nan'], '--window = nan s must be finite'),
+    (['track', 'existing.mcap', '--learn', '0.01'],
+     '--learn = 0.01 s must hold at least two windows (--window = 0.01 s)'),
+    (['track', 'existing.mcap', '--params', 'missing.yaml'], '--params missing.yaml: no such'),
+    (['track', 'existing.mcap', '--out', 'afile'], '--out afile: not a directory'),
     # up
     (['up', '--params', '/nonexistent.yaml'], '--params /nonexistent.yaml: no such file'),
     (['up', '--params', 'not_params.txt'], '--params not_params.txt: not a ROS params YAML'),
@@ -194,6 +202,7 @@ LIGHT = [
     ['view', 'some.png', '--rerun', 'save:x.rrd'],
     ['replay', 'some.png'],
     ['record', 'existing.mcap'],
+    ['track', 'some.png'],
 ]
 
 
