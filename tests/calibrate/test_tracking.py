@@ -56,9 +56,9 @@ def test_a_rising_compressibility_raises_the_alarm_after_the_change():
     assert res.alarm[res.t0 > res.alarm_time].all()
 
 
-@pytest.mark.parametrize('change', [{'pretension': TRUE.pretension * 0.8},
+@pytest.mark.parametrize('change', [{'pretension': TRUE.pretension * 0.9},
                                     {'bleed_area': TRUE.bleed_area * 1.6}],
-                         ids=['pretension-20%', 'bleed+60%'])
+                         ids=['pretension-10%', 'bleed+60%'])
 def test_a_weaker_spring_or_a_larger_bleed_raises_the_alarm(change):
     res = track_rig(_rig(0, **change), TRUE)
     assert res.alarm_time is not None and res.alarm_time > T_CHANGE

@@ -69,11 +69,14 @@ class TrackerConfig:
     (`offset_filter`); rtol: the twin's
     integrator tolerance; rms_noise_factor: the RMS is
     compared only where one of the two exceeds this many noise stds; alarm_on: the
-    residuals (of `RESIDUALS`) whose CUSUMs raise the alarm (the lift's is reported but
-    left out by default: a lift synchronised near the seat leaves it too noisy); step_m3_s2
+    residuals (of `RESIDUALS`) whose CUSUMs raise the alarm; settle_s [s]: the lift is
+    not compared for this long after a window with a flow step (the heavy poppet's slow
+    transient after a step the flow sensor smoothed differs from the twin's);
+    lift_floor_m [m]: floor of the lift's quiet spread; step_m3_s2
     [m³/s²]: a window whose measured flow changes faster than this somewhere (a step:
     the flow sensor cannot show how sharp it was, the twin's transient differs) is
-    skipped as 'transient'.
+    skipped as 'transient' (the default, 9 L/min per ms, passes the
+    profile's ramps and the flow noise).
     """
 
     window_s: float = 0.01
@@ -82,9 +85,10 @@ class TrackerConfig:
     sync_samples: int = 8
     sync_search: int = 60
     rms_noise_factor: float = 3.0
-    step_m3_s2: float = 0.5
+    step_m3_s2: float = 0.15
+    settle_s: float = 0.04
     lift_floor_m: float = 1e-7
-    alarm_on: tuple[str, ...] = ('mean', 'rms', 'freq')
+    alarm_on: tuple[str, ...] = RESIDUALS
     cusum_k: float = 0.5
     cusum_h: float = 8.0
     clear_fraction: float = 0.25
@@ -165,6 +169,7 @@ class Tracker:
         self.alarm = False                    #: the mismatch alarm now
         self.alarm_time: float | None = None  #: the end of the window that first raised it
         self.changes: list[tuple[float, bool]] = []   #: (t [s], alarm) at each change
+        self._step_t = -math.inf              # the end of the last window with a flow step
 
     @property
     def learning(self) -> bool:
@@ -253,6 +258,7 @@ class Tracker:
         raw, amp = self._residuals(meas, twin, w['x'], j, ts, traj)
         same = (meas.rms > cfg.chatter_pa) == (twin.rms > cfg.chatter_pa)
         if np.max(np.abs(np.diff(q) * rate)) > cfg.step_m3_s2:    # a flow step inside
+            self._step_t = float(t[-1])
             self.skipped += n
             return self._result(t, n, meas, twin, 'transient', raw, NAN4)
         quiet = twin.rms <= cfg.chatter_pa
@@ -284,7 +290,7 @@ class Tracker:
         loud = max(meas.rms, twin.rms) > cfg.rms_noise_factor * self.noise
         both = min(meas.rms, twin.rms) > cfg.chatter_pa
         r_lift, amp_x = math.nan, 0.0
-        if x is not None:
+        if x is not None and ts[0] - self._step_t >= cfg.settle_s:
             xm = x[j:-1]
             xt = np.interp(ts[:-1], ts[0] + traj.t, traj.y[:, 0])
             r_lift = float(xm.mean() - xt.mean())
