@@ -14,10 +14,12 @@ with the valve at the window's start:
     p      the measured pressure less the sensor's estimated offset b(t)
 
 A chattering valve is chaotic, so the windows are compared by their features
-(`track_features`: mean pressure, RMS about it, dominant frequency) and only where both
-are in the same regime (chattering: the RMS above `chatter_pa`); a window where one
-chatters and the other does not is skipped and counted (the twin did not reach the
-valve's attractor). Residuals, measured minus twin:
+(`track_features`: mean pressure, RMS about it, dominant frequency; the mean lift) and
+only where both are in the same regime (both quiet, or both chattering, the RMS above
+`chatter_pa`, with RMSs within a factor of 2); a window where one chatters and the other
+does not is skipped and counted (the twin did not reach the valve's attractor).
+Without a measured lift only quiet windows are compared: from the pressure alone the
+twin cannot be put on the valve's chaotic orbit. Residuals, measured minus twin:
 
     r_mean = mean_m - mean_t - b(t)      [Pa]
     r_rms  = rms_m - rms_t               [Pa]  (the noise removed from rms_m)
@@ -95,7 +97,7 @@ class TrackerConfig:
     z_clip: float = 4.0
     min_relative_spread: float = 0.03
     min_freq_spread: float = 0.02
-    drift_pa_s: float = 2000.0
+    drift_pa_s: float = 1000.0
     drift_change_s: float = 10.0
     rtol: float = 1e-6
 
@@ -256,7 +258,9 @@ class Tracker:
         p_twin = np.interp(ts[:-1], ts[0] + traj.t, traj.y[:, 2])
         twin = features(p_twin, rate)
         raw, amp = self._residuals(meas, twin, w['x'], j, ts, traj)
-        same = (meas.rms > cfg.chatter_pa) == (twin.rms > cfg.chatter_pa)
+        same = _same_regime(meas.rms, twin.rms, cfg.chatter_pa)
+        if w['x'] is None:         # a chattering twin not synchronised to the valve: skip
+            same = same and max(meas.rms, twin.rms) <= cfg.chatter_pa
         if np.max(np.abs(np.diff(q) * rate)) > cfg.step_m3_s2:    # a flow step inside
             self._step_t = float(t[-1])
             self.skipped += n
@@ -350,6 +354,15 @@ class Tracker:
         elif self.alarm and top < cfg.clear_fraction * cfg.cusum_h:
             self.alarm = False
             self.changes.append((t_end, False))
+
+
+def _same_regime(rms_m: float, rms_t: float, chatter_pa: float) -> bool:
+    """Whether a window of the valve (RMS rms_m [Pa]) and of the twin (rms_t [Pa]) are in
+    one regime: both quiet (RMS at most chatter_pa), or both chattering with RMSs within
+    a factor of 2 (a twin whose transient decays while the valve chatters on is not)."""
+    if rms_m <= chatter_pa and rms_t <= chatter_pa:
+        return True
+    return min(rms_m, rms_t) > chatter_pa and max(rms_m, rms_t) <= 2.0 * min(rms_m, rms_t)
 
 
 def _robust_std(values) -> float:
