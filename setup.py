@@ -8,7 +8,8 @@ from setuptools import find_packages, setup
 
 PACKAGE = 'valve_twin'
 IMPLEMENTED = {'sim': 'sim_node', 'dyno': 'dyno_node', 'monitor': 'monitor_node',
-               'record': 'record_node', 'replay': 'replay_node', 'viz': 'viz_node'}
+               'record': 'record_node', 'replay': 'replay_node', 'viz': 'viz_node',
+               'tracker': 'tracker_node'}
 SCHEMAS = defaultdict(list)         # msg_schemas/<pkg>/msg/<Type>.msg, by directory
 for path in sorted(glob('msg_schemas/*/msg/*.msg')):
     SCHEMAS[os.path.dirname(path)].append(path)

@@ -19,7 +19,8 @@ from valve_twin.core.params import ValveParams
 
 TOPICS = {name: getattr(contract, name) for name in (
     'TELEMETRY', 'ENVELOPE', 'DISPLACEMENT', 'VELOCITY', 'PRESSURE', 'JOINT_STATES', 'MODEL',
-    'CHATTER', 'FLOW_RATE', 'FLOW_COMMAND', 'CLOCK', 'DIAGNOSTICS', 'ROSOUT')}
+    'CHATTER', 'FLOW_RATE', 'FLOW_COMMAND', 'CLOCK', 'DIAGNOSTICS', 'ROSOUT', 'RIG_PRESSURE',
+    'RIG_LIFT', 'TRACKER_RESIDUAL', 'TRACKER_MISMATCH')}
 
 
 def test_the_contract_values():
@@ -29,7 +30,9 @@ def test_the_contract_values():
         'PRESSURE': '/valve/pressure', 'JOINT_STATES': '/valve/joint_states',
         'MODEL': '/valve/model', 'CHATTER': '/valve/chatter',
         'FLOW_RATE': '/dyno/flow_rate', 'FLOW_COMMAND': '/dyno/flow_command',
-        'CLOCK': '/clock', 'DIAGNOSTICS': '/diagnostics', 'ROSOUT': '/rosout'}
+        'CLOCK': '/clock', 'DIAGNOSTICS': '/diagnostics', 'ROSOUT': '/rosout',
+        'RIG_PRESSURE': '/rig/pressure', 'RIG_LIFT': '/rig/lift',
+        'TRACKER_RESIDUAL': '/tracker/residual', 'TRACKER_MISMATCH': '/tracker/mismatch'}
     assert contract.SCALAR_TOPICS == ('/valve/displacement', '/valve/velocity',
                                       '/valve/pressure', '/valve/joint_states')
     assert contract.RECOMPUTED_ON_REPLAY == ('/valve/chatter', '/diagnostics', '/rosout')
@@ -41,8 +44,12 @@ def test_the_contract_values():
                                          'p_max')
     assert (contract.OUTPUT_RATE_HZ, contract.SCALAR_RATE_HZ) == (20000.0, 1000.0)
     assert (contract.STATUS_SIM, contract.STATUS_MONITOR, contract.STATUS_RECORD,
-            contract.STATUS_VIZ) == ('valve_sim: timing', 'valve_monitor: chatter',
-                                     'valve_record: status', 'valve_viz: status')
+            contract.STATUS_VIZ, contract.STATUS_TRACKER) == (
+        'valve_sim: timing', 'valve_monitor: chatter', 'valve_record: status',
+        'valve_viz: status', 'valve_tracker: mismatch')
+    assert contract.TRACKER_COLUMNS == ('t0', 't1', 'r_mean', 'r_rms', 'r_freq', 'r_lift',
+                                        'z_mean', 'z_rms', 'z_freq', 'z_lift', 'cusum',
+                                        'bias', 'alarm')
     assert contract.LOCK_KEYS == ('lock_wall0', 'lock_sim0', 'real_time_factor')
     assert contract.SIM_SERVICES == (contract.SIM_PAUSE, contract.SIM_RESUME, contract.SIM_STEP,
                                      contract.SIM_RESET, contract.SIM_RESET_TO_STATE) == (
@@ -55,14 +62,16 @@ def test_the_contract_imports_nothing():
     assert not re.search(r'^\s*(import|from) (?!__future__)', source, re.M)
 
 
-def test_the_topic_table_and_its_doc_hold_exactly_the_contract_topics():
-    from valve_twin.nodes.graph_topics import GRAPH_TOPICS
-    assert set(GRAPH_TOPICS) == set(TOPICS.values())
+def test_the_topic_tables_and_their_doc_hold_exactly_the_contract_topics():
+    from valve_twin.nodes.graph_topics import GRAPH_TOPICS, TRACKER_TOPICS
+    assert not set(GRAPH_TOPICS) & set(TRACKER_TOPICS)
+    tables = {**GRAPH_TOPICS, **TRACKER_TOPICS}
+    assert set(tables) == set(TOPICS.values())
     doc = (REPO / 'docs' / 'topics.md').read_text()
     rows = dict(re.findall(r'^\| `(/[^`]+)` \| `([^`]+)` \|', doc, re.M))
-    assert rows == {name: t.type_name.replace('/msg/', '/') for name, t in GRAPH_TOPICS.items()}
+    assert rows == {name: t.type_name.replace('/msg/', '/') for name, t in tables.items()}
     for status in (contract.STATUS_SIM, contract.STATUS_MONITOR, contract.STATUS_RECORD,
-                   contract.STATUS_VIZ):
+                   contract.STATUS_VIZ, contract.STATUS_TRACKER):
         assert f'`{status}`' in doc, status
 
 

@@ -24,6 +24,12 @@ FLOW_COMMAND = '/dyno/flow_command'
 CLOCK = '/clock'
 DIAGNOSTICS = '/diagnostics'
 ROSOUT = '/rosout'
+RIG_PRESSURE = '/rig/pressure'
+"""A rig's measured upstream pressure: sensor_msgs/FluidPressure, Pa, header stamp."""
+RIG_LIFT = '/rig/lift'
+"""A rig's measured lift: sensor_msgs/JointState, position[0] in m, header stamp."""
+TRACKER_RESIDUAL = '/tracker/residual'
+TRACKER_MISMATCH = '/tracker/mismatch'
 SCALAR_TOPICS = (DISPLACEMENT, VELOCITY, PRESSURE, JOINT_STATES)
 """The sim's low-rate topics, anti-aliased (`core.decimation`), in this order."""
 RECOMPUTED_ON_REPLAY = (CHATTER, DIAGNOSTICS, ROSOUT)
@@ -73,6 +79,12 @@ T, X, V, P, Q = range(5)
 N_TELEMETRY = len(TELEMETRY_COLUMNS)
 COMMAND_COLUMNS = ('t', 'q')
 """/dyno/flow_command rows: t [s], q [m^3/s]."""
+TRACKER_COLUMNS = ('t0', 't1', 'r_mean', 'r_rms', 'r_freq', 'r_lift', 'z_mean', 'z_rms',
+                   'z_freq', 'z_lift', 'cusum', 'bias', 'alarm')
+"""/tracker/residual rows, one per window: t0, t1 [s] (first and last sample, from the
+tracker's first pressure stamp), residuals r_mean [Pa], r_rms [Pa], r_freq [-], r_lift
+[m], their normalised z [-] (nan where not compared), the largest CUSUM [-], the sensor
+offset [Pa], the alarm after the window (0 or 1)."""
 ENVELOPE_COLUMNS = ('t', 'x_min', 'x_max', 'v_min', 'v_max', 'p_min', 'p_max')
 """/valve/envelope rows: end t [s] of the interval, then min and max of x [m], v [m/s] and
 p [Pa] over the full-rate samples of the interval."""
@@ -88,6 +100,7 @@ STATUS_SIM = 'valve_sim: timing'
 STATUS_MONITOR = 'valve_monitor: chatter'
 STATUS_RECORD = 'valve_record: status'
 STATUS_VIZ = 'valve_viz: status'
+STATUS_TRACKER = 'valve_tracker: mismatch'
 LOCK_KEYS = ('lock_wall0', 'lock_sim0', 'real_time_factor')
 """Keys of the sim's status that give its wall-clock lock: sample t is due at
 lock_wall0 + (t - lock_sim0) / real_time_factor (time.monotonic, every process)."""

@@ -38,7 +38,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from valve_twin.contract import FLOW_RATE
+from valve_twin.contract import FLOW_RATE, RIG_LIFT, RIG_PRESSURE
 from valve_twin.errors import ParameterError, RecordingError
 
 LPM = 1.0 / 60000.0             #: 1 L/min in m³/s
@@ -63,8 +63,8 @@ RATE_HZ_RANGE = (100.0, 1e7)
 """Sample rates [Hz] a rig's pressure may have; outside, the time unit is wrong."""
 
 FLOW_TOPIC = FLOW_RATE                 # the dyno's measured flow: the graph's flow topic
-PRESSURE_TOPIC = '/rig/pressure'
-LIFT_TOPIC = '/rig/lift'
+PRESSURE_TOPIC = RIG_PRESSURE           # the contract's names (valve_twin.contract)
+LIFT_TOPIC = RIG_LIFT
 FLOW_TYPE = 'std_msgs/msg/Float64'
 PRESSURE_TYPE = 'sensor_msgs/msg/FluidPressure'
 LIFT_TYPE = 'sensor_msgs/msg/JointState'

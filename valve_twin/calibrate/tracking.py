@@ -63,8 +63,8 @@ class TrackerConfig:
     window_s [s]: window length; learn_s [s]: the learning period from the first sample;
     chatter_pa [Pa]: the RMS above which a window chatters; sync_samples: lift samples the
     start state is fitted to, sync_search: the first samples of a window searched for
-    the start (`track_features.sync_lift`); cusum_k, cusum_h: the CUSUM's allowance and threshold (in
-    z); clear_fraction: the alarm clears once every sum is below this share of h;
+    the start (`track_features.sync_lift`); cusum_k, cusum_h: the CUSUM's allowance and
+    threshold (in z); clear_fraction: the alarm clears once every sum is below this share of h;
     z_clip: |z| is clipped to this; min_relative_spread, min_freq_spread [-]: floors of c
     and c_freq; drift_pa_s [Pa/s]: the expected size of the pressure sensor's drift
     rate, drift_change_s [s]: the time over which that rate may change by as much
@@ -104,7 +104,9 @@ class TrackerConfig:
     def __post_init__(self) -> None:
         for name, unit in (('window_s', 's'), ('learn_s', 's'), ('chatter_pa', 'Pa'),
                            ('cusum_h', ''), ('z_clip', ''), ('min_relative_spread', ''),
-                           ('min_freq_spread', ''), ('step_m3_s2', 'm^3/s^2'), ('drift_pa_s', 'Pa/s'), ('drift_change_s', 's'), ('rtol', '')):
+                           ('min_freq_spread', ''), ('step_m3_s2', 'm^3/s^2'),
+                           ('settle_s', 's'), ('lift_floor_m', 'm'), ('drift_pa_s', 'Pa/s'),
+                           ('drift_change_s', 's'), ('rtol', '')):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ParameterError(f'tracker {name} = {value!r}{" " + unit if unit else ""}'

@@ -57,7 +57,8 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 
 
 NODE_VERBS = {'sim': 'valve_twin.nodes.sim_node', 'dyno': 'valve_twin.nodes.dyno_node',
-              'monitor': 'valve_twin.nodes.monitor_node', 'viz': 'valve_twin.nodes.viz_node'}
+              'monitor': 'valve_twin.nodes.monitor_node', 'viz': 'valve_twin.nodes.viz_node',
+              'tracker': 'valve_twin.nodes.tracker_node'}
 """Verbs that run one ROS node; everything after the verb goes to the node (--ros-args)."""
 
 

@@ -15,6 +15,7 @@ from valve_twin import contract
 TELEMETRY_COLUMNS = ','.join(contract.TELEMETRY_COLUMNS)     # the dimension labels
 COMMAND_COLUMNS = ','.join(contract.COMMAND_COLUMNS)
 ENVELOPE_COLUMNS = ','.join(contract.ENVELOPE_COLUMNS)
+TRACKER_COLUMNS = ','.join(contract.TRACKER_COLUMNS)
 
 
 def stamp(t: float) -> Time:
@@ -52,6 +53,11 @@ def command_block(t: np.ndarray, q: np.ndarray) -> Float64MultiArray:
 def command_array(msg: Float64MultiArray) -> np.ndarray:
     """Inverse of command_block: an (n, 2) array (ValueError if the size is not 2 n)."""
     return _array(msg, len(contract.COMMAND_COLUMNS))
+
+
+def tracker_block(rows: np.ndarray) -> Float64MultiArray:
+    """[n x 13] block of the tracker's windows (contract.TRACKER_COLUMNS)."""
+    return _rows(np.atleast_2d(rows), TRACKER_COLUMNS)
 
 
 def envelope_block(t: np.ndarray, low: np.ndarray, high: np.ndarray) -> Float64MultiArray:

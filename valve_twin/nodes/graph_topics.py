@@ -14,7 +14,8 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data,
 
 from valve_twin.contract import (CHATTER, CLOCK, DIAGNOSTICS, DISPLACEMENT,  # noqa: F401
                                  ENVELOPE, FLOW_COMMAND, FLOW_RATE, JOINT_STATES, MODEL,
-                                 PRESSURE, ROSOUT, SCALAR_TOPICS, TELEMETRY, VELOCITY)
+                                 PRESSURE, RIG_LIFT, RIG_PRESSURE, ROSOUT, SCALAR_TOPICS,
+                                 TELEMETRY, TRACKER_MISMATCH, TRACKER_RESIDUAL, VELOCITY)
 
 TELEMETRY_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -64,6 +65,23 @@ GRAPH_TOPICS = {t.name: t for t in [
     Topic(ROSOUT, 'rcl_interfaces/msg/Log', ROSOUT_QOS),
 ]}
 """Every topic the graph publishes (what `record` takes by default)."""
+
+
+RIG_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT)
+"""A rig's sensor topics as the tracker takes them: best effort (what a sensor driver
+offers, and what a reliable one serves too), a deep queue for 20 kHz samples."""
+RIG_RELIABLE_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+"""The same, reliable (the tracker's reliable_rig): nothing lost from a reliable publisher."""
+RESIDUAL_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+TRACKER_TOPICS = {t.name: t for t in [
+    Topic(RIG_PRESSURE, 'sensor_msgs/msg/FluidPressure', RIG_QOS),
+    Topic(RIG_LIFT, 'sensor_msgs/msg/JointState', RIG_QOS),
+    Topic(TRACKER_RESIDUAL, 'std_msgs/msg/Float64MultiArray', RESIDUAL_QOS),
+    Topic(TRACKER_MISMATCH, 'std_msgs/msg/Bool', ALARM_QOS),
+]}
+"""The rig's sensor topics the tracker subscribes (with the graph's /dyno/flow_rate) and
+the tracker's own; not in GRAPH_TOPICS: a recorder takes them when named."""
 
 
 def message_class(type_name: str):
