@@ -108,3 +108,16 @@ def test_bad_input_is_refused():
     tracker.push([0.0, 1e-4], [0.0, 0.0], [0.0, 0.0])
     with pytest.raises(ParameterError, match='not after the last sample'):
         tracker.push([1e-4], [0.0], [0.0])
+
+
+def test_without_the_lift_only_quiet_windows_are_compared_and_nothing_is_raised():
+    for seed in (0, 2):
+        rig = make_drift_rig(TRUE, TRUE, T_CHANGE, repeated_profile(2), DURATION,
+                             sensors={'x': None}, seed=seed).rig_data()
+        res = track_rig(rig, TRUE)
+        assert res.alarm_time is None
+        compared = res.status == 'compared'
+        assert compared.sum() > 20
+        assert np.all([w.measured.rms <= TrackerConfig().chatter_pa
+                       for w, c in zip(res.windows, compared, strict=True) if c])
+        assert np.isnan(res.r[:, RESIDUALS.index('lift')]).all()

@@ -68,7 +68,8 @@ class TrackerConfig:
     z_clip: |z| is clipped to this; min_relative_spread, min_freq_spread [-]: floors of c
     and c_freq; drift_pa_s [Pa/s]: the expected size of the pressure sensor's drift
     rate, drift_change_s [s]: the time over which that rate may change by as much
-    (`offset_filter`); rtol: the twin's
+    (`offset_filter`); offset_freeze: the offset is not updated while the mean's CUSUM
+    is above this share of h; rtol: the twin's
     integrator tolerance; rms_noise_factor: the RMS is
     compared only where one of the two exceeds this many noise stds; alarm_on: the
     residuals (of `RESIDUALS`) whose CUSUMs raise the alarm; settle_s [s]: the lift is
@@ -99,6 +100,7 @@ class TrackerConfig:
     min_freq_spread: float = 0.02
     drift_pa_s: float = 1000.0
     drift_change_s: float = 10.0
+    offset_freeze: float = 0.5
     rtol: float = 1e-6
 
     def __post_init__(self) -> None:
@@ -174,6 +176,7 @@ class Tracker:
         self.alarm_time: float | None = None  #: the end of the window that first raised it
         self.changes: list[tuple[float, bool]] = []   #: (t [s], alarm) at each change
         self._step_t = -math.inf              # the end of the last window with a flow step
+        self._unsynced_t = -math.inf          # without a lift: the last skipped window's end
 
     @property
     def learning(self) -> bool:
@@ -278,14 +281,17 @@ class Tracker:
             if t[-1] - self._t_start >= cfg.learn_s:
                 self._finish_learning()
             return self._result(t, n, meas, twin, 'learning', raw, NAN4)
-        if not same:
+        if not same or (w['x'] is None and t[0] - self._unsynced_t < cfg.settle_s):
             self.skipped += n
+            if not same and w['x'] is None:
+                self._unsynced_t = float(t[-1])
             return self._result(t, n, meas, twin, 'skipped', NAN4, NAN4)
         self.compared += n
         r = (raw[0] - self.bias_at(float(t[0])), *raw[1:])
         z = self._normalise(r, amp)
         self._cusum(z, float(t[-1]))
-        if quiet and abs(z[0]) < cfg.z_clip and self._sums[0].max() < 0.5 * cfg.cusum_h:
+        if quiet and abs(z[0]) < cfg.z_clip and \
+                self._sums[0].max() < cfg.offset_freeze * cfg.cusum_h:
             self.offset.update(float(t[0]), raw[0], self.spread['s_mean'] ** 2)
         return self._result(t, n, meas, twin, 'compared', r, z)
 
