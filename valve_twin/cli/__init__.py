@@ -22,6 +22,7 @@ VERBS = {
     'view': 'valve_twin.cli.view_cmd',
     'study': 'valve_twin.cli.study_cmd',
     'sweep': 'valve_twin.cli.sweep_cmd',
+    'calibrate': 'valve_twin.cli.calibrate_cmd',
     'track': 'valve_twin.cli.track_cmd',
 }
 
