@@ -37,6 +37,7 @@ KINDS = {
     'pretension -20 %': {'pretension': TRUE.pretension * 0.8},
     'bleed area +20 %': {'bleed_area': TRUE.bleed_area * 1.2},
     'bleed area +60 %': {'bleed_area': TRUE.bleed_area * 1.6},
+    'bleed area +200 %': {'bleed_area': TRUE.bleed_area * 3.0},
     'compressibility +30 %': {'compressibility': TRUE.compressibility * 1.3},
 }
 RESULTS = Path(__file__).parent / 'results'

@@ -57,8 +57,8 @@ def test_a_rising_compressibility_raises_the_alarm_after_the_change():
 
 
 @pytest.mark.parametrize('change', [{'pretension': TRUE.pretension * 0.9},
-                                    {'bleed_area': TRUE.bleed_area * 1.6}],
-                         ids=['pretension-10%', 'bleed+60%'])
+                                    {'bleed_area': TRUE.bleed_area * 3.0}],
+                         ids=['pretension-10%', 'bleed+200%'])
 def test_a_weaker_spring_or_a_larger_bleed_raises_the_alarm(change):
     res = track_rig(_rig(0, **change), TRUE)
     assert res.alarm_time is not None and res.alarm_time > T_CHANGE

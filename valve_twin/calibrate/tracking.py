@@ -6,11 +6,13 @@ lift x [m] where it is measured). It cuts them into windows of `window_s` and, f
 runs the twin over the window, driven by the measured flow, from a state synchronised
 with the valve at the window's start:
 
-    x, v   where the valve chatters and its lift is measured: from the measured lift
-           (`track_features.sync_lift`: a parabola through `sync_samples` samples of a
-           poppet in flight); else the twin's own state at the end of the previous
-           window (a quiet valve has one state the twin settles to: the mismatch then
-           shows in the pressure, which a lift imposed on the twin would hide)
+    x, v   where the lift is measured and the valve chatters, or the window is the
+           first quiet one after chatter, a flow step or a skipped window: from the
+           measured lift (`track_features.sync_lift`: a parabola through
+           `sync_samples` samples of a poppet in flight); else the twin's own state at
+           the end of the previous window (a quiet valve has one state the twin
+           settles to: a mismatch then shows in the pressure and the lift, which a lift
+           imposed on the twin every window would hide)
     p      the measured pressure less the sensor's estimated offset b(t)
 
 A chattering valve is chaotic, so the windows are compared by their features
@@ -101,6 +103,7 @@ class TrackerConfig:
     drift_pa_s: float = 1000.0
     drift_change_s: float = 10.0
     offset_freeze: float = 0.5
+    spread_factor: float = 1.25
     rtol: float = 1e-6
 
     def __post_init__(self) -> None:
@@ -177,6 +180,7 @@ class Tracker:
         self.changes: list[tuple[float, bool]] = []   #: (t [s], alarm) at each change
         self._step_t = -math.inf              # the end of the last window with a flow step
         self._unsynced_t = -math.inf          # without a lift: the last skipped window's end
+        self._resync = True                   # start the next window from the lift
 
     @property
     def learning(self) -> bool:
@@ -244,7 +248,9 @@ class Tracker:
             quiet = [v for v, ok in self._noises if ok] or [v for v, _ in self._noises]
             self.noise = float(np.median(quiet))
         j = 0
-        if w['x'] is not None and features(p[:-1], rate, self.noise).rms > cfg.chatter_pa:
+        chatters = features(p[:-1], rate, self.noise).rms > cfg.chatter_pa
+        if w['x'] is not None and (chatters or self._resync):
+            self._resync = chatters
             j, x0, v0 = sync_lift(t[:cfg.sync_search], w['x'][:cfg.sync_search],
                                   prm.lift_min, prm.lift_max, cfg.sync_samples)
         else:
@@ -268,6 +274,7 @@ class Tracker:
             same = same and max(meas.rms, twin.rms) <= cfg.chatter_pa
         if np.max(np.abs(np.diff(q) * rate)) > cfg.step_m3_s2:    # a flow step inside
             self._step_t = float(t[-1])
+            self._resync = True
             self.skipped += n
             return self._result(t, n, meas, twin, 'transient', raw, NAN4)
         quiet = twin.rms <= cfg.chatter_pa
@@ -282,6 +289,7 @@ class Tracker:
                 self._finish_learning()
             return self._result(t, n, meas, twin, 'learning', raw, NAN4)
         if not same or (w['x'] is None and t[0] - self._unsynced_t < cfg.settle_s):
+            self._resync = True
             self.skipped += n
             if not same and w['x'] is None:
                 self._unsynced_t = float(t[-1])
@@ -330,12 +338,13 @@ class Tracker:
         c = [_robust_std([r[i] / a[0] for r, a in loud]) for i in (0, 1)]
         c_freq = _robust_std([r[2] for r, _ in loud])
         c_lift = _robust_std([r[3] / a[1] for r, a in loud if a[1] > 0])
-        self.spread = {'s_mean': max(s_mean, floor), 's_rms': max(s_rms, floor),
-                       's_lift': max(s_lift, cfg.lift_floor_m),
-                       'c_mean': max(c[0], cfg.min_relative_spread),
-                       'c_rms': max(c[1], cfg.min_relative_spread),
-                       'c_freq': max(c_freq, cfg.min_freq_spread),
-                       'c_lift': max(c_lift, cfg.min_relative_spread)}
+        f = cfg.spread_factor
+        self.spread = {'s_mean': f * max(s_mean, floor), 's_rms': f * max(s_rms, floor),
+                       's_lift': f * max(s_lift, cfg.lift_floor_m),
+                       'c_mean': f * max(c[0], cfg.min_relative_spread),
+                       'c_rms': f * max(c[1], cfg.min_relative_spread),
+                       'c_freq': f * max(c_freq, cfg.min_freq_spread),
+                       'c_lift': f * max(c_lift, cfg.min_relative_spread)}
         self._learn.clear()
 
     def _normalise(self, r, amp) -> tuple[float, ...]:
