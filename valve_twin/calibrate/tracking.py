@@ -24,18 +24,22 @@ Without a measured lift only quiet windows are compared: from the pressure alone
 twin cannot be put on the valve's chaotic orbit. Residuals, measured minus twin:
 
     r_mean = mean_m - mean_t - b(t)      [Pa]
-    r_rms  = rms_m - rms_t               [Pa]  (the noise removed from rms_m)
+    r_rms  = rms_m - rms_t               [Pa]  (the noise removed from rms_m; where one
+                                                exceeds rms_noise_factor noise stds)
     r_freq = (f_m - f_t) / f_t           [-]   (windows where both chatter)
+    r_lift = mean x_m - mean x_t         [m]   (with a lift, settle_s after a flow step)
 
-Each is normalised by the spread learnt over the first `learn_s` (the calibrated valve
-is taken as true there): z = r / sqrt(s² + (c A)²), with s [Pa] the robust spread of the
-quiet windows (at least the noise's share of a window mean), c [-] the relative spread of
-the chattering windows (at least `min_relative_spread`) and A [Pa] the window's larger
-RMS; a freq residual is divided by c_freq alone. The pressure sensor's offset and slow
-drift enter r_mean only: b(t) starts as a robust line (Theil-Sen) through the learning
-period's quiet windows and then follows r_mean with a level-and-slope filter of time
-constant `bias_tau_s`, frozen while a CUSUM is above half its threshold, so a drifting
-sensor moves b and a changed valve does not.
+A window with a flow step inside is skipped as a transient. Each residual is normalised
+by the spread learnt over the first `learn_s` (the calibrated valve is taken as true
+there): z = r / sqrt(s² + (c A)²), with s [SI] the robust spread of the quiet windows
+(at least the noise's share of a window mean), c [-] the relative spread of the
+chattering windows (at least `min_relative_spread`) and A the window's larger pressure
+RMS [Pa] or lift std [m]; a freq residual is divided by c_freq alone (each spread
+counted `spread_factor` times). The pressure sensor's offset and slow drift enter
+r_mean only: b(t) is followed by a Kalman filter of the offset and its rate
+(`offset_filter`) updated with the quiet windows' mean residuals, during the learning
+period and after it, but not while the mean's CUSUM is above `offset_freeze` of its
+threshold, so a drifting sensor moves b and a changed valve does not.
 
 The alarm is a two-sided CUSUM on each z (clipped to +-`z_clip`, so one transient window
 counts little): S+ = max(0, S+ + z - k), S- = max(0, S- - z - k); raised when a sum
@@ -71,7 +75,8 @@ class TrackerConfig:
     and c_freq; drift_pa_s [Pa/s]: the expected size of the pressure sensor's drift
     rate, drift_change_s [s]: the time over which that rate may change by as much
     (`offset_filter`); offset_freeze: the offset is not updated while the mean's CUSUM
-    is above this share of h; rtol: the twin's
+    is above this share of h; spread_factor: the learnt spreads are counted this many
+    times (few windows learn them, and neighbouring windows' residuals correlate); rtol: the twin's
     integrator tolerance; rms_noise_factor: the RMS is
     compared only where one of the two exceeds this many noise stds; alarm_on: the
     residuals (of `RESIDUALS`) whose CUSUMs raise the alarm; settle_s [s]: the lift is
