@@ -18,18 +18,22 @@ def test_flow_and_lift_are_put_on_the_pressure_stamps():
             join.add_flow(2e-3)          # timed by the newest pressure stamp, k = 19
         join.add_pressure(T0 + k * DT, 1e5 + k)
         join.add_lift(T0 + k * DT, 1e-4 * k)
-    t, q, p, x = join.take()
+    t, q, p, x = join.take()             # up to the newest flow: the rest waits for it
     assert join.use_lift is True and join.origin_ns == T0
-    np.testing.assert_allclose(t, np.arange(40) * 5e-5, atol=1e-12)
-    np.testing.assert_allclose(p, 1e5 + np.arange(40))
-    np.testing.assert_allclose(x, 1e-4 * np.arange(40), rtol=1e-12)
-    np.testing.assert_allclose(q[:20], np.linspace(1e-3, 2e-3, 20))
-    assert np.all(q[19:] == 2e-3)        # held after the last flow sample
+    np.testing.assert_allclose(t, np.arange(20) * 5e-5, atol=1e-12)
+    np.testing.assert_allclose(p, 1e5 + np.arange(20))
+    np.testing.assert_allclose(x, 1e-4 * np.arange(20), rtol=1e-12)
+    np.testing.assert_allclose(q, np.linspace(1e-3, 2e-3, 20))
     assert join.take() is None
+    for k in range(40, 2000):            # 0.1 s without flow: the last one is held
+        join.add_pressure(T0 + k * DT, 0.0)
+        join.add_lift(T0 + k * DT, 0.0)
+    t, q, p, x = join.take()
+    assert t[0] == 20 * 5e-5 and t.size == 1980 and np.all(q == 2e-3)
 
 
 def test_late_samples_are_dropped_and_gaps_counted():
-    join = StreamJoiner(decide_s=0.001)
+    join = StreamJoiner(decide_s=0.001, hold_s=0.001)
     join.add_flow(0.0)
     for k in list(range(30)) + list(range(35, 50)):      # 5 samples lost
         join.add_pressure(T0 + k * DT, 0.0)

@@ -121,3 +121,14 @@ def test_without_the_lift_only_quiet_windows_are_compared_and_nothing_is_raised(
         assert np.all([w.measured.rms <= TrackerConfig().chatter_pa
                        for w, c in zip(res.windows, compared, strict=True) if c])
         assert np.isnan(res.r[:, RESIDUALS.index('lift')]).all()
+
+
+def test_windows_that_lost_samples_are_skipped_not_compared():
+    rig = _rig(0)
+    keep = np.ones(rig.n, dtype=bool)
+    keep[6000:8000:3] = False                           # a third lost over 0.3-0.4 s
+    lossy = track_rig(type(rig)(t=rig.t[keep], q=rig.q[keep], p=rig.p[keep],
+                                x=rig.x[keep]), TRUE)
+    gaps = lossy.status == 'gaps'
+    assert gaps.any() and np.all((lossy.t0[gaps] > 0.29) & (lossy.t0[gaps] < 0.4))
+    assert lossy.alarm_time is None

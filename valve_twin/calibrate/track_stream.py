@@ -6,9 +6,9 @@ stamp taken. The flow (std_msgs/Float64 on /dyno/flow_rate) carries no stamp: ea
 sample is timed by the newest pressure stamp received before it (a flow before any
 pressure, by the first pressure stamp), so its timing is only as good as the order in
 which the two topics arrive. The flow and, where it comes, the lift are interpolated
-linearly onto the pressure's stamps (the flow held after its last sample: a later
-one is timed later still), and with the lift in use a pressure sample is taken once
-the lift reaches past it. Whether the lift is used is decided once, when the first `decide_s` of
+linearly onto the pressure's stamps, and a pressure sample is taken once the flow and
+(in use) the lift reach past it; where no flow has come for `hold_s` of pressure stamps
+(the flow stopped), the last flow is held. Whether the lift is used is decided once, when the first `decide_s` of
 pressure samples are there: used if a lift sample has come by then. A pressure sample
 stamped no later than one already taken is dropped and counted.
 """
@@ -30,8 +30,9 @@ class StreamJoiner:
     """Pressure, flow and lift samples in, (t [s], q [m³/s], p [Pa], x [m] or None)
     blocks out (see the module docstring)."""
 
-    def __init__(self, decide_s: float = 0.05) -> None:
+    def __init__(self, decide_s: float = 0.05, hold_s: float = 0.05) -> None:
         self.decide_s = decide_s
+        self.hold_s = hold_s
         self.origin_ns: int | None = None      #: the first pressure stamp taken [ns]
         self.use_lift: bool | None = None      #: decided with the first block
         self.received = {'q': 0, 'p': 0, 'x': 0}   #: messages received per signal
@@ -68,8 +69,8 @@ class StreamJoiner:
         self._x.append((int(stamp_ns), float(x)))
 
     def take(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None] | None:
-        """The samples ready now, in stamp order (with the lift in use, those it reaches),
-        or None."""
+        """The samples ready now, in stamp order (those the flow and the lift in use
+        reach), or None."""
         if not self._p or not self._q:
             return None
         self._p.sort()
@@ -83,11 +84,13 @@ class StreamJoiner:
             self._p = fresh
         self._q.sort()
         rows = self._p
+        if (self._p[-1][0] - self._q[-1][0]) * 1e-9 < self.hold_s:   # the flow to come
+            rows = [r for r in rows if r[0] <= self._q[-1][0]]
         if self.use_lift:
             if not self._x:
                 return None
             self._x.sort()
-            rows = [r for r in self._p if r[0] <= self._x[-1][0]]
+            rows = [r for r in rows if r[0] <= self._x[-1][0]]
         if not rows:
             return None
         self._p = self._p[len(rows):]

@@ -29,7 +29,8 @@ twin cannot be put on the valve's chaotic orbit. Residuals, measured minus twin:
     r_freq = (f_m - f_t) / f_t           [-]   (windows where both chatter)
     r_lift = mean x_m - mean x_t         [m]   (with a lift, settle_s after a flow step)
 
-A window with a flow step inside is skipped as a transient. Each residual is normalised
+A window with a flow step inside is skipped as a transient, one that lost samples (a
+lossy transport) as 'gaps'. Each residual is normalised
 by the spread learnt over the first `learn_s` (the calibrated valve is taken as true
 there): z = r / sqrt(s² + (c A)²), with s [SI] the robust spread of the quiet windows
 (at least the noise's share of a window mean), c [-] the relative spread of the
@@ -76,7 +77,9 @@ class TrackerConfig:
     rate, drift_change_s [s]: the time over which that rate may change by as much
     (`offset_filter`); offset_freeze: the offset is not updated while the mean's CUSUM
     is above this share of h; spread_factor: the learnt spreads are counted this many
-    times (few windows learn them, and neighbouring windows' residuals correlate); rtol: the twin's
+    times (few windows learn them, and neighbouring windows' residuals correlate);
+    max_lost: a window missing more than this share of its samples (against the
+    smallest interval seen) is skipped as 'gaps'; rtol: the twin's
     integrator tolerance; rms_noise_factor: the RMS is
     compared only where one of the two exceeds this many noise stds; alarm_on: the
     residuals (of `RESIDUALS`) whose CUSUMs raise the alarm; settle_s [s]: the lift is
@@ -109,6 +112,7 @@ class TrackerConfig:
     drift_change_s: float = 10.0
     offset_freeze: float = 0.5
     spread_factor: float = 1.25
+    max_lost: float = 0.05
     rtol: float = 1e-6
 
     def __post_init__(self) -> None:
@@ -136,8 +140,8 @@ class TrackerConfig:
 class WindowResult:
     """One window: t0, t1 [s] (first and last sample), n samples; the measured and twin
     features (`track_features.Features`); status 'learning', 'compared', 'skipped'
-    (regimes differ), 'transient' (a flow step inside) or 'failed' (the twin's
-    integration failed); r = (r_mean [Pa],
+    (regimes differ), 'transient' (a flow step inside), 'gaps' (samples lost) or
+    'failed' (the twin's integration failed); r = (r_mean [Pa],
     r_rms [Pa], r_freq [-], r_lift [m]) and z (normalised; nan where not compared); cusum (the
     largest sum); bias [Pa] (the offset b at the window); alarm after it."""
 
@@ -186,6 +190,7 @@ class Tracker:
         self._step_t = -math.inf              # the end of the last window with a flow step
         self._unsynced_t = -math.inf          # without a lift: the last skipped window's end
         self._resync = True                   # start the next window from the lift
+        self._dt: float | None = None         # the smallest sample interval seen [s]
 
     @property
     def learning(self) -> bool:
@@ -247,6 +252,13 @@ class Tracker:
         t, q, p = w['t'], w['q'], w['p']
         n = t.size - 1
         rate = (t.size - 1) / (t[-1] - t[0])
+        step = float(np.min(np.diff(t)))
+        self._dt = step if self._dt is None else min(self._dt, step)
+        if rate * self._dt < 1.0 - cfg.max_lost:         # samples lost inside the window
+            self.skipped += n
+            self._resync = True
+            feat = features(p[:-1], rate)
+            return self._result(t, n, feat, None, 'gaps', NAN4, NAN4)
         self._rate = rate
         if self.learning:      # the noise: the median over the learning's quiet windows
             self._noises.append((noise_std(p), float(np.std(p)) <= cfg.chatter_pa))
