@@ -8,9 +8,10 @@ pressure, by the first pressure stamp), so its timing is only as good as the ord
 which the two topics arrive. The flow and, where it comes, the lift are interpolated
 linearly onto the pressure's stamps, and a pressure sample is taken once the flow and
 (in use) the lift reach past it; where no flow has come for `hold_s` of pressure stamps
-(the flow stopped), the last flow is held. Whether the lift is used is decided once, when the first `decide_s` of
-pressure samples are there: used if a lift sample has come by then. A pressure sample
-stamped no later than one already taken is dropped and counted.
+(the flow stopped), the last flow is held. Whether the lift is used is decided once,
+when the first `decide_s` of pressure samples are there: used if a lift sample has come
+by then. A pressure sample stamped no later than one already taken is dropped and
+counted; the samples missing in the stamps' gaps are counted as lost.
 """
 
 from __future__ import annotations
