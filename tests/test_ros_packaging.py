@@ -20,7 +20,7 @@ import pytest
 from conftest import ChildStderr, REPO, ros_domain
 
 VENV_BIN = Path(sys.executable).parent
-EXECUTABLES = ('sim', 'dyno', 'monitor', 'record', 'replay', 'viz')
+EXECUTABLES = ('sim', 'dyno', 'monitor', 'record', 'replay', 'viz', 'tracker')
 IGNORED = shutil.ignore_patterns('.venv', '.git', 'build', 'install', 'log', 'recordings',
                                  '__pycache__', '*.egg-info', '.pytest_cache', '.ruff_cache')
 
