@@ -123,6 +123,7 @@ CASES = [
     (['study', 'opening', '--quick', '--out', ''], "--out '': an empty path"),
     (['study', 'opening', '--workers', '0'], '--workers = 0'),
     (['study', 'bogus'], "study 'bogus' is not a study"),
+    (['study', 'bifurcation', '--param', 'bogus'], '--param bogus: not an axis of study'),
     # info, view, replay
     (['info', 'missing.mcap'], 'missing.mcap'),
     (['info', ''], "recording '': an empty path"),
@@ -154,6 +155,20 @@ CASES = [
     (['export', 'existing.mcap', '--to', ''], "--to '': an empty path"),
     (['export', 'existing.mcap', '--to', '/dev/null/x.csv'], 'cannot write there'),
     (['export', 'existing.mcap'], 'the following arguments are required: --to'),
+    # calibrate
+    (['calibrate', 'missing.csv', '--out', 'o'], 'recording missing.csv: no such file'),
+    (['calibrate', 'existing.mcap', '--out', 'o', '--fit', 'bogus'],
+     '--fit bogus: not a parameter'),
+    (['calibrate', 'existing.mcap', '--out', 'o', '--fit', 'lift_max'],
+     '--fit lift_max: cannot be fitted'),
+    (['calibrate', 'existing.mcap', '--out', 'o', '--fit', 'mass,mass'],
+     '--fit mass is given twice'),
+    (['calibrate', 'existing.mcap', '--out', 'o', '--p-bandwidth', 'nan'],
+     '--p-bandwidth = nan Hz must be finite'),
+    (['calibrate', 'existing.mcap', '--out', 'afile'],
+     '--out afile: exists and is not an empty directory'),
+    (['calibrate', 'existing.mcap', '--out', 'o'], '/dyno/flow_rate for q (flow [m^3/s]) is '
+     'not recorded'),
     # track
     (['track', 'missing.csv'], 'recording missing.csv: no such file'),
     (['track', 'some.png'], 'recording some.png: not an MCAP file'),
@@ -203,6 +218,7 @@ LIGHT = [
     ['replay', 'some.png'],
     ['record', 'existing.mcap'],
     ['track', 'some.png'],
+    ['calibrate', 'existing.mcap', '--out', 'o', '--fit', 'bogus'],
 ]
 
 

@@ -17,35 +17,9 @@ from valve_twin.calibrate.fit import Fit, Signals, fit, UNIDENTIFIABLE_LOG_SD
 from valve_twin.calibrate.pieces import Layout, layout
 from valve_twin.calibrate.rig_data import RigData
 from valve_twin.calibrate.shooting import Filters, transducer
+from valve_twin.calibrate.fit_names import LAW, LAW_MARGIN, check_names  # noqa: F401
 from valve_twin.core.params import DISCHARGE_LAWS, ValveParams, describe, field_names
 from valve_twin.errors import ParameterError
-
-FITTABLE = ('flow_area_factor', 'damping', 'pretension', 'spring_stiffness', 'bleed_area',
-            'compressibility', 'mass', 'momentum_coefficient', 'cd_valve_max',
-            'cd_bleed_max', 'control_volume', 'critical_flow_number')
-"""Parameters `calibrate` can fit (positive reals: fitted as logarithms)."""
-LAW = 'discharge_law'
-LAW_MARGIN = 10.0
-"""A discharge law is chosen when its chi-square is lower by more than this."""
-
-
-def check_names(names: list[str]) -> tuple[str, ...]:
-    """The fitted names, checked: each a fittable parameter, none twice (ParameterError)."""
-    known = set(field_names())
-    out = []
-    for name in names:
-        if name not in known:
-            raise ParameterError(f'--fit {name}: not a parameter; see valve-twin params')
-        if name != LAW and name not in FITTABLE:
-            raise ParameterError(f'--fit {name}: cannot be fitted; fittable: '
-                                 f'{", ".join(FITTABLE)}, {LAW}')
-        if name in out:
-            raise ParameterError(f'--fit {name} is given twice')
-        out.append(name)
-    if not out:
-        raise ParameterError('--fit names no parameter')
-    return tuple(out)
-
 
 @dataclasses.dataclass(frozen=True)
 class Calibration:
@@ -89,7 +63,8 @@ class Calibration:
             params[LAW] = {'value': self.law_choice, 'chi2': {k: v[1] for k, v in
                                                                self.laws.items()},
                            'note': self._law_note()}
-        lay = self.layout
+        lay = f.layout or self.layout
+        step_sd = f.step_time_sd or tuple(st.t_sd for st in lay.steps)
         return {
             'recording': self.rig.source,
             'parameters': params,
@@ -102,8 +77,9 @@ class Calibration:
                     'correlation_order': list(f.names)},
             'layout': {
                 'flow_steps': [{'between_s': [st.t_before, st.t_after], 'at_s': st.t,
-                                'at_std_s': st.t_sd, 'q_before_m3s': st.q_before,
-                                'q_after_m3s': st.q_after} for st in lay.steps],
+                                'at_std_s': sd, 'q_before_m3s': st.q_before,
+                                'q_after_m3s': st.q_after}
+                               for st, sd in zip(lay.steps, step_sd, strict=True)],
                 'flow_lines': [{'span_s': [ln.t0, ln.t1], 'mean_m3s': ln.mean,
                                 'slope_m3s2': ln.slope, 'samples': ln.n} for ln in lay.flow_lines],
                 'chatter_s': [list(s) for s in lay.chatter],

@@ -1,21 +1,20 @@
 """Least-squares fit of model parameters to a rig recording, with honest intervals (pure:
-numpy, scipy).
+numpy, scipy). docs/calibration.md explains the method; in short:
 
 The residuals are the measured pressure (and lift, when recorded) minus the twin's
-prediction (`shooting.predict`), on the samples the layout trusts, each divided by its
-signal's noise std. The unknowns are the chosen parameters, as logarithms (they are
-positive and span decades), and the sensors' nuisances: the pressure's offset [Pa] and
-drift [Pa/s], the lift's offset [m]. scipy's trust-region least squares finds them;
-then each signal's std is re-estimated from its residuals and the fit repeated
-(REWEIGHTS times), so a signal whose error is more than noise (the flow's own noise
-moving the lift) counts for what it is.
+prediction (`shooting.predict`), on the samples the layout compares, each over its
+signal's noise std. The unknowns are the chosen parameters as logarithms (positive, they
+span decades), the pressure's offset [Pa] and drift [Pa/s], the lift's offset [m] and the
+flow steps' times [s]. scipy's trust-region least squares finds them in stages: the
+parameters that set the equilibria on the settled samples (the dynamic ones held), the
+steps' times on a grid, then everything, REWEIGHTS more times with each signal's std
+re-estimated from its residuals.
 
-The covariance is a sandwich, A⁻¹ B A⁻¹ with A = JᵀJ and B the Newey-West sum of the
-residuals' products over lags up to HAC_LAG_S (each signal apart): the residual of a
-twin driven by a noisy flow is correlated over milliseconds, and ignoring that would
-make the intervals too narrow. A parameter whose log-std exceeds UNIDENTIFIABLE_LOG_SD
-(an interval wider than a factor of about 2 either way) is reported as not
-identifiable: it is held at its starting value and the others fitted again.
+The covariance is A⁻¹ (JᵀWJ + (JᵀJ_u)(JᵀJ_u)ᵀ) A⁻¹, A = JᵀJ, W the sensor noise's share of
+each signal's residual variance and J_u the residuals' change for one std of each flow
+line's level and slope (`input_columns`): the flow is an input with an error of its own.
+A parameter whose log-std exceeds UNIDENTIFIABLE_LOG_SD is reported not identifiable,
+held at its start and the others fitted again.
 """
 
 from __future__ import annotations
@@ -27,7 +26,7 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import least_squares
 
-from valve_twin.calibrate.pieces import Layout
+from valve_twin.calibrate.pieces import Layout, with_step_times
 from valve_twin.calibrate.shooting import Filters, predict
 from valve_twin.core.params import ValveParams
 
@@ -84,6 +83,22 @@ class Fit:
     evaluations: int
     log_sd_hac: dict[str, float] = dataclasses.field(default_factory=dict)
     """The log-stds from the residuals' own correlation (Newey-West), for comparison."""
+    layout: Layout | None = None
+    """The layout at the fit: the flow steps at their fitted times."""
+    step_time_sd: tuple[float, ...] = ()
+    """[s] std of each step's fitted time (inf: no compared sample sees it)."""
+
+
+def _inverse(a: np.ndarray, rcond: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of the symmetric information matrix `a` on the directions the data see
+    (eigenvalues above rcond times the largest), and which unknowns lean on a direction
+    they do not (an eigenvector component above 0.1): those have no finite std."""
+    w, v = np.linalg.eigh(a)
+    seen = w > rcond * max(float(w.max()), 1e-300)
+    inv = (v[:, seen] / w[seen]) @ v[:, seen].T
+    unseen = np.any(np.abs(v[:, ~seen]) > 0.1, axis=1) if (~seen).any() \
+        else np.zeros(a.shape[0], bool)
+    return inv, unseen
 
 
 def _hac(g: np.ndarray, lags: int) -> np.ndarray:
@@ -108,6 +123,7 @@ class Problem:
         self.evaluations = 0
         self.last = None
         self.quiet_s = 0.0          #: [s] compare each piece from this long after t_compare
+        self.n_steps = len(lay.steps)   #: the steps' times are unknowns too (last in z)
 
     def params(self, theta: np.ndarray) -> ValveParams:
         return self.start.replace(**{n: float(math.exp(v)) for n, v in
@@ -118,13 +134,15 @@ class Problem:
         return float(z[k]), float(z[k + 1]), float(z[k + 2]) if self.has_x else 0.0
 
     def residual(self, z: np.ndarray) -> np.ndarray:
+        """Pressure residuals, then lift residuals, each over its noise std."""
         self.evaluations += 1
         s = self.signals
-        p_pred, x_pred, pm, xm = predict(self.params(z), self.lay, s.tp, s.tx, self.filters)
+        lay = self.layout_for(z)
+        p_pred, x_pred, pm, xm = predict(self.params(z), lay, s.tp, s.tx, self.filters)
         offset, drift, x_offset = self.unpack(z)
         if self.quiet_s > 0:
-            pm = pm & self._settled(s.tp)
-            xm = None if xm is None else xm & self._settled(s.tx)
+            pm = pm & self._settled(lay, s.tp)
+            xm = None if xm is None else xm & self._settled(lay, s.tx)
         rp = (s.p - p_pred - offset - drift * s.tp)[pm] / self.sigma['p']
         self.last = (p_pred, x_pred, pm, xm)
         if not self.has_x:
@@ -132,9 +150,26 @@ class Problem:
         rx = (s.x - x_pred - x_offset)[xm] / self.sigma['x']
         return np.concatenate([rp, rx])
 
-    def _settled(self, t: np.ndarray) -> np.ndarray:
+    def n_data(self) -> int:
+        """How many residuals there are (pressure and lift samples compared)."""
+        return int(self.last[2].sum()) + (int(self.last[3].sum()) if self.has_x else 0)
+
+    def layout_for(self, z: np.ndarray) -> Layout:
+        """The layout with the steps at the times z holds."""
+        if not self.n_steps:
+            return self.lay
+        return with_step_times(self.lay, z[-self.n_steps:])
+
+    def step_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(start, lower, upper) of the steps' times [s]."""
+        st = self.lay.steps
+        lower = np.array([s.t_before + 2e-6 for s in st])
+        upper = np.array([s.t_after - 2e-6 for s in st])
+        return np.clip([s.t for s in st], lower, upper), lower, upper
+
+    def _settled(self, lay: Layout, t: np.ndarray) -> np.ndarray:
         keep = np.zeros(t.shape, bool)
-        for piece in self.lay.pieces:
+        for piece in lay.pieces:
             keep |= (t >= piece.t_compare + self.quiet_s) & (t <= piece.t1)
         return keep
 
@@ -144,39 +179,52 @@ class Problem:
 
 
 def input_columns(problem: Problem, z: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """d residual / d input, per std of each uncertain input: each flow line's level and
-    slope (`flow_lines.Line`: the noise's uncertainty of the line fit) and each step's
-    time (`FlowStep.t_sd`). Columns (n_residuals, n_inputs)."""
+    """d residual / d input, per std of each uncertain input the fit does not estimate:
+    each flow line's level and slope (`flow_lines.Line`: the noise's uncertainty of the
+    line fit), for the lines a compared piece overlaps. Columns (n_residuals, n_inputs)."""
     lay = problem.lay
     cols = []
     try:
         for line in lay.flow_lines:
-            span = (lay.flow_t >= line.t0 - 1e-9) & (lay.flow_t <= line.t1 + 1e-9)
-            if not span.any() or not any(p.t0 < line.t1 and p.t1 > line.t0
-                                         for p in lay.pieces):
+            if not any(p.t0 < line.t1 and p.t1 > line.t0 for p in lay.pieces):
                 continue
+            span = (lay.flow_t >= line.t0 - 1e-9) & (lay.flow_t <= line.t1 + 1e-9)
             for bump in (line.mean_sd * span,
                          line.slope_sd * (lay.flow_t - line.t_mid) * span):
                 if not np.any(bump):
                     continue
                 problem.lay = dataclasses.replace(lay, flow_q=lay.flow_q + bump)
                 cols.append(problem.residual(z) - r)
-        for st in lay.steps:
-            at = np.flatnonzero(np.abs(lay.flow_t - st.t) <= 0.6e-6)
-            if at.size != 2 or not any(p.t0 <= st.t <= p.t1 for p in lay.pieces):
-                continue
-            lo, hi = lay.flow_t[at[0] - 1], lay.flow_t[at[1] + 1]
-            delta = min(st.t_sd, 0.5 * (hi - lay.flow_t[at[1]]), 0.5 * (lay.flow_t[at[0]] - lo))
-            if delta <= 0:
-                continue
-            moved = lay.flow_t.copy()
-            moved[at] += delta
-            problem.lay = dataclasses.replace(lay, flow_t=moved)
-            cols.append((problem.residual(z) - r) * (st.t_sd / delta))
     finally:
         problem.lay = lay
         problem.residual(z)                  # leaves `last` at the fit
     return np.stack(cols, axis=1) if cols else np.zeros((r.size, 0))
+
+
+STEP_GRID = 41
+"""Times tried for each flow step before the joint fit (across its flow interval)."""
+
+
+def _grid_step_times(problem: Problem, z: np.ndarray, progress) -> np.ndarray:
+    """z with each step's time moved to the best of STEP_GRID times across its interval
+    (the others held): the cost of a step's time has a local minimum for each ringing
+    period the twin can slip, so the joint fit starts from the best one."""
+    if not problem.n_steps:
+        return z
+    z = z.copy()
+    _, lower, upper = problem.step_bounds()
+    base = z.size - problem.n_steps
+    for i in range(problem.n_steps):
+        best_cost, best_t = math.inf, z[base + i]
+        for t in np.linspace(lower[i], upper[i], STEP_GRID):
+            z[base + i] = t
+            r = problem.residual(z)
+            cost = float(r @ r)
+            if cost < best_cost:
+                best_cost, best_t = cost, t
+        z[base + i] = best_t
+    progress(f'flow steps timed: {", ".join(f"{t * 1e3:.3f} ms" for t in z[base:])}')
+    return z
 
 
 def _solve_subset(problem: Problem, z0: np.ndarray, free: np.ndarray, lower, upper,
@@ -227,7 +275,8 @@ def fit(start: ValveParams, names: tuple[str, ...], lay: Layout, signals: Signal
         values={**{n: float(getattr(start, n)) for n in fixed}, **result.values},
         log_sd={**{n: math.inf for n in fixed}, **result.log_sd},
         interval={**{n: (math.nan, math.nan) for n in fixed}, **result.interval},
-        identifiable={**{n: False for n in fixed}, **result.identifiable})
+        identifiable={**{n: False for n in fixed}, **result.identifiable},
+        log_sd_hac={**{n: math.inf for n in fixed}, **result.log_sd_hac})
 
 
 def _fit_once(start, names, lay, signals, filters, progress, max_nfev) -> Fit:
@@ -235,58 +284,62 @@ def _fit_once(start, names, lay, signals, filters, progress, max_nfev) -> Fit:
     k = len(names)
     theta0 = np.log([float(getattr(start, n)) for n in names])
     p_scale = 10.0 * lay.sigma['p'] + 1.0
-    z0 = np.concatenate([theta0, [0.0, 0.0], [0.0] if problem.has_x else []])
+    ts0, ts_lo, ts_hi = problem.step_bounds()
+    z0 = np.concatenate([theta0, [0.0, 0.0], [0.0] if problem.has_x else [], ts0])
     lower = np.concatenate([theta0 - LOG_BOUND, [-1e3 * p_scale, -1e4 * p_scale],
-                            [-0.01] if problem.has_x else []])
+                            [-0.01] if problem.has_x else [], ts_lo])
     upper = np.concatenate([theta0 + LOG_BOUND, [1e3 * p_scale, 1e4 * p_scale],
-                            [0.01] if problem.has_x else []])
-    static = [i for i, n in enumerate(names) if n not in DYNAMIC]
-    if static and len(static) < k:
-        problem.quiet_s = QUIET_S
-        free = np.zeros(z0.size, bool)
-        free[static] = True
-        free[k:] = True
-        first = _solve_subset(problem, z0, free, lower, upper, max_nfev)
-        z0 = first
-        problem.quiet_s = 0.0
-        progress(f'fit {", ".join(names[i] for i in static)} on the settled samples '
-                 f'(the dynamic parameters held): {problem.evaluations} twin runs')
+                            [0.01] if problem.has_x else [], ts_hi])
+    static = [i for i, n in enumerate(names) if n not in DYNAMIC] or list(range(k))
+    problem.quiet_s = QUIET_S
+    free = np.zeros(z0.size, bool)
+    free[static] = True
+    free[k:z0.size - problem.n_steps] = True              # the steps stay where timed
+    z0 = _solve_subset(problem, z0, free, lower, upper, max_nfev)
+    problem.quiet_s = 0.0
+    progress(f'fit {", ".join(names[i] for i in static)} on the settled samples '
+             f'(the dynamic parameters and the steps held): {problem.evaluations} twin runs')
+    z0 = _grid_step_times(problem, z0, progress)
     result = None
     for round_ in range(REWEIGHTS + 1):
         result = _solve(problem, z0 if result is None else result.x, lower, upper, max_nfev)
-        n_p = problem.split()
+        n_p, n_d = problem.split(), problem.n_data()
         r = result.fun
         progress(f'fit {", ".join(names)}: round {round_ + 1} of {REWEIGHTS + 1}, '
-                 f'chi2/n {2 * result.cost / r.size:.3f}, {problem.evaluations} twin runs')
+                 f'chi2/n {float(r[:n_d] @ r[:n_d]) / n_d:.3f}, '
+                 f'{problem.evaluations} twin runs')
         if round_ < REWEIGHTS:
             problem.sigma['p'] *= math.sqrt(float(np.mean(r[:n_p] ** 2)))
-            if problem.has_x and r.size > n_p:
-                problem.sigma['x'] *= math.sqrt(float(np.mean(r[n_p:] ** 2)))
+            if problem.has_x and n_d > n_p:
+                problem.sigma['x'] *= math.sqrt(float(np.mean(r[n_p:n_d] ** 2)))
     z = result.x
     jac, r = result.jac, result.fun
-    n_p = problem.split()
+    n_p, n_d = problem.split(), problem.n_data()
     s = signals
     lags_p = max(1, int(round(HAC_LAG_S * filters.p.rate_hz)))
     groups = [(slice(0, n_p), lags_p)]
     if problem.has_x:
         lags_x = max(1, int(round(HAC_LAG_S / float(np.median(np.diff(s.tx))))))
-        groups.append((slice(n_p, r.size), lags_x))
+        groups.append((slice(n_p, n_d), lags_x))
     scale = np.linalg.norm(jac, axis=0)               # columns of like size before inverting
-    scale[scale == 0] = 1.0
+    blind = scale <= 1e-9 * scale.max()               # the data do not see this unknown
+    scale[blind] = 1.0
     js = jac / scale
-    a_inv = np.linalg.pinv(js.T @ js)
+    a_inv, unseen = _inverse(js.T @ js)
+    unseen |= blind
     b = sum(_hac(js[g] * r[g, None], lags) for g, lags in groups)
     cov_hac = (a_inv @ b @ a_inv) / np.outer(scale, scale)
-    progress('intervals: the flow error and the step times propagated')
+    progress("intervals: the flow lines' uncertainty propagated")
     white = np.concatenate([np.full(n_p, (lay.sigma['p'] / problem.sigma['p']) ** 2)] + (
-        [np.full(r.size - n_p, (lay.sigma['x'] / problem.sigma['x']) ** 2)]
+        [np.full(n_d - n_p, (lay.sigma['x'] / problem.sigma['x']) ** 2)]
         if problem.has_x else []))
-    j_in = input_columns(problem, z, r)
-    a_in = js.T @ j_in
-    b_eiv = (js * white[:, None]).T @ js + a_in @ a_in.T
-    cov = (a_inv @ b_eiv @ a_inv) / np.outer(scale, scale)
+    a_in = js.T @ input_columns(problem, z, r)
+    cov = (a_inv @ ((js * white[:, None]).T @ js + a_in @ a_in.T) @ a_inv) \
+        / np.outer(scale, scale)
     sd_hac = np.sqrt(np.clip(np.diag(cov_hac), 0.0, None))
+    sd_hac[unseen] = math.inf
     sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    sd[unseen] = math.inf
     values = {n: float(math.exp(z[i])) for i, n in enumerate(names)}
     log_sd = {n: float(sd[i]) for i, n in enumerate(names)}
     log_sd_hac = {n: float(sd_hac[i]) for i, n in enumerate(names)}
@@ -301,6 +354,7 @@ def _fit_once(start, names, lay, signals, filters, progress, max_nfev) -> Fit:
     p_pred, x_pred, pm, xm = problem.last
     kinds = np.concatenate([_piece_kind_of(lay, s.tp[pm])] +
                            ([_piece_kind_of(lay, s.tx[xm])] if problem.has_x else []))
+    jac = jac[:n_d]
     total = np.sum(jac[:, :k] ** 2, axis=0)
     information = {}
     for i, n in enumerate(names):
@@ -314,6 +368,8 @@ def _fit_once(start, names, lay, signals, filters, progress, max_nfev) -> Fit:
                fixed=(), nuisance=nuisance,
                sigma={'p': problem.sigma['p'], **({'x': problem.sigma['x']}
                                                   if problem.has_x else {})},
-               chi2=float(2 * result.cost), n=int(r.size), correlation=corr,
+               chi2=float(r[:n_d] @ r[:n_d]), n=n_d, correlation=corr,
                information=information, params=problem.params(z), log_sd_hac=log_sd_hac,
+               layout=problem.layout_for(z),
+               step_time_sd=tuple(float(v) for v in sd[z.size - problem.n_steps:]),
                prediction=(p_pred, x_pred, pm, xm), evaluations=problem.evaluations)

@@ -71,7 +71,7 @@ def lines(t: np.ndarray, q: np.ndarray, sigma: float) -> list[Line]:
     q = np.asarray(q, dtype=float)
     sums = _sums(t - t[0], q)
     todo, done = [(0, t.size)], []
-    s2 = max(sigma, 1e-300) ** 2
+    s2 = max(sigma, 1e-9 * max(float(np.max(np.abs(q))), 1e-12)) ** 2   # a noiseless flow
 
     def excess(a: int, b: int) -> float:
         """How far the line over [a, b) is above the noise's chi-square bound."""

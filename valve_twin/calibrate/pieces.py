@@ -4,10 +4,11 @@ A calibration compares the twin with the valve only where the comparison means s
 This module finds, without the model:
 
 - each signal's noise std (`noise_sigma`), from its second differences;
-- the flow steps (`flow_steps`): jumps between two flow samples far larger than the
-  flow's noise and its slope on either side; the dyno's flow is sampled too slowly
+- the flow steps (`flow_steps`): jumps over one logged interval far larger than the
+  flow's noise and its change on either side; the dyno's flow is sampled too slowly
   (1 kHz) to time a step, so `step_time` times it from the pressure, which answers within
-  microseconds, through the transducer's filter;
+  microseconds, through the transducer's filter (the fit then refines it);
+- the flow between steps as straight lines (`flow_lines`);
 - the chattering spans (`chatter_spans`): where the pressure's content above a few hundred
   Hz stands far above its noise for longer than a step's ringing;
 - the pieces (`pieces`): the spans between those, each of which the twin simulates from
@@ -255,26 +256,44 @@ def layout(series: dict[str, tuple[np.ndarray, np.ndarray]], p_bandwidth_hz: flo
                   flow_t=ft[keep], flow_q=fq[keep], flow_lines=flow)
 
 
+def with_step_times(lay: Layout, times: np.ndarray) -> Layout:
+    """The layout with its flow steps at `times` [s] (each within its (t_before, t_after)):
+    the flow table's step points moved, the pieces cut anew."""
+    flow_t = lay.flow_t.copy()
+    steps = []
+    for st, t_new in zip(lay.steps, times, strict=True):
+        at = np.abs(flow_t - st.t) <= 0.6e-6
+        flow_t[at] += float(t_new) - st.t
+        steps.append(dataclasses.replace(st, t=float(t_new)))
+    t_start, t_end = lay.pieces[0].t0, lay.pieces[-1].t1
+    return dataclasses.replace(lay, steps=steps, flow_t=flow_t,
+                               pieces=_pieces(t_start, t_end, steps, lay.chatter))
+
+
 def _pieces(t_start: float, t_end: float, steps, chatter) -> list[Piece]:
-    """Cut [t_start, t_end] at every step and around every chattering span."""
+    """Cut [t_start, t_end] at every step and around every chattering span. A piece before
+    a step ends at the flow sample before it, so which samples are compared does not
+    depend on the step's fitted time."""
     blocked = [(a - CHATTER_BEFORE_S, b + CHATTER_AFTER_S) for a, b in chatter]
 
     def inside_chatter(t: float) -> bool:
         return any(a <= t <= b for a, b in blocked)
 
-    starts = [(t_start, t_start + PIECE_SETTLE_S, 'start', False)]
+    # (start, compare from, kind, at a step, where the piece before ends)
+    starts = [(t_start, t_start + PIECE_SETTLE_S, 'start', False, t_start)]
     for st in steps:
         if not inside_chatter(st.t):
-            starts.append((st.t - 1e-5, st.t_after + STEP_SETTLE_S, 'step', True))
+            starts.append((st.t - 1e-5, st.t_after + STEP_SETTLE_S, 'step', True,
+                           st.t_before))
     for _, b in blocked:
         if b < t_end:
-            starts.append((b, b + PIECE_SETTLE_S, 'after chatter', False))
+            starts.append((b, b + PIECE_SETTLE_S, 'after chatter', False, b))
     starts.sort()
     pieces = []
-    for i, (t0, tc, kind, step) in enumerate(starts):
+    for i, (t0, tc, kind, step, _) in enumerate(starts):
         if inside_chatter(t0) and kind != 'after chatter':
             continue
-        t1 = starts[i + 1][0] if i + 1 < len(starts) else t_end
+        t1 = starts[i + 1][4] if i + 1 < len(starts) else t_end
         for a, _ in blocked:                       # stop where chatter begins
             if t0 < a < t1:
                 t1 = a

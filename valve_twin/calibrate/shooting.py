@@ -3,7 +3,8 @@ integrator).
 
 Each piece (`pieces.Piece`) is simulated on its own from the twin's stable equilibrium at
 the flow where it starts (the flow before the step for a piece that starts at a step),
-under the measured flow (smoothed, steps at their pressure-timed instants), on a fine grid,
+under the measured flow (straight lines between its corners, steps at their fitted
+instants), on a fine grid,
 and seen through the sensors' filters; the prediction is then read at the measured sample
 times. A piece whose equilibrium the twin cannot find starts from rest.
 """

@@ -37,7 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _check(args: argparse.Namespace):
-    from valve_twin.calibrate.calibration import check_names
+    from valve_twin.calibrate.fit_names import check_names
     from valve_twin.cli import _checks
     from valve_twin.cli._common import load_params
     _checks.input_file(args.recording, 'recording') if not Path(args.recording).is_dir() \
