@@ -36,7 +36,7 @@ import time
 import numpy as np
 from rclpy.node import Node
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.parameter import Parameter
 from std_msgs.msg import Bool, Float64MultiArray, String
 
@@ -50,6 +50,7 @@ from valve_twin.monitor.config import MonitorConfig
 from valve_twin.monitor.exponent_worker import ThreadedEstimator
 from valve_twin.monitor.online import OnlineMonitor
 from valve_twin.nodes._compile import compile_part
+from valve_twin.nodes._diagnostics import status_array
 from valve_twin.nodes._convert import model_values, received_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
@@ -261,20 +262,9 @@ class MonitorNode(Node):
     def publish_diagnostics(self) -> None:
         figures = self.figures()
         active = figures.get('alarm') == 'true'
-        level = DiagnosticStatus.WARN if active else DiagnosticStatus.OK
         message = (f"chatter ({figures.get('label')}, {figures.get('dominant_hz', 0):.0f} Hz)"
                    if active else 'no chatter')
-        node = self.get_fully_qualified_name()
-        status = DiagnosticStatus(level=level,
-                                  name=status_name(STATUS_MONITOR, self.get_namespace()),
-                                  hardware_id=node,
-                                  message=message)
-        status.values = [KeyValue(key='node', value=node)] + [
-            KeyValue(key=k, value=v if isinstance(v, str) else repr(float(v)))
-            for k, v in figures.items()]
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self.pub_diag.publish(msg)
+        self.pub_diag.publish(status_array(self, STATUS_MONITOR, active, message, figures))
 
 
 def main(args: list[str] | None = None) -> int:

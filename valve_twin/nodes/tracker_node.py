@@ -36,17 +36,18 @@ import sys
 import numpy as np
 from rclpy.node import Node
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Bool, Float64, Float64MultiArray
 
 from valve_twin.calibrate.track_stream import StreamJoiner
 from valve_twin.calibrate.tracking import RESIDUALS, Tracker, TrackerConfig, WindowResult
-from valve_twin.contract import relative, status_name, STATUS_TRACKER
+from valve_twin.contract import relative, STATUS_TRACKER
 from valve_twin.core.params import ValveParams
 from valve_twin.errors import ParameterError
 from valve_twin.nodes._compile import compile_part
+from valve_twin.nodes._diagnostics import status_array
 from valve_twin.nodes._convert import tracker_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
@@ -153,16 +154,7 @@ class TrackerNode(Node):
         alarm = self.tracker.alarm
         message = (f'model mismatch since t = {self.tracker.alarm_time:.3f} s' if alarm
                    else 'learning' if self.tracker.learning else 'no mismatch')
-        node = self.get_fully_qualified_name()
-        status = DiagnosticStatus(level=DiagnosticStatus.WARN if alarm else DiagnosticStatus.OK,
-                                  name=status_name(STATUS_TRACKER, self.get_namespace()),
-                                  hardware_id=node, message=message)
-        status.values = [KeyValue(key='node', value=node)] + [
-            KeyValue(key=k, value=v if isinstance(v, str) else repr(float(v)))
-            for k, v in figures.items()]
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self.pub_diag.publish(msg)
+        self.pub_diag.publish(status_array(self, STATUS_TRACKER, alarm, message, figures))
 
 
 def main(args: list[str] | None = None) -> int:
