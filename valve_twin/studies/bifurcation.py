@@ -41,7 +41,7 @@ QUICK_DURATION = 0.1        # [s] the reduced form's runs (the slowest decay see
 CURVE_FLOWS = 61            # bracketing grid of each Hopf search (Brent refines to 1e-12)
 REGIME_VALUES = 25          # parameter values at which lift-off and upper stop are located
 QUICK_CURVE_FLOWS = 31      # the reduced form's (one crossing per value: still bracketed)
-QUICK_REGIME_VALUES = 5
+QUICK_REGIME_VALUES = 10     # every value of the reduced map (lift-off between them: no gap)
 NEAR_STEPS = 1.0            # a cell this many flow-grid steps from a boundary is `near` it
 QUIET_AMPLITUDE = 1e-4      # of the stroke: a settled run's last-quarter peak-to-peak
 """Below it a run counts as at rest; a `stable` run between it and the classifier's
