@@ -19,7 +19,8 @@ from valve_twin.core.params import ValveParams
 
 TOPICS = {name: getattr(contract, name) for name in (
     'TELEMETRY', 'ENVELOPE', 'DISPLACEMENT', 'VELOCITY', 'PRESSURE', 'JOINT_STATES', 'MODEL',
-    'CHATTER', 'FLOW_RATE', 'FLOW_COMMAND', 'CLOCK', 'DIAGNOSTICS', 'ROSOUT', 'RIG_PRESSURE',
+    'CHATTER', 'STABILITY_MARGIN', 'FLOW_RATE', 'FLOW_COMMAND', 'CLOCK', 'DIAGNOSTICS',
+    'ROSOUT', 'RIG_PRESSURE',
     'RIG_LIFT', 'TRACKER_RESIDUAL', 'TRACKER_MISMATCH')}
 
 
@@ -29,19 +30,24 @@ def test_the_contract_values():
         'DISPLACEMENT': '/valve/displacement', 'VELOCITY': '/valve/velocity',
         'PRESSURE': '/valve/pressure', 'JOINT_STATES': '/valve/joint_states',
         'MODEL': '/valve/model', 'CHATTER': '/valve/chatter',
+        'STABILITY_MARGIN': '/valve/stability_margin',
         'FLOW_RATE': '/dyno/flow_rate', 'FLOW_COMMAND': '/dyno/flow_command',
         'CLOCK': '/clock', 'DIAGNOSTICS': '/diagnostics', 'ROSOUT': '/rosout',
         'RIG_PRESSURE': '/rig/pressure', 'RIG_LIFT': '/rig/lift',
         'TRACKER_RESIDUAL': '/tracker/residual', 'TRACKER_MISMATCH': '/tracker/mismatch'}
     assert contract.SCALAR_TOPICS == ('/valve/displacement', '/valve/velocity',
                                       '/valve/pressure', '/valve/joint_states')
-    assert contract.RECOMPUTED_ON_REPLAY == ('/valve/chatter', '/diagnostics', '/rosout')
+    assert contract.RECOMPUTED_ON_REPLAY == ('/valve/chatter', '/valve/stability_margin',
+                                             '/diagnostics', '/rosout')
     assert contract.TELEMETRY_COLUMNS == ('t', 'x', 'v', 'p', 'q')
     assert (contract.T, contract.X, contract.V, contract.P, contract.Q) == (0, 1, 2, 3, 4)
     assert contract.N_TELEMETRY == 5
     assert contract.COMMAND_COLUMNS == ('t', 'q')
     assert contract.ENVELOPE_COLUMNS == ('t', 'x_min', 'x_max', 'v_min', 'v_max', 'p_min',
                                          'p_max')
+    assert contract.MARGIN_COLUMNS == ('t', 'q', 'growth_rate', 'frequency_hz',
+                                       'damping_ratio', 'distance', 'nearest_lo',
+                                       'nearest_hi', 'multiple')
     assert (contract.OUTPUT_RATE_HZ, contract.SCALAR_RATE_HZ) == (20000.0, 1000.0)
     assert (contract.STATUS_SIM, contract.STATUS_MONITOR, contract.STATUS_RECORD,
             contract.STATUS_VIZ, contract.STATUS_TRACKER) == (

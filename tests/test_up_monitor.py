@@ -45,3 +45,8 @@ def test_the_monitor_keeps_up_with_the_default_graph_and_raises_no_false_alarm()
     assert mon['lag_ms_p50'] == mon['lag_ms_p50']             # measured (not nan)
     assert summary['alarms'] == [], summary['alarms']          # the baseline valve
     assert summary['samples_lost'] == 0
+    # its stability margin: the baseline valve has a stable equilibrium at every flow
+    margin = summary['monitor']
+    assert float(margin['margin_growth_rate']) < 0
+    assert float(margin['margin_distance_lpm']) == float('inf')
+    assert margin['margin_multiple_equilibria'] == 'false'

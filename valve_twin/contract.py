@@ -19,6 +19,8 @@ PRESSURE = '/valve/pressure'
 JOINT_STATES = '/valve/joint_states'
 MODEL = '/valve/model'
 CHATTER = '/valve/chatter'
+STABILITY_MARGIN = '/valve/stability_margin'
+"""The monitor's stability margin of the operating point (MARGIN_COLUMNS), 10 per sim s."""
 FLOW_RATE = '/dyno/flow_rate'
 FLOW_COMMAND = '/dyno/flow_command'
 CLOCK = '/clock'
@@ -32,7 +34,7 @@ TRACKER_RESIDUAL = '/tracker/residual'
 TRACKER_MISMATCH = '/tracker/mismatch'
 SCALAR_TOPICS = (DISPLACEMENT, VELOCITY, PRESSURE, JOINT_STATES)
 """The sim's low-rate topics, anti-aliased (`core.decimation`), in this order."""
-RECOMPUTED_ON_REPLAY = (CHATTER, DIAGNOSTICS, ROSOUT)
+RECOMPUTED_ON_REPLAY = (CHATTER, STABILITY_MARGIN, DIAGNOSTICS, ROSOUT)
 """What a live monitor recomputes, so a replay into it leaves these out."""
 GLOBAL_TOPICS = (DIAGNOSTICS, ROSOUT)
 """Topics every node shares whatever its namespace (as in ROS); every other topic of the
@@ -85,6 +87,13 @@ TRACKER_COLUMNS = ('t0', 't1', 'r_mean', 'r_rms', 'r_freq', 'r_lift', 'z_mean', 
 tracker's first pressure stamp), residuals r_mean [Pa], r_rms [Pa], r_freq [-], r_lift
 [m], their normalised z [-] (nan where not compared), the largest CUSUM [-], the sensor
 offset [Pa], the alarm after the window (0 or 1)."""
+MARGIN_COLUMNS = ('t', 'q', 'growth_rate', 'frequency_hz', 'damping_ratio', 'distance',
+                  'nearest_lo', 'nearest_hi', 'multiple')
+"""/valve/stability_margin rows: sim time t [s], the flow q [m^3/s] (the block's mean), the
+least-damped eigenvalue of the equilibrium at q (growth rate [1/s], frequency [Hz],
+damping ratio [-]), the distance [m^3/s] to the nearest flow without a stable
+equilibrium (0: none at q; inf: none in 0.5-600 L/min), that range's edges [m^3/s] (nan
+when none), more than one equilibrium (0 or 1)."""
 ENVELOPE_COLUMNS = ('t', 'x_min', 'x_max', 'v_min', 'v_max', 'p_min', 'p_max')
 """/valve/envelope rows: end t [s] of the interval, then min and max of x [m], v [m/s] and
 p [Pa] over the full-rate samples of the interval."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import json
 
 import numpy as np
@@ -16,6 +18,7 @@ TELEMETRY_COLUMNS = ','.join(contract.TELEMETRY_COLUMNS)     # the dimension lab
 COMMAND_COLUMNS = ','.join(contract.COMMAND_COLUMNS)
 ENVELOPE_COLUMNS = ','.join(contract.ENVELOPE_COLUMNS)
 TRACKER_COLUMNS = ','.join(contract.TRACKER_COLUMNS)
+MARGIN_COLUMNS = ','.join(contract.MARGIN_COLUMNS)
 
 
 def stamp(t: float) -> Time:
@@ -53,6 +56,15 @@ def command_block(t: np.ndarray, q: np.ndarray) -> Float64MultiArray:
 def command_array(msg: Float64MultiArray) -> np.ndarray:
     """Inverse of command_block: an (n, 2) array (ValueError if the size is not 2 n)."""
     return _array(msg, len(contract.COMMAND_COLUMNS))
+
+
+def margin_block(t: float, m) -> Float64MultiArray:
+    """One /valve/stability_margin row (contract.MARGIN_COLUMNS) from an
+    analysis.margin.Margin at sim time t [s]."""
+    lo, hi = m.nearest if m.nearest is not None else (math.nan, math.nan)
+    row = [t, m.q, m.growth_rate, m.frequency_hz, m.damping_ratio, m.distance, lo, hi,
+           float(m.multiple)]
+    return _rows(np.array([row]), MARGIN_COLUMNS)
 
 
 def tracker_block(rows: np.ndarray) -> Float64MultiArray:

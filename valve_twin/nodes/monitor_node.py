@@ -5,7 +5,10 @@ keep-last 200; its q column is the flow the valve was given), the sim's model on
 /valve/model (latched: it follows live parameter changes of the sim, and a replay's
 recorded model) and the sim's clock lock on /diagnostics.
 Publishes /valve/chatter (std_msgs/Bool, reliable + transient-local, depth 1: the alarm
-state, on change and once at start) and its figures on /diagnostics ('valve_monitor:
+state, on change and once at start), the stability margin of the operating point on
+/valve/stability_margin (a Float64MultiArray row, contract.MARGIN_COLUMNS, every 0.1 s
+of sim time once its table is built: `analysis.margin`, a few flows per 20 ms timer tick
+at start and after a model change) and its figures on /diagnostics ('valve_monitor:
 chatter': dominant frequency, band shares, impacts/s, amplitude, finite-time lambda_1,
 SALI, alarm times in sim time; samples received, lost, analysed; exponent windows
 estimated and skipped; lag behind the sim; hardware_id and key 'node': this node's fully
@@ -40,8 +43,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.parameter import Parameter
 from std_msgs.msg import Bool, Float64MultiArray, String
 
-from valve_twin.contract import (LOCK_KEYS, Q, relative, status_name, STATUS_MONITOR,
-                                 STATUS_SIM, T)
+from valve_twin.contract import (LOCK_KEYS, Q, relative, STABILITY_MARGIN, status_name,
+                                 STATUS_MONITOR, STATUS_SIM, T)
 from valve_twin.core.model import ValveModel, si_to_lpm
 from valve_twin.core.params import ValveParams
 from valve_twin.core.run_config import SimConfig
@@ -49,9 +52,10 @@ from valve_twin.io.telemetry import TelemetryCounter
 from valve_twin.monitor.config import MonitorConfig
 from valve_twin.monitor.exponent_worker import ThreadedEstimator
 from valve_twin.monitor.online import OnlineMonitor
+from valve_twin.analysis.margin import Margin, MarginBuilder, MarginTable
 from valve_twin.nodes._compile import compile_part
 from valve_twin.nodes._diagnostics import status_array
-from valve_twin.nodes._convert import model_values, received_block
+from valve_twin.nodes._convert import margin_block, model_values, received_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
 from valve_twin.nodes.graph_topics import (ALARM_QOS, CHATTER, DEFAULT_QOS, DIAGNOSTICS, MODEL,
@@ -59,6 +63,8 @@ from valve_twin.nodes.graph_topics import (ALARM_QOS, CHATTER, DEFAULT_QOS, DIAG
 
 DIAGNOSTICS_PERIOD = 0.5     # [s] wall
 LAG_KEEP = 3000              # blocks of lag kept for the percentiles (a minute at 50/s)
+MARGIN_PERIOD_S = 0.1        # [s] sim: a stability margin this often
+MARGIN_BUDGET_S = 0.008      # [s] CPU per 20 ms timer tick spent building the margin table
 
 
 class MonitorNode(Node):
@@ -83,8 +89,14 @@ class MonitorNode(Node):
         self.resets_followed = 0
         self.lags: collections.deque[float] = collections.deque(maxlen=LAG_KEEP)
         self.estimator = ThreadedEstimator(self.config_params.current.ftle_budget)
+        self.margin_builder: MarginBuilder | None = MarginBuilder(self.model_params.current)
+        self.margin_table: MarginTable | None = None
+        self.margin: Margin | None = None
+        self.next_margin_t = -math.inf
         self.pub_alarm = self.create_publisher(Bool, relative(CHATTER), ALARM_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DEFAULT_QOS)
+        self.pub_margin = self.create_publisher(Float64MultiArray, relative(STABILITY_MARGIN),
+                                                DEFAULT_QOS)
         self.pub_alarm.publish(Bool(data=False))
         self.create_subscription(Float64MultiArray, relative(TELEMETRY), self.on_telemetry,
                                  TELEMETRY_QOS)
@@ -97,6 +109,8 @@ class MonitorNode(Node):
     def _on_model(self, params: ValveParams) -> None:
         self.model = ValveModel(params)
         self._drop_monitor()                      # new model and stops: start over
+        self.margin_builder = MarginBuilder(params)   # and its margins anew
+        self.margin_table = self.margin = None
 
     def _on_config(self, cfg: MonitorConfig) -> None:
         self._drop_monitor()
@@ -199,6 +213,10 @@ class MonitorNode(Node):
             wall0, sim0, rtf = self.lock
             if block[-1, T] >= sim0:
                 self.lags.append(time.monotonic() - (wall0 + (block[-1, T] - sim0) / rtf))
+        if self.margin_table is not None and block[-1, T] >= self.next_margin_t:
+            self.margin = self.margin_table.at(float(np.mean(block[:, Q])))
+            self.pub_margin.publish(margin_block(float(block[-1, T]), self.margin))
+            self.next_margin_t = float(block[-1, T]) + MARGIN_PERIOD_S
         for event in events:
             self.alarm_times.append((event.t, event.active, event.label))
             self.pub_alarm.publish(Bool(data=event.active))
@@ -220,9 +238,15 @@ class MonitorNode(Node):
                                      estimator=self.estimator)
 
     def _collect(self) -> None:
-        """Timer: apply finished estimates even when no telemetry comes."""
+        """Timer: apply finished estimates even when no telemetry comes; build the margin
+        table a few flows a tick."""
         if self.monitor is not None:
             self.monitor.collect()
+        if self.margin_builder is not None:
+            table = self.margin_builder.step(MARGIN_BUDGET_S)
+            if table is not None:
+                self.margin_table, self.margin_builder = table, None
+                self.next_margin_t = -math.inf
 
     def figures(self) -> dict[str, float | str]:
         """The monitor's figures as they go to /diagnostics."""
@@ -241,6 +265,12 @@ class MonitorNode(Node):
                    exponent_estimates=st.done, exponent_windows_skipped=st.skipped,
                    exponent_failures=st.failed, exponent_cpu_s=st.cpu_s,
                    exponent_last_cpu_s=st.last_cpu_s)
+        if self.margin is not None:
+            m = self.margin
+            out.update(margin_growth_rate=m.growth_rate, margin_frequency_hz=m.frequency_hz,
+                       margin_damping_ratio=m.damping_ratio,
+                       margin_distance_lpm=si_to_lpm(m.distance),
+                       margin_multiple_equilibria=str(m.multiple).lower())
         if self.alarm_times:
             out['last_alarm_change_sim_time'] = self.alarm_times[-1][0]
             out['alarm'] = str(self.alarm_times[-1][1]).lower()
