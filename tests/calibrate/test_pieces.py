@@ -43,8 +43,8 @@ def test_step_time_recovers_a_jump_seen_through_the_transducer(bandwidth):
     seen = Sensor(rate_hz=rate, bandwidth_hz=bandwidth).filter(1e-7, clean)
     tp = np.arange(0.0, 0.04, 1.0 / rate)
     p = np.interp(tp, fine, seen) + np.random.default_rng(2).normal(0.0, 3e3, tp.size)
-    found, sd = pieces.step_time(tp, p, 0.020, 0.021, bandwidth)
-    assert 0 < sd < 1e-3
+    found, sd, snr = pieces.step_time(tp, p, 0.020, 0.021, bandwidth, sigma_p=3e3)
+    assert 0 < sd < 1e-3 and snr == pytest.approx(2.9e5 / 3e3, rel=0.1)
     tolerance = 5e-6 if bandwidth else 1.0 / rate       # no filter: one sample interval
     assert abs(found - t_true) <= tolerance
 

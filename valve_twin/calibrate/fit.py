@@ -6,7 +6,8 @@ prediction (`shooting.predict`), on the samples the layout compares, each over i
 signal's noise std. The unknowns are the chosen parameters as logarithms (positive, they
 span decades), the pressure's offset [Pa] and drift [Pa/s], the lift's offset [m] and the
 flow steps' times [s]. scipy's trust-region least squares finds them in stages: the
-parameters that set the equilibria on the settled samples (the dynamic ones held), the
+parameters that set the equilibria on the settled samples (the dynamic ones held), every
+parameter on every compared sample (the steps held where the pressure timed them), the
 steps' times on a grid, then everything, REWEIGHTS more times with each signal's std
 re-estimated from its residuals.
 
@@ -26,11 +27,12 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import least_squares
 
-from valve_twin.calibrate.pieces import Layout, with_step_times
+from valve_twin.calibrate.pieces import (CLEAR_STEP_SNR, CLEAR_STEP_WINDOW_S, Layout,
+                                         with_step_times)
 from valve_twin.calibrate.shooting import Filters, predict
 from valve_twin.core.params import ValveParams
 
-REWEIGHTS = 2
+REWEIGHTS = 1
 DYNAMIC = ('damping', 'compressibility', 'mass', 'control_volume')
 """Parameters that act on the motion only, not on the equilibria: held in the first stage."""
 QUIET_S = 10e-3
@@ -165,6 +167,11 @@ class Problem:
         st = self.lay.steps
         lower = np.array([s.t_before + 2e-6 for s in st])
         upper = np.array([s.t_after - 2e-6 for s in st])
+        for i, s in enumerate(st):           # the pressure times a clear step itself
+            if s.snr >= CLEAR_STEP_SNR:
+                reach = max(CLEAR_STEP_WINDOW_S, 5.0 * s.t_sd)
+                lower[i] = max(lower[i], s.t - reach)
+                upper[i] = min(upper[i], s.t + reach)
         return np.clip([s.t for s in st], lower, upper), lower, upper
 
     def _settled(self, lay: Layout, t: np.ndarray) -> np.ndarray:
@@ -299,6 +306,10 @@ def _fit_once(start, names, lay, signals, filters, progress, max_nfev) -> Fit:
     problem.quiet_s = 0.0
     progress(f'fit {", ".join(names[i] for i in static)} on the settled samples '
              f'(the dynamic parameters and the steps held): {problem.evaluations} twin runs')
+    free = np.ones(z0.size, bool)
+    free[z0.size - problem.n_steps:] = False
+    z0 = _solve_subset(problem, z0, free, lower, upper, max_nfev)
+    progress(f'fit {", ".join(names)} (the steps held): {problem.evaluations} twin runs')
     z0 = _grid_step_times(problem, z0, progress)
     result = None
     for round_ in range(REWEIGHTS + 1):

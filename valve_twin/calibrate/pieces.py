@@ -45,6 +45,10 @@ CHATTER_BEFORE_S = 1e-3
 CHATTER_AFTER_S = 60e-3
 """[s] left out after a chattering span: the twin leaves chatter in another phase than the
 valve, and the slowest mode at low flow takes tens of ms to forget it."""
+CLEAR_STEP_SNR = 8.0
+"""A pressure jump this many noise stds high times its flow step (`FlowStep.snr`)."""
+CLEAR_STEP_WINDOW_S = 2e-5
+"""[s] the fit moves a clearly timed step at most this far (or 5 of its stds)."""
 STEP_SETTLE_S = 3e-3
 """[s] after the flow sample that ends a step, the twin's pressure is compared again (the
 step's own rise lasts microseconds to 0.2 ms; its timing is uncertain by some 10 µs)."""
@@ -111,24 +115,28 @@ def filtered_unit_step(t: np.ndarray, bandwidth_hz: float | None, order: int = 1
 
 def step_time(tp: np.ndarray, p: np.ndarray, t_before: float, t_after: float,
               bandwidth_hz: float | None, order: int = 1, resolution_s: float = 1e-6,
-              sigma_p: float | None = None) -> tuple[float, float]:
+              sigma_p: float | None = None) -> tuple[float, float, float]:
     """Time [s] of a flow step known to lie in (t_before, t_after), and its std [s]: the
     pressure around it fitted as a level plus a jump seen through the transducer
     (`filtered_unit_step`), on a grid of `resolution_s`. The valve's own response takes
     microseconds, so the jump is as good as instantaneous at the pressure's sampling. The
     std comes from the cost's curvature at its minimum (var = 2 sigma² / cost''), sigma the
     pressure's noise std [Pa] (default: from the window's samples); it is at least the
-    grid's resolution."""
+    grid's resolution. Third: the jump's size over sigma (how clearly the pressure shows
+    the step)."""
     sel = (tp >= t_before - 3e-4) & (tp <= t_after + 3e-4)
     t, y = tp[sel], p[sel]
     grid = np.arange(t_before + resolution_s, t_after, resolution_s)
     costs = np.empty(grid.size)
+    jumps = np.empty(grid.size)
     for i, s in enumerate(grid):
         basis = np.stack([np.ones_like(t), filtered_unit_step(t - s, bandwidth_hz, order)], 1)
         coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
         costs[i] = float(np.sum((basis @ coef - y) ** 2))
+        jumps[i] = coef[1]
     best = int(np.argmin(costs))
     sigma2 = (noise_sigma(y) if sigma_p is None else sigma_p) ** 2
+    snr = abs(float(jumps[best])) / math.sqrt(sigma2) if sigma2 > 0 else math.inf
     near = slice(max(0, best - 5), min(grid.size, best + 6))
     sd = resolution_s
     if near.stop - near.start >= 3 and sigma2 > 0:
@@ -137,7 +145,7 @@ def step_time(tp: np.ndarray, p: np.ndarray, t_before: float, t_after: float,
             sd = max(resolution_s, math.sqrt(2.0 * sigma2 / curvature))
         else:
             sd = t_after - t_before
-    return float(grid[best]), float(min(sd, t_after - t_before))
+    return float(grid[best]), float(min(sd, t_after - t_before)), snr
 
 
 def chatter_spans(tp: np.ndarray, p: np.ndarray, sigma_p: float) -> list[tuple[float, float]]:
@@ -188,6 +196,9 @@ class FlowStep:
     t_sd: float
     q_before: float
     q_after: float
+    snr: float = 0.0
+    """The pressure's jump at the step over its noise std: above CLEAR_STEP_SNR the
+    pressure times the step and the fit only refines it near there."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -238,9 +249,10 @@ def layout(series: dict[str, tuple[np.ndarray, np.ndarray]], p_bandwidth_hz: flo
             flow += span
     steps = []
     for i, j in ks:
-        ts, sd = step_time(tp, pm, float(tq[i]), float(tq[j]), p_bandwidth_hz, p_order,
-                           sigma_p=sigma['p'])
-        steps.append(FlowStep(float(tq[i]), float(tq[j]), ts, sd, float(qs[i]), float(qs[j])))
+        ts, sd, snr = step_time(tp, pm, float(tq[i]), float(tq[j]), p_bandwidth_hz, p_order,
+                                sigma_p=sigma['p'])
+        steps.append(FlowStep(float(tq[i]), float(tq[j]), ts, sd, float(qs[i]), float(qs[j]),
+                              snr))
     inside_steps = np.zeros(tq.size, bool)
     for i, j in ks:
         inside_steps[i + 1:j] = True                  # a table's interpolated ramp
