@@ -39,7 +39,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         'ending in .mcap: one MCAP file)')
     parser.add_argument('--replay', metavar='PATH',
                         help='play this recording (bag or .mcap) instead of running sim and '
-                        'dyno (the monitor recomputes /valve/chatter and /diagnostics)')
+                        'dyno (the monitor recomputes /valve/chatter, /valve/stability_margin '
+                        'and /diagnostics)')
     parser.add_argument('--replay-rate', type=float, metavar='X', help='playback speed')
     parser.add_argument('--rerun', default='none', metavar='SINK',
                         help='start the viz node: save:PATH.rrd, spawn, connect[:URL], '
