@@ -83,6 +83,9 @@ def test_the_params_file_loads_and_holds_only_what_was_identified(calibrated):
     assert 'not identifiable' in done.stdout and 'calibrate: layout: 2 flow step(s)' \
         in done.stderr
     assert (out / 'calibration.rrd').read_bytes()[:4] == b'RRF2'
+    misfit = summary['fit']['residual_std_over_noise']
+    assert set(misfit) == {'p', 'x'} and all(0.8 < v < 2.0 for v in misfit.values())
+    assert 'residual std / noise std: pressure' in done.stdout
 
 
 def test_the_report_says_which_part_of_the_recording_informed_each_parameter(calibrated):

@@ -73,6 +73,7 @@ class Calibration:
                                       'x_offset': 'm'}[k]} for k, v in f.nuisance.items()},
             'noise_std': {'from_signal': lay.sigma, 'from_residuals': f.sigma},
             'fit': {'chi2': f.chi2, 'n': f.n, 'chi2_per_sample': f.chi2 / max(f.n, 1),
+                    'residual_std_over_noise': self.misfit(),
                     'twin_runs': f.evaluations, 'correlation': f.correlation.tolist(),
                     'correlation_order': list(f.names)},
             'layout': {
@@ -89,6 +90,12 @@ class Calibration:
                         else self.filters.x.bandwidth_hz},
             'held_out': self.held_out,
         }
+
+    def misfit(self) -> dict[str, float]:
+        """Each signal's residual std at the fit over its sensor noise std (1: the twin
+        explains everything but the noise; the flow's own error makes it a little more)."""
+        return {k: v / self.layout.sigma[k] for k, v in self.fit.sigma.items()
+                if self.layout.sigma.get(k, 0) > 0}
 
     def _law_note(self) -> str:
         if len(self.laws) < 2:

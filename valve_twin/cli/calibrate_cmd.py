@@ -102,6 +102,9 @@ def run(args: argparse.Namespace) -> int:
         share = max(entry['informed_by'].items(), key=lambda kv: kv[1], default=('-', 0))
         print(f'  {name:22} {entry["value"]:12.5g} [{lo:12.5g}, {hi:12.5g}] '
               f'{entry["unit"]:8} {share[0]} ({share[1]:.0%})')
+    misfit = summary['fit']['residual_std_over_noise']
+    print('  residual std / noise std: ' + ', '.join(
+        f'{ {"p": "pressure", "x": "lift"}.get(k, k)} {v:.2f}' for k, v in misfit.items()))
     for span in summary['held_out']['spans']:
         m, t = span['measured'], span['twin']
         print(f'  held out, chatter {span["span_s"][0]:.3f}-{span["span_s"][1]:.3f} s: '
