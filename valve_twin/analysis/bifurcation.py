@@ -57,6 +57,15 @@ def regime_of(params: ValveParams, x: float) -> str:
     return 'open'
 
 
+def least_damped(eigenvalues: NDArray[np.complex128]) -> tuple[float, float, float]:
+    """(growth rate [1/s], frequency [Hz], damping ratio [-]) of the least-damped
+    eigenvalue (`_leading`); the damping ratio is NaN for a zero eigenvalue."""
+    lead = _leading(eigenvalues)
+    mag = abs(lead)
+    return (lead.real, abs(lead.imag) / (2.0 * math.pi),
+            -lead.real / mag if mag > 0.0 else math.nan)
+
+
 def _leading(eigenvalues: NDArray[np.complex128]) -> complex:
     """The least-damped eigenvalue (largest real part; of a pair, the one with Im >= 0)."""
     lam = eigenvalues[np.lexsort((-eigenvalues.imag, -eigenvalues.real))]
@@ -151,12 +160,9 @@ def equilibrium_branch(params: ValveParams, flows: Any) -> Branch:
         eq, n = _equilibrium(model, float(q), x_prev)
         x_prev = eq.x
         lam = np.asarray(eq.eigenvalues, dtype=complex)
-        lead = _leading(lam)
         pair = _leading_pair(lam)
-        mag = abs(lead)
-        rows.append((eq.x, eq.p, eq.residual, lam, regime_of(params, eq.x), n, lead.real,
-                     abs(lead.imag) / (2.0 * math.pi),
-                     -lead.real / mag if mag > 0.0 else math.nan,
+        rows.append((eq.x, eq.p, eq.residual, lam, regime_of(params, eq.x), n,
+                     *least_damped(lam),
                      pair.real if pair is not None else math.nan,
                      pair.imag / (2.0 * math.pi) if pair is not None else math.nan))
     cols = list(zip(*rows, strict=True)) if rows else [()] * 11

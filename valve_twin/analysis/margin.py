@@ -27,6 +27,7 @@ import time
 
 import numpy as np
 
+from valve_twin.analysis.bifurcation import least_damped
 from valve_twin.core.equilibria import primary_equilibrium, solve_equilibria
 from valve_twin.core.model import ValveModel
 from valve_twin.core.params import LPM, ValveParams
@@ -117,11 +118,7 @@ def _least_damped(model: ValveModel, q: float) -> tuple[float, float, float, int
     eq = primary_equilibrium(found)
     if eq is None:
         return math.nan, math.nan, math.nan, 0
-    lam = np.asarray(eq.eigenvalues, dtype=complex)
-    lead = lam[int(np.argmax(lam.real))]
-    mag = abs(lead)
-    return (float(lead.real), abs(lead.imag) / (2.0 * math.pi),
-            -float(lead.real) / mag if mag > 0 else math.nan, len(found))
+    return (*least_damped(np.asarray(eq.eigenvalues, dtype=complex)), len(found))
 
 
 def unstable_ranges(q: np.ndarray, growth: np.ndarray) -> list[tuple[float, float]]:

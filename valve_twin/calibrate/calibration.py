@@ -8,7 +8,6 @@ score, and the summary a reader gets (pure: no ROS).
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any, Callable
 
 import numpy as np
@@ -175,26 +174,37 @@ def calibrate(rig: RigData, names: tuple[str, ...], start: ValveParams,
                        held_out=held_out_score(chosen.params, lay, signals))
 
 
+def span_twin(params: ValveParams, lay: Layout, tp: np.ndarray, a: float, b: float
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """The calibrated twin's pressure [Pa] at the times tp [s] over the span (a, b) [s],
+    simulated from its equilibrium at a under the same flow, unfiltered, and the mask of
+    the samples compared (from 2 ms after a)."""
+    from valve_twin.calibrate.pieces import Piece
+    from valve_twin.calibrate.shooting import predict
+    rate = 1.0 / float(np.median(np.diff(tp)))
+    span = dataclasses.replace(lay, pieces=[Piece(a, b, a + 2e-3, 'chatter')])
+    p_twin, _, mask, _ = predict(params, span, tp, None, Filters(transducer(rate, None)))
+    return p_twin, mask
+
+
+def spectrum(p: np.ndarray, rate: float) -> tuple[np.ndarray, np.ndarray]:
+    """Welch spectrum (frequencies [Hz], PSD [Pa²/Hz]) of a pressure span about its mean."""
+    from scipy.signal import welch
+    return welch(p - p.mean(), fs=rate, nperseg=min(256, p.size))
+
+
 def held_out_score(params: ValveParams, lay: Layout, signals: Signals) -> dict[str, Any]:
     """The chattering spans, never fitted: the measured pressure's dominant frequency [Hz]
-    and its spread (5-95 % range [Pa]) against the calibrated twin's, simulated over the
-    same span under the same flow from the equilibrium there."""
-    from scipy.signal import welch
-
-    from valve_twin.calibrate.shooting import predict
-    from valve_twin.calibrate.pieces import Piece
+    and its spread (5-95 % range [Pa]) against the calibrated twin's (`span_twin`)."""
     out = []
     rate = 1.0 / float(np.median(np.diff(signals.tp)))
     for a, b in lay.chatter:
         if b - a < 10e-3:
             continue
-        span = dataclasses.replace(lay, pieces=[Piece(a, b, a + 2e-3, 'chatter')])
-        p_twin, _, mask, _ = predict(params, span, signals.tp, None,
-                                     Filters(transducer(rate, None)))
-        sel = mask
+        p_twin, sel = span_twin(params, lay, signals.tp, a, b)
         row = {'span_s': [a, b]}
         for name, p in (('measured', signals.p[sel]), ('twin', p_twin[sel])):
-            f, pxx = welch(p - p.mean(), fs=rate, nperseg=min(256, p.size))
+            f, pxx = spectrum(p, rate)
             row[name] = {'dominant_hz': float(f[int(np.argmax(pxx[1:])) + 1]),
                          'range_5_95_pa': float(np.percentile(p, 95) - np.percentile(p, 5))}
         row['frequency_ratio'] = row['twin']['dominant_hz'] / row['measured']['dominant_hz']
@@ -203,14 +213,3 @@ def held_out_score(params: ValveParams, lay: Layout, signals: Signals) -> dict[s
                     'range, measured and calibrated twin',
             'spans': out} if out else {'what': 'no chattering span long enough (10 ms)',
                                        'spans': []}
-
-
-def nan_to_none(value: Any) -> Any:
-    """JSON-safe copy: NaN and infinities become None."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: nan_to_none(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [nan_to_none(v) for v in value]
-    return value

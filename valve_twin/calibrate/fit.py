@@ -152,10 +152,6 @@ class Problem:
         rx = (s.x - x_pred - x_offset)[xm] / self.sigma['x']
         return np.concatenate([rp, rx])
 
-    def n_data(self) -> int:
-        """How many residuals there are (pressure and lift samples compared)."""
-        return int(self.last[2].sum()) + (int(self.last[3].sum()) if self.has_x else 0)
-
     def layout_for(self, z: np.ndarray) -> Layout:
         """The layout with the steps at the times z holds."""
         if not self.n_steps:
@@ -314,24 +310,24 @@ def _fit_once(start, names, lay, signals, filters, progress, max_nfev) -> Fit:
     result = None
     for round_ in range(REWEIGHTS + 1):
         result = _solve(problem, z0 if result is None else result.x, lower, upper, max_nfev)
-        n_p, n_d = problem.split(), problem.n_data()
+        n_p = problem.split()
         r = result.fun
         progress(f'fit {", ".join(names)}: round {round_ + 1} of {REWEIGHTS + 1}, '
-                 f'chi2/n {float(r[:n_d] @ r[:n_d]) / n_d:.3f}, '
+                 f'chi2/n {float(r @ r) / r.size:.3f}, '
                  f'{problem.evaluations} twin runs')
         if round_ < REWEIGHTS:
             problem.sigma['p'] *= math.sqrt(float(np.mean(r[:n_p] ** 2)))
-            if problem.has_x and n_d > n_p:
-                problem.sigma['x'] *= math.sqrt(float(np.mean(r[n_p:n_d] ** 2)))
+            if problem.has_x and r.size > n_p:
+                problem.sigma['x'] *= math.sqrt(float(np.mean(r[n_p:] ** 2)))
     z = result.x
     jac, r = result.jac, result.fun
-    n_p, n_d = problem.split(), problem.n_data()
+    n_p = problem.split()
     s = signals
     lags_p = max(1, int(round(HAC_LAG_S * filters.p.rate_hz)))
     groups = [(slice(0, n_p), lags_p)]
     if problem.has_x:
         lags_x = max(1, int(round(HAC_LAG_S / float(np.median(np.diff(s.tx))))))
-        groups.append((slice(n_p, n_d), lags_x))
+        groups.append((slice(n_p, r.size), lags_x))
     scale = np.linalg.norm(jac, axis=0)               # columns of like size before inverting
     blind = scale <= 1e-9 * scale.max()               # the data do not see this unknown
     scale[blind] = 1.0
@@ -342,7 +338,7 @@ def _fit_once(start, names, lay, signals, filters, progress, max_nfev) -> Fit:
     cov_hac = (a_inv @ b @ a_inv) / np.outer(scale, scale)
     progress("intervals: the flow lines' uncertainty propagated")
     white = np.concatenate([np.full(n_p, (lay.sigma['p'] / problem.sigma['p']) ** 2)] + (
-        [np.full(n_d - n_p, (lay.sigma['x'] / problem.sigma['x']) ** 2)]
+        [np.full(r.size - n_p, (lay.sigma['x'] / problem.sigma['x']) ** 2)]
         if problem.has_x else []))
     a_in = js.T @ input_columns(problem, z, r)
     cov = (a_inv @ ((js * white[:, None]).T @ js + a_in @ a_in.T) @ a_inv) \
@@ -365,7 +361,6 @@ def _fit_once(start, names, lay, signals, filters, progress, max_nfev) -> Fit:
     p_pred, x_pred, pm, xm = problem.last
     kinds = np.concatenate([_piece_kind_of(lay, s.tp[pm])] +
                            ([_piece_kind_of(lay, s.tx[xm])] if problem.has_x else []))
-    jac = jac[:n_d]
     total = np.sum(jac[:, :k] ** 2, axis=0)
     information = {}
     for i, n in enumerate(names):
@@ -379,7 +374,7 @@ def _fit_once(start, names, lay, signals, filters, progress, max_nfev) -> Fit:
                fixed=(), nuisance=nuisance,
                sigma={'p': problem.sigma['p'], **({'x': problem.sigma['x']}
                                                   if problem.has_x else {})},
-               chi2=float(r[:n_d] @ r[:n_d]), n=n_d, correlation=corr,
+               chi2=float(r @ r), n=int(r.size), correlation=corr,
                information=information, params=problem.params(z), log_sd_hac=log_sd_hac,
                layout=problem.layout_for(z),
                step_time_sd=tuple(float(v) for v in sd[z.size - problem.n_steps:]),

@@ -69,18 +69,14 @@ def write_figures(cal: Calibration, directory: Path) -> list[Path]:
 
     spans = cal.held_out.get('spans', [])
     if spans:
-        from scipy.signal import welch
-        from valve_twin.calibrate.pieces import Piece
-        from valve_twin.calibrate.shooting import Filters, predict, transducer
-        import dataclasses
+        from valve_twin.calibrate.calibration import span_twin, spectrum
         a, b = spans[0]['span_s']
         rate = rig.rates['p']
-        span = dataclasses.replace(cal.layout, pieces=[Piece(a, b, a + 2e-3, 'chatter')])
-        p_twin, _, mask, _ = predict(cal.params, span, tp, None, Filters(transducer(rate, None)))
+        p_twin, mask = span_twin(cal.params, cal.layout, tp, a, b)
         fig, ax = plt.subplots(figsize=(6.5, 4.5))
         for name, p, color in (('measured', pm[mask], 'tab:blue'),
                                ('calibrated twin', p_twin[mask], 'tab:orange')):
-            fr, pxx = welch(p - p.mean(), fs=rate, nperseg=min(256, p.size))
+            fr, pxx = spectrum(p, rate)
             ax.semilogy(fr, pxx, color=color, label=name)
         ax.set_xlabel('frequency [Hz]')
         ax.set_ylabel('pressure PSD [Pa²/Hz]')

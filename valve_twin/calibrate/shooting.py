@@ -83,11 +83,6 @@ def predict(params: ValveParams, lay: Layout, tp: np.ndarray, tx: np.ndarray | N
     return p_out, x_out, p_mask, x_mask
 
 
-def no_filter(rate_hz: float) -> Sensor:
-    """A transducer without a filter, sampled at rate_hz [Hz]."""
-    return Sensor(rate_hz=float(rate_hz))
-
-
 def transducer(rate_hz: float, bandwidth_hz: float | None, order: int = 1) -> Sensor:
     """The pressure or lift transducer's filter as a Sensor (no noise: the filter only)."""
     if bandwidth_hz is not None and not (math.isfinite(bandwidth_hz) and bandwidth_hz > 0):

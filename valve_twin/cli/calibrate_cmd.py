@@ -59,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
     names, start, out = _check(args)
     import dataclasses
 
-    from valve_twin.calibrate.calibration import calibrate, nan_to_none
+    from valve_twin.calibrate.calibration import calibrate
+    from valve_twin.io.json_values import jsonable
     from valve_twin.calibrate.rig_data import read_rig
     mapping = {'x': None} if args.no_lift else args.mapping
     rig = read_rig(args.recording, mapping)
@@ -76,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     cal = calibrate(rig, names, start, p_bandwidth_hz=args.p_bandwidth, p_order=args.p_order,
                     x_bandwidth_hz=args.x_bandwidth, progress=progress)
     out.mkdir(parents=True, exist_ok=True)
-    summary = nan_to_none(cal.summary())
+    summary = jsonable(cal.summary())
     (out / 'params.yaml').write_text(cal.params_yaml(), encoding='utf-8')
     from valve_twin.calibrate.report_figures import write_figures
     figures = [p.name for p in write_figures(cal, out)]
