@@ -56,11 +56,13 @@ def _node(executable: str, name: str, parameters: list) -> list[Node]:
 
 
 def generate_launch_description() -> LaunchDescription:
-    listeners = PythonExpression([
-        "1.0 + ('", LaunchConfiguration('record'), "' != '') + ('",
-        LaunchConfiguration('rerun'), "' != '')"])
+    record, rerun = LaunchConfiguration('record'), LaunchConfiguration('rerun')
+    listeners = PythonExpression(["1.0 + ('", record, "' != '') + ('", rerun, "' != '')"])
+    by_name = PythonExpression([      # relative: in the sim's namespace, wherever that is
+        "'valve_monitor' + (',valve_record' if '", record, "' else '') + "
+        "(',valve_viz' if '", rerun, "' else '')"])
     twin = [PushRosNamespace(LaunchConfiguration('namespace'))]
-    twin += _node('sim', 'valve_sim', [{'wait_subscribers': listeners,
+    twin += _node('sim', 'valve_sim', [{'wait_subscribers': listeners, 'wait_nodes': by_name,
                                         'wait_commands': 1.0}])
     twin += _node('dyno', 'valve_dyno', [{'use_sim_time': True,
                                           'profile': LaunchConfiguration('profile')}])

@@ -179,6 +179,7 @@ CASES = [
     (['track', 'existing.mcap', '--out', 'afile'], '--out afile: not a directory'),
     # up
     (['up', '--params', '/nonexistent.yaml'], '--params /nonexistent.yaml: no such file'),
+    (['up', '--set', 'wait_nodes=valve_monitor,9x'], "wait_nodes: '9x': not a node name"),
     (['up', '--params', 'not_params.txt'], '--params not_params.txt: not a ROS params YAML'),
     (['up', '--params', 'flat.yaml'], "flat.yaml: not a ROS params YAML file: 'mass'"),
     (['up', '--params', 'neg.yaml'], 'mass = -1 kg is out of bounds'),

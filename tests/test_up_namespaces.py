@@ -48,7 +48,8 @@ def test_two_twins_in_one_up_share_the_graph_without_cross_talk(tmp_path):
             break
     proc = subprocess.run(
         VALVE_TWIN + ['up', '--twin', TWINS[0], '--twin', TWINS[1], '--params', str(params),
-                      '--duration', '3', '--json', '--domain-id', domain],
+                      '--duration', '3', '--json', '--domain-id', domain,
+                      '--set', 'wait_nodes=/valve_record'],    # the bag from t = 0
         cwd=REPO, capture_output=True, text=True, timeout=300)
     recorder.send_signal(signal.SIGINT)
     recorder.communicate(timeout=60)
@@ -62,10 +63,10 @@ def test_two_twins_in_one_up_share_the_graph_without_cross_talk(tmp_path):
         assert run['samples_received'] > 0 and run['telemetry_gaps'] == 0, name
         assert run['samples_lost'] == 0 and float(run['monitor']['samples_lost']) == 0, name
         assert run['monitor']['node'] == f'/damper/{name}/valve_monitor', name
-        # (the recorder beside them counts as a telemetry subscriber, so a sim may start
-        # before its launcher's observer listens: the monitor can see more than it)
+        # a recorder listening first does not start a sim before its own monitor
         assert float(run['monitor']['samples_received']) > 0, name
-    assert [a['active'] for a in runs['compression']['alarms']][:1] == [True]
+    live = runs['compression']['alarms']
+    assert [a['active'] for a in live][:1] == [True] and 0.5 < live[0]['sim_time_s'] < 0.6
     assert runs['rebound']['alarms'] == []
     replayed = subprocess.run(
         VALVE_TWIN + ['up', '--namespace', TWINS[0], '--replay', str(bag), '--params',
@@ -76,10 +77,9 @@ def test_two_twins_in_one_up_share_the_graph_without_cross_talk(tmp_path):
     assert again['samples_lost'] == 0 and again['telemetry_gaps'] == 0
     assert again['samples_received'] >= runs['compression']['samples_received']
     # the bag holds the compression twin from t = 0: the alarm comes with the chatter
-    # after the step at 0.5 s (the live monitor may have joined a little after t = 0, see
-    # docs/topics.md, so its alarm times are not compared)
+    # after the step at 0.5 s, at the live monitor's sim time
     assert [a['active'] for a in again['alarms']][:1] == [True]
-    assert 0.5 < again['alarms'][0]['sim_time_s'] < 0.6
+    assert again['alarms'][0]['sim_time_s'] == pytest.approx(live[0]['sim_time_s'], abs=1e-9)
 
 
 @pytest.mark.parametrize('args, fragment', [

@@ -60,6 +60,25 @@ def status_name(status: str, namespace: str = '/') -> str:
     ns = namespace.strip('/')
     return status if not ns else f'{ns}/{status}'
 
+def node_names(text: str) -> tuple[str, ...]:
+    """Node names from a comma-separated list ('' = none): fully qualified ('/ns/node') or
+    relative ('node', 'sub/node': in the namespace of the node that reads them, as ROS
+    resolves a relative name); ValueError naming the first that is neither."""
+    names = tuple(n.strip() for n in text.split(',') if n.strip())
+    for name in names:
+        parts = name[1:].split('/') if name.startswith('/') else name.split('/')
+        if not all(p and (p[0].isalpha() or p[0] == '_') and p.replace('_', '').isalnum()
+                   and p.isascii() for p in parts):
+            raise ValueError(f'{name!r}: not a node name (e.g. valve_monitor or '
+                             '/damper/valve_monitor)')
+    return names
+
+
+def qualified(namespace: str, name: str) -> str:
+    """A node's fully qualified name from a namespace ('/', '' or '/ns') and its name
+    (a fully qualified name is returned as it is)."""
+    return name if name.startswith('/') else f"{namespace.rstrip('/')}/{name}"
+
 # -- services of the sim (private names: /valve_sim/pause for the default node name) ---
 SIM_PAUSE = '~/pause'
 """std_srvs/Trigger: freeze the sim (no telemetry, /clock stays)."""
@@ -104,12 +123,21 @@ OUTPUT_RATE_HZ = 20000.0
 SCALAR_RATE_HZ = 1000.0
 """[Hz] default rate of the low-rate topics (sim time): the sim's `scalar_rate`."""
 
+# -- node names (a launch file may remap them) -------------------------------------------
+NODE_SIM = 'valve_sim'
+NODE_DYNO = 'valve_dyno'
+NODE_MONITOR = 'valve_monitor'
+NODE_RECORD = 'valve_record'
+NODE_REPLAY = 'valve_replay'
+NODE_VIZ = 'valve_viz'
+NODE_TRACKER = 'valve_tracker'
+
 # -- diagnostics ------------------------------------------------------------------------
-STATUS_SIM = 'valve_sim: timing'
-STATUS_MONITOR = 'valve_monitor: chatter'
-STATUS_RECORD = 'valve_record: status'
-STATUS_VIZ = 'valve_viz: status'
-STATUS_TRACKER = 'valve_tracker: mismatch'
+STATUS_SIM = f'{NODE_SIM}: timing'
+STATUS_MONITOR = f'{NODE_MONITOR}: chatter'
+STATUS_RECORD = f'{NODE_RECORD}: status'
+STATUS_VIZ = f'{NODE_VIZ}: status'
+STATUS_TRACKER = f'{NODE_TRACKER}: mismatch'
 LOCK_KEYS = ('lock_wall0', 'lock_sim0', 'real_time_factor')
 """Keys of the sim's status that give its wall-clock lock: sample t is due at
 lock_wall0 + (t - lock_sim0) / real_time_factor (time.monotonic, every process)."""

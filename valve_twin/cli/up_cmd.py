@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from valve_twin.contract import RECOMPUTED_ON_REPLAY
+from valve_twin.contract import node_names, RECOMPUTED_ON_REPLAY
 from valve_twin.cli._common import add_json_option, emit_json
 from valve_twin.cli._node_args import ros_params
 from valve_twin.core.params import field_names, parse_assignments, parse_value
@@ -72,8 +72,8 @@ def run(args: argparse.Namespace) -> int:
         RecordConfig().replace(path=args.record)
         record_args = ros_params({'path': args.record})
     if args.replay:
-        items = {'path': args.replay, 'exclude': REPLAY_EXCLUDES,
-                 'wait_subscribers': 2.0 + bool(args.record) + (args.rerun != 'none')}
+        items = {'path': args.replay, 'exclude': REPLAY_EXCLUDES}   # (the launcher adds
+        # what the replay waits for: its graph's own subscribers)
         if args.replay_rate is not None:
             items['rate'] = args.replay_rate
         ReplayConfig().replace(**items)
@@ -86,6 +86,7 @@ def run(args: argparse.Namespace) -> int:
         viz_args = ros_params({'sink': args.rerun})
     sim_items = _split(args.set, SimConfig)
     _validate(sim_items)
+    wait_nodes = node_names(sim_items.pop('wait_nodes', ''))   # besides the graph's own
     if args.rtf is not None:
         sim_items['real_time_factor'] = SimConfig().replace(real_time_factor=args.rtf) \
             .real_time_factor
@@ -110,7 +111,8 @@ def run(args: argparse.Namespace) -> int:
         dyno_args=common + ros_params(dyno_items), output_rate=output_rate,
         monitor_args=common + ros_params({**model_items, **monitor_items}),
         domain_id=args.domain_id, record_args=record_args, replay_args=replay_args,
-        viz_args=viz_args, network=args.network, namespace=args.namespace or ''))
+        viz_args=viz_args, network=args.network, namespace=args.namespace or '',
+        wait_nodes=wait_nodes))
     if args.record:
         summary['files'] = [str(p) for p in _recorded(args.record)]
     if args.rerun.startswith('save:'):

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from valve_twin.contract import OUTPUT_RATE_HZ, SCALAR_RATE_HZ
+from valve_twin.contract import node_names, OUTPUT_RATE_HZ, SCALAR_RATE_HZ
+from valve_twin.errors import ParameterError
 from valve_twin.core.params import CheckedFields, LPM, param_field
 
 CHOICE = 'choice: docs/integrator.md and the design contract'
@@ -57,9 +58,20 @@ class SimConfig(CheckedFields):
         0.0, '', '', CHOICE, 'hold sim time at its start until this many /dyno/flow_command '
         'blocks arrived (1: the profile drives the valve from t = 0; or the timeout)',
         min=0.0, max=1.0)
+    wait_nodes: str = param_field(
+        '', '', '', CHOICE, 'hold sim time at its start until these nodes subscribe to '
+        "/valve/telemetry (comma-separated; a relative name is in the sim's namespace): a "
+        'count alone is met early by a subscriber from outside the graph', text=True)
     wait_timeout: float = param_field(
         30.0, 's', '', CHOICE, 'start anyway after this long (wall) waiting for subscribers',
         min=0.0, max=3600.0)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        try:
+            node_names(self.wait_nodes)
+        except ValueError as exc:
+            raise ParameterError(f'wait_nodes: {exc}') from None
 
 
 DYNO = 'choice: the damper dyno of the paper (Sec. 2C: 8 Hz ground excitation)'

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 
+from valve_twin.contract import node_names
 from valve_twin.core.params import CheckedFields, param_field
 from valve_twin.errors import ParameterError
 from valve_twin.io.rerun_sinks import parse_sink, SinkError
@@ -73,13 +74,22 @@ class ReplayConfig(CheckedFields):
                                min=0.0, max=3600.0)
     wait_subscribers: float = param_field(
         0.0, '', '', LOGS, 'after the delay, hold the start until this many subscribers match '
-        'on /valve/telemetry (else the busiest played topic; DDS discovery between '
+        "on the twin's valve/telemetry (else the busiest played topic; DDS discovery between "
         'processes that start together can take seconds)', min=0.0, max=1000.0)
+    wait_nodes: str = param_field(
+        '', '', '', LOGS, 'after the delay, hold the start until these nodes subscribe to '
+        "that topic (comma-separated; a relative name is in the replay's namespace)", text=True)
     wait_timeout: float = param_field(30.0, 's', '', LOGS, 'start anyway after this long',
                                       min=0.0, max=3600.0)
     clock: str = param_field('true', '', '', LOGS, 'publish /clock (the recorded sim time) so '
                              'use_sim_time nodes follow the replay', choices=('true', 'false'))
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        try:
+            node_names(self.wait_nodes)
+        except ValueError as exc:
+            raise ParameterError(f'wait_nodes: {exc}') from None
 
     def selects(self, topic: str) -> bool:
         """Whether topic is played (include list, then exclude list)."""

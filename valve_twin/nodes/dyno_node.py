@@ -37,7 +37,7 @@ from valve_twin.io.profile_files import profile_from_config
 from valve_twin.nodes._convert import command_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
-from valve_twin.contract import relative
+from valve_twin.contract import NODE_DYNO, relative
 from valve_twin.nodes.graph_topics import (COMMAND_BLOCK_QOS, COMMAND_QOS, FLOW_COMMAND,
                                            FLOW_RATE)
 
@@ -52,7 +52,7 @@ class DynoNode(Node):
     """The dyno: Q(t) of the configured profile on /dyno/flow_command and /dyno/flow_rate."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__('valve_dyno', **kwargs)
+        super().__init__(NODE_DYNO, **kwargs)
         self.config = DataclassParameters(self, DynoConfig(), self._on_config,
                                           check=profile_from_config)
         self.spec = profile_from_config(self.config.current)

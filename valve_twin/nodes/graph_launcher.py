@@ -29,7 +29,8 @@ from rclpy.signals import SignalHandlerOptions
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Bool, Float64MultiArray
 
-from valve_twin.contract import (CLOCK, in_namespace, LOCK_KEYS, OUTPUT_RATE_HZ, status_name,
+from valve_twin.contract import (CLOCK, in_namespace, LOCK_KEYS, NODE_MONITOR, NODE_RECORD,
+                                 NODE_VIZ, OUTPUT_RATE_HZ, status_name,
                                  STATUS_MONITOR, STATUS_RECORD, STATUS_SIM, STATUS_VIZ)
 from valve_twin.io.telemetry import latencies, TelemetryCounter
 from valve_twin.nodes import _dds
@@ -42,6 +43,10 @@ STOP_GRACE_S = 10.0           # [s] of SIGINTs before SIGTERM
 STOP_REPEAT_S = 0.5           # [s] between two SIGINTs to a child that has not stopped
 STARTUP_TIMEOUT_S = 120.0     # [s] after compiling: the first telemetry must arrive by then
 STOP_ORDER = (('replay', 'dyno', 'sim'), ('monitor',), ('record', 'viz'))   # sinks last
+OBSERVER = 'valve_twin_up'    # the launcher's own node: it counts the telemetry it receives
+DRAIN_QUIET_S = 0.3           # [s] without a message: the observer has read what was sent
+DRAIN_MAX_S = 10.0            # [s] at most spent reading what is still in flight at the end
+SINKS = {'monitor': NODE_MONITOR, 'record': NODE_RECORD, 'viz': NODE_VIZ}
 
 
 @dataclasses.dataclass
@@ -59,6 +64,7 @@ class GraphOptions:
     viz_args: list[str] | None = None       #: start the viz node with these --ros-args
     network: bool | None = None             #: DDS beyond loopback; None: VALVE_TWIN_NETWORK
     namespace: str = ''                     #: the twin's namespace ('': the root)
+    wait_nodes: tuple[str, ...] = ()        #: more nodes the source holds t = 0 for
 
 
 def _die_with_parent(sig: int = signal.SIGTERM) -> None:
@@ -194,10 +200,15 @@ def launch_graph(options: GraphOptions) -> dict:
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, domain_id=options.domain_id,
                signal_handler_options=SignalHandlerOptions.NO)
-    observer = rclpy.create_node('valve_twin_up', context=ctx)
-    observer.create_subscription(
-        Float64MultiArray, in_namespace(TELEMETRY, ns),
-        lambda m: counter.add(telemetry_array(m), time.monotonic()), TELEMETRY_QOS)
+    observer = rclpy.create_node(OBSERVER, namespace=ns or '/', context=ctx)
+    heard = {'last': time.monotonic()}         # when the observer last got telemetry
+
+    def on_telemetry(msg: Float64MultiArray) -> None:
+        heard['last'] = time.monotonic()
+        counter.add(telemetry_array(msg), heard['last'])
+
+    observer.create_subscription(Float64MultiArray, in_namespace(TELEMETRY, ns), on_telemetry,
+                                 TELEMETRY_QOS)
 
     exact: list[dict] = []                      # alarm changes at the monitor's sim times
 
@@ -234,11 +245,15 @@ def launch_graph(options: GraphOptions) -> dict:
             procs['record'] = _child('record_node', options.record_args, env, ns)
         if options.viz_args is not None:
             procs['viz'] = _child('viz_node', options.viz_args, env, ns)
-    if compiled and options.replay_args is None:   # the sim holds t = 0 until the monitor,
-        listeners = 2 + (options.record_args is not None) + (options.viz_args is not None)
-        procs['sim'] = _child('sim_node', options.sim_args +
-                              ['-p', f'wait_subscribers:={float(listeners)}',
-                               '-p', 'wait_commands:=1.0'], env, ns)
+    # the source holds t = 0 until the graph's own subscribers listen, by name (a count
+    # is met early by a subscriber from outside, a recorder started before the graph)
+    listeners = [OBSERVER] + [SINKS[part] for part in SINKS if part in procs] + \
+        list(options.wait_nodes)          # (relative ones: in the source's, the twin's, namespace)
+    wait = ['-p', f'wait_subscribers:={float(len(listeners))}',
+            '-p', f'wait_nodes:={",".join(listeners)}']
+    if compiled and options.replay_args is None:
+        procs['sim'] = _child('sim_node', options.sim_args + wait +
+                              ['-p', 'wait_commands:=1.0'], env, ns)
         procs['dyno'] = _child('dyno_node', options.dyno_args, env, ns)
     started = time.monotonic()
     replay_pending = compiled and options.replay_args is not None
@@ -250,7 +265,7 @@ def launch_graph(options: GraphOptions) -> dict:
         while compiled and stop['signal'] is None:
             now = time.monotonic()
             if replay_pending and (alarm_ready['seen'] or now - started > STARTUP_TIMEOUT_S):
-                procs['replay'] = _child('replay_node', options.replay_args, env, ns)
+                procs['replay'] = _child('replay_node', options.replay_args + wait, env, ns)
                 replay_pending = False
             if wall0 is None and counter.received:
                 wall0 = now                       # the graph runs: the duration starts
@@ -276,8 +291,10 @@ def launch_graph(options: GraphOptions) -> dict:
         cpu_running = {n: c - cpu_at_start.get(n, 0.0) for n, c in cpu.items()} \
             if cpu_at_start else {}
         codes = _stop_in_order(procs)
-        for _ in range(10 if compiled else 0):    # drain what is still in flight
-            executor.spin_once(timeout_sec=0.02)
+        drain0 = time.monotonic()                  # read what is still queued or in flight
+        while compiled and time.monotonic() - drain0 < DRAIN_MAX_S and \
+                time.monotonic() - max(heard['last'], drain0) < DRAIN_QUIET_S:
+            executor.spin_once(timeout_sec=0.05)
     finally:
         _stop(procs)                              # never leave a child behind
         observer.destroy_node()

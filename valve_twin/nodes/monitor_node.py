@@ -43,8 +43,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.parameter import Parameter
 from std_msgs.msg import Bool, Float64MultiArray, String
 
-from valve_twin.contract import (LOCK_KEYS, Q, relative, STABILITY_MARGIN, status_name,
-                                 STATUS_MONITOR, STATUS_SIM, T)
+from valve_twin.contract import (LOCK_KEYS, NODE_MONITOR, Q, relative, STABILITY_MARGIN,
+                                 status_name, STATUS_MONITOR, STATUS_SIM, T)
 from valve_twin.core.model import ValveModel, si_to_lpm
 from valve_twin.core.params import ValveParams
 from valve_twin.core.run_config import SimConfig
@@ -71,7 +71,7 @@ class MonitorNode(Node):
     """Chatter detector over /valve/telemetry; alarm on /valve/chatter."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__('valve_monitor', **kwargs)
+        super().__init__(NODE_MONITOR, **kwargs)
         self.model_params = DataclassParameters(self, ValveParams(), self._on_model)
         self.config_params = DataclassParameters(self, MonitorConfig(), self._on_config)
         self.model = ValveModel(self.model_params.current)

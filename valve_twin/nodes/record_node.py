@@ -37,8 +37,8 @@ from rclpy.serialization import deserialize_message
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Float64MultiArray
 
-from valve_twin.contract import (GLOBAL_TOPICS, in_namespace, status_name, STATUS_RECORD,
-                                 T)
+from valve_twin.contract import (GLOBAL_TOPICS, in_namespace, NODE_RECORD, status_name,
+                                 STATUS_RECORD, T)
 from valve_twin.errors import RecordingError
 from valve_twin.io.log_config import RecordConfig
 from valve_twin.io.mcap_writer import ChannelSpec, McapRecorder
@@ -64,7 +64,7 @@ class RecordNode(Node):
     """Records topics to a bag (or one MCAP file, or a split series); see the module."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__('valve_record', **kwargs)
+        super().__init__(NODE_RECORD, **kwargs)
         self.config_params = DataclassParameters(self, RecordConfig(), read_only=True)
         cfg = self.config_params.current
         ns = self.get_namespace()              # the graph's topics of the twin it is in

@@ -22,13 +22,14 @@ from typing import Iterable, Iterator
 from rclpy.duration import Duration
 from rclpy.node import Node
 
-from valve_twin.contract import CLOCK, TELEMETRY
+from valve_twin.contract import CLOCK, in_namespace, NODE_REPLAY, node_names, TELEMETRY
 from valve_twin.errors import RecordingError
 from valve_twin.io.log_config import ReplayConfig
 from valve_twin.io.mcap_reader import RecordedMessage, RecordingReader
 from valve_twin.nodes._qos_yaml import qos_from_yaml
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node, NodeStopRequest
+from valve_twin.nodes._subscribers import missing_subscribers
 from valve_twin.nodes.graph_topics import FOREIGN_QOS, GRAPH_TOPICS, message_class
 
 ACK_TIMEOUT_S = 2.0
@@ -64,7 +65,7 @@ class ReplayNode(Node):
     """Publishes a recording's messages on their recorded schedule."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__('valve_replay', **kwargs)
+        super().__init__(NODE_REPLAY, **kwargs)
         self.config_params = DataclassParameters(self, ReplayConfig(), read_only=READ_AT_START)
         cfg = self.config_params.current
         if not cfg.path:
@@ -80,7 +81,8 @@ class ReplayNode(Node):
         self._stream: Iterator[RecordedMessage] | None = None
         self._next: RecordedMessage | None = None
         self._start_at = time.monotonic() + cfg.delay
-        self._busiest = TELEMETRY if TELEMETRY in self.counts else \
+        own = in_namespace(TELEMETRY, self.get_namespace())    # the twin's, not another's
+        self._busiest = own if own in self.counts else \
             max(self.counts, key=self.counts.get)      # the topic wait_subscribers watches
         self.create_timer(TICK, self._tick)
 
@@ -149,12 +151,18 @@ class ReplayNode(Node):
     def _waiting(self, now: float, cfg: ReplayConfig) -> bool:
         pub = self.publishers_by_topic.get(self._busiest)
         matched = pub.get_subscription_count() if pub is not None else 0
-        if matched >= cfg.wait_subscribers:
+        missing = missing_subscribers(self, pub, node_names(cfg.wait_nodes)) \
+            if pub is not None else []
+        if matched >= cfg.wait_subscribers and not missing:
             return False
         if now - self._start_at < cfg.wait_timeout:
             return True
-        self.get_logger().warning(f'starting with {matched} of {cfg.wait_subscribers:g} '
-                                  f'subscribers on {self._busiest}')
+        if matched < cfg.wait_subscribers:
+            self.get_logger().warning(f'starting with {matched} of {cfg.wait_subscribers:g} '
+                                      f'subscribers on {self._busiest}')
+        if missing:
+            self.get_logger().warning(f'starting without {", ".join(missing)} subscribed to '
+                                      f'{self._busiest}')
         return False
 
     def _tick(self) -> None:

@@ -59,8 +59,9 @@ from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import Trigger
 
-from valve_twin.contract import (LOCK_KEYS, relative, SIM_PAUSE, SIM_RESET, SIM_RESET_TO_STATE,
-                                 SIM_RESUME, SIM_STEP, status_name, STATUS_SIM)
+from valve_twin.contract import (LOCK_KEYS, NODE_SIM, node_names, relative, SIM_PAUSE,
+                                 SIM_RESET, SIM_RESET_TO_STATE, SIM_RESUME, SIM_STEP,
+                                 status_name, STATUS_SIM)
 from valve_twin.core.command_table import CommandTable
 from valve_twin.core.decimation import Decimator
 from valve_twin.core.flow_input import constant_flow
@@ -77,6 +78,7 @@ from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._sim_control import (ERROR, HeldLevel, OK, reset_state, SimControl,
                                            step_target, WARN)
 from valve_twin.nodes._spin import run_node
+from valve_twin.nodes._subscribers import missing_subscribers
 from valve_twin.nodes.graph_topics import (CLOCK, COMMAND_BLOCK_QOS, COMMAND_QOS, DEFAULT_QOS,
                                            DIAGNOSTICS, DISPLACEMENT, ENVELOPE, FLOW_COMMAND,
                                            FLOW_RATE, JOINT_STATES, MODEL, MODEL_QOS, PRESSURE,
@@ -97,7 +99,7 @@ class SimNode(Node):
     """The valve twin's simulation node (see the module docstring for its interface)."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__('valve_sim', **kwargs)
+        super().__init__(NODE_SIM, **kwargs)
         self.model_params = DataclassParameters(self, ValveParams(), self._on_model)
         self.config_params = DataclassParameters(self, SimConfig(), self._on_config,
                                                  read_only=READ_AT_START)
@@ -142,7 +144,7 @@ class SimNode(Node):
                                  self._on_command_block,
                                  COMMAND_BLOCK_QOS)
         self._waiting_since = now if cfg.wait_subscribers > 0 or cfg.wait_commands >= 1 \
-            else None
+            or cfg.wait_nodes else None
         self._timer = self.create_timer(cfg.chunk_period, self.step_chunk)
         self._diag_timer = self.create_timer(1.0 / cfg.diagnostics_rate, self.publish_diagnostics)
         self.create_service(Trigger, SIM_PAUSE, self._srv_pause)
@@ -292,14 +294,18 @@ class SimNode(Node):
         cfg = self.config_params.current
         now = time.monotonic()
         matched = self.pub_telemetry.get_subscription_count()
+        missing = missing_subscribers(self, self.pub_telemetry, node_names(cfg.wait_nodes))
         dyno_pending = not self.commands.active and (
             cfg.wait_commands >= 1 or self.count_publishers(relative(FLOW_COMMAND)) > 0)
-        if (matched < cfg.wait_subscribers or dyno_pending) and \
+        if (matched < cfg.wait_subscribers or missing or dyno_pending) and \
                 now - self._waiting_since < cfg.wait_timeout:
             return True
         if matched < cfg.wait_subscribers:
             self.get_logger().warning(f'starting with {matched} of {cfg.wait_subscribers:g} '
                                       f'telemetry subscribers after {cfg.wait_timeout:g} s')
+        if missing:
+            self.get_logger().warning(f'starting without {", ".join(missing)} subscribed to '
+                                      f'telemetry after {cfg.wait_timeout:g} s')
         if dyno_pending:
             self.get_logger().warning(f'starting without a flow command block after '
                                       f'{cfg.wait_timeout:g} s')

@@ -43,7 +43,7 @@ from std_msgs.msg import Bool, Float64, Float64MultiArray
 
 from valve_twin.calibrate.track_stream import StreamJoiner
 from valve_twin.calibrate.tracking import RESIDUALS, Tracker, TrackerConfig, WindowResult
-from valve_twin.contract import relative, STATUS_TRACKER
+from valve_twin.contract import NODE_TRACKER, relative, STATUS_TRACKER
 from valve_twin.core.params import ValveParams
 from valve_twin.errors import ParameterError
 from valve_twin.nodes._compile import compile_part
@@ -64,7 +64,7 @@ class TrackerNode(Node):
     """The calibrated twin beside the rig; mismatch alarm on /tracker/mismatch."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__('valve_tracker', **kwargs)
+        super().__init__(NODE_TRACKER, **kwargs)
         params = DataclassParameters(self, ValveParams(), read_only=True).current
         window = self._read_only('window_s', TrackerConfig.window_s, 'window [s]')
         learn = self._read_only('learn_s', TrackerConfig.learn_s, 'learning period [s]')

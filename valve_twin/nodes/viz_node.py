@@ -36,7 +36,7 @@ from valve_twin.io.rerun_views import (DashboardLogger, LIVE_DRAW_WALL_S, LIVE_S
 from valve_twin.nodes._convert import envelope_array, received_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import NodeStopRequest, run_node
-from valve_twin.contract import relative, status_name, STATUS_VIZ
+from valve_twin.contract import NODE_VIZ, relative, status_name, STATUS_VIZ
 from valve_twin.nodes.graph_topics import (DEFAULT_QOS, DIAGNOSTICS, ENVELOPE, TELEMETRY,
                                            TELEMETRY_QOS)
 
@@ -47,7 +47,7 @@ class VizNode(Node):
     """Logs what the graph publishes to a Rerun recording (see the module docstring)."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__('valve_viz', **kwargs)
+        super().__init__(NODE_VIZ, **kwargs)
         self.config_params = DataclassParameters(self, VizConfig(), read_only=True)
         cfg = self.config_params.current
         probe = bool(self.declare_parameter('lag_probe', False).value)
