@@ -11,6 +11,8 @@ import argparse
 from typing import Any
 
 from valve_twin.cli import _checks
+from valve_twin.contract import (NODE_DYNO, NODE_MONITOR, NODE_RECORD, NODE_REPLAY, NODE_SIM,
+                                 NODE_VIZ)
 from valve_twin.errors import ParameterError
 
 
@@ -21,18 +23,18 @@ def _node_classes() -> dict[str, tuple[type, ...]]:
     from valve_twin.io.log_config import RecordConfig, ReplayConfig, VizConfig
     from valve_twin.monitor.config import MonitorConfig
     from valve_twin.nodes._sim_control import SimControl
-    return {'valve_sim': (ValveParams, SimConfig, SimControl), 'valve_dyno': (DynoConfig,),
-            'valve_monitor': (ValveParams, MonitorConfig), 'valve_record': (RecordConfig,),
-            'valve_replay': (ReplayConfig,), 'valve_viz': (VizConfig,)}
+    return {NODE_SIM: (ValveParams, SimConfig, SimControl), NODE_DYNO: (DynoConfig,),
+            NODE_MONITOR: (ValveParams, MonitorConfig), NODE_RECORD: (RecordConfig,),
+            NODE_REPLAY: (ReplayConfig,), NODE_VIZ: (VizConfig,)}
 
 
 def _running(args: argparse.Namespace) -> list[str]:
-    nodes = ['valve_replay'] if args.replay else ['valve_sim', 'valve_dyno']
-    nodes.append('valve_monitor')
+    nodes = [NODE_REPLAY] if args.replay else [NODE_SIM, NODE_DYNO]
+    nodes.append(NODE_MONITOR)
     if args.record is not None:
-        nodes.append('valve_record')
+        nodes.append(NODE_RECORD)
     if args.rerun != 'none':
-        nodes.append('valve_viz')
+        nodes.append(NODE_VIZ)
     return nodes
 
 

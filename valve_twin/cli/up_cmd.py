@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from valve_twin.contract import node_names, RECOMPUTED_ON_REPLAY
+from valve_twin.contract import NODE_DYNO, node_names, RECOMPUTED_ON_REPLAY
 from valve_twin.cli._common import add_json_option, emit_json
 from valve_twin.cli._node_args import ros_params
 from valve_twin.core.params import field_names, parse_assignments, parse_value
@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
     DynoConfig().replace(**{k: v for k, v in dyno_items.items()})      # validate early
     if not args.replay:                              # the profile the dyno will build
         from valve_twin.io.profile_files import profile_from_config
-        profile_from_config(DynoConfig().replace(**{**from_file.get('valve_dyno', {}),
+        profile_from_config(DynoConfig().replace(**{**from_file.get(NODE_DYNO, {}),
                                                     **dyno_items}))
     monitor_items = _split(args.monitor_set, MonitorConfig, model=False)
     MonitorConfig().replace(**monitor_items)                           # validate early
