@@ -1,0 +1,137 @@
+"""Periodic orbits by shooting and their Floquet multipliers, against independent checks.
+
+The Hopf cycle of the pretensioned valve (F0 = 30 N, supercritical Hopf point at
+53.59 L/min, the cycle lives below it) and the heavy poppet's chatter cycle (0.0305 kg at
+100 L/min, seat to upper stop) are located by Newton shooting; their multipliers are
+checked against the linearisation at the Hopf point (normal form), a finite-difference
+monodromy of plain integrations, and their periods against the spectrum of a long run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from valve_twin.analysis import equilibrium_branch, hopf_points
+from valve_twin.analysis.floquet import (find_periodic_orbit, flow_map, guess_from_run,
+                                         monodromy_by_differences, orbit_from_run)
+from valve_twin.chaos.spectra import summarize
+from valve_twin.core.flow_input import constant_flow
+from valve_twin.core.model import lpm_to_si, ValveModel
+from valve_twin.core.params import ValveParams
+from valve_twin.integrate.valve_tangent import valve_scale
+
+
+@pytest.fixture(scope='module')
+def hopf_cycle():
+    """The F0 = 30 N cycle at 0.95 q_H, the equilibrium's eigenvalues there, the Hopf point."""
+    params = ValveParams().replace(pretension=30.0)
+    (hopf,) = hopf_points(params, lpm_to_si(30.0), lpm_to_si(80.0), n_flows=11)
+    q = 0.95 * hopf.q
+    model = ValveModel(params)
+    eq = equilibrium_branch(params, [q]).y(0)
+    start = eq * np.array([1.05, 1.0, 1.0])
+    orbit = orbit_from_run(model, q, start, 0.06)
+    eig = np.linalg.eigvals(model.jacobian(eq, q))
+    return model, orbit, eig, hopf
+
+
+@pytest.fixture(scope='module')
+def chatter_cycle():
+    """The 0.0305 kg poppet's chatter cycle at 100 L/min, shot through mid-stroke."""
+    params = ValveParams().replace(mass=0.0305)
+    model = ValveModel(params)
+    q = lpm_to_si(100.0)
+    orbit = orbit_from_run(model, q, (0.0, 0.0, 0.0), 0.2, level=0.5 * params.stroke)
+    return model, orbit
+
+
+def test_hopf_cycle_closes_with_a_trivial_multiplier_and_is_stable(hopf_cycle):
+    model, orbit, _, hopf = hopf_cycle
+    assert orbit.closure < 1e-9
+    assert abs(orbit.trivial_multiplier - 1.0) < 1e-4
+    assert orbit.stable
+    assert np.all(np.abs(orbit.nontrivial_multipliers) < 0.95)
+    assert orbit.period == pytest.approx(1.0 / hopf.frequency_hz, rel=0.03)
+    assert not orbit.touches_seat and not orbit.touches_upper
+    # a plain integration (no variational equations) over one period closes too
+    y_t = _plain_end(model, orbit.q, orbit.y0, orbit.period)
+    assert np.linalg.norm((y_t - orbit.y0) / valve_scale(model)) < 1e-7
+
+
+def _plain_end(model, q, y0, period):
+    from valve_twin.integrate.session import simulate_rodas
+    traj = simulate_rodas(model, constant_flow(q), period, y0=tuple(y0),
+                          rate_hz=1.0 / period, rtol=1e-10)
+    return traj.y[-1]
+
+
+def test_hopf_cycle_multipliers_follow_the_linearisation(hopf_cycle):
+    """Normal form of a supercritical Hopf point: the amplitude direction contracts at
+    -2 Re lambda of the (unstable) equilibrium's pair, the third direction at its real
+    eigenvalue, both over one period."""
+    _, orbit, eig, _ = hopf_cycle
+    sigma = eig[np.argmax(eig.real)].real
+    real_eig = eig[np.argmin(eig.real)].real
+    assert sigma > 0
+    radial, fast = orbit.nontrivial_multipliers
+    assert abs(radial.imag) < 1e-9 and abs(fast.imag) < 1e-9
+    assert radial.real == pytest.approx(np.exp(-2.0 * sigma * orbit.period), rel=0.02)
+    assert np.log(abs(fast)) / orbit.period == pytest.approx(real_eig, rel=0.1)
+
+
+def test_hopf_cycle_period_matches_the_spectrum_of_a_long_run(hopf_cycle):
+    from valve_twin.integrate.session import simulate_rodas
+    model, orbit, _, _ = hopf_cycle
+    rate = 200_000.0
+    traj = simulate_rodas(model, constant_flow(orbit.q), 0.1, y0=tuple(orbit.y0),
+                          rate_hz=rate)
+    summary = summarize(traj.x, rate, segment=16384)
+    assert summary.dominant_hz == pytest.approx(orbit.frequency_hz, rel=0.005)
+    assert summary.peak_fraction > 0.8
+
+
+def test_variational_monodromy_matches_finite_differences_on_the_hopf_cycle(hopf_cycle):
+    model, orbit, _, _ = hopf_cycle
+    fd = monodromy_by_differences(model, orbit.q, orbit.y0, orbit.period)
+    scale = valve_scale(model)
+    scaled = (orbit.monodromy - fd) * scale[None, :] / scale[:, None]
+    assert np.abs(scaled).max() < 1e-4 * np.abs(orbit.monodromy * scale[None, :]
+                                                / scale[:, None]).max()
+
+
+def test_chatter_cycle_strikes_both_stops_and_its_multipliers_survive_the_impacts(
+        chatter_cycle):
+    """The penalty contact keeps the field continuous: the variational multipliers of a
+    cycle through both stops agree with a finite-difference monodromy."""
+    model, orbit = chatter_cycle
+    assert orbit.closure < 1e-9
+    assert orbit.touches_seat and orbit.touches_upper
+    assert orbit.frequency_hz == pytest.approx(645.0, rel=0.01)
+    assert abs(orbit.trivial_multiplier - 1.0) < 1e-4
+    assert orbit.stable
+    fd = np.linalg.eigvals(monodromy_by_differences(model, orbit.q, orbit.y0, orbit.period))
+    fd = fd[np.argsort(-np.abs(fd))]
+    assert np.abs(fd - orbit.multipliers).max() < 1e-3
+    lead = orbit.nontrivial_multipliers[0]
+    assert lead.real < 0 and abs(lead.imag) < 1e-9      # a flip-type contraction
+    assert -0.3 < lead.real < -0.05
+
+
+def test_chatter_orbit_closes_under_the_variational_flow_across_both_stops(chatter_cycle):
+    """Shot through mid-stroke (its lift maxima lie in contact with the upper stop), the
+    orbit's point maps onto itself and its lift range spans both stops."""
+    model, orbit = chatter_cycle
+    y_t, _, x_lo, x_hi = flow_map(model, orbit.q, orbit.y0, orbit.period)
+    assert np.linalg.norm((y_t - orbit.y0) / valve_scale(model)) < 1e-8
+    assert x_lo < model.params.lift_min < model.params.lift_max < x_hi
+    assert orbit.y0[0] == pytest.approx(0.5 * model.params.stroke)
+
+
+def test_shooting_rejects_an_unknown_section_and_a_run_without_a_cycle():
+    model = ValveModel()
+    with pytest.raises(ValueError, match='section'):
+        find_periodic_orbit(model, lpm_to_si(10.0), (1e-4, 0.0, 5e3), 1e-3, section='v')
+    eq = equilibrium_branch(model.params, [lpm_to_si(10.0)]).y(0)
+    with pytest.raises(ValueError, match='crossings'):
+        guess_from_run(model, lpm_to_si(10.0), eq, 0.01)
