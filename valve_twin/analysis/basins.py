@@ -1,0 +1,96 @@
+"""Basins of attraction over start-up states: which initial (x, p) at v = 0 settle, which chatter.
+
+The module itself is pure (numpy); `basin_map` imports the compiled integrator
+(`valve_twin.integrate.session.simulate_rodas`) when called. Units: flow q [m^3/s] (the
+functions that say so take L/min), lift x [m], pressure p [Pa], time [s].
+
+Each grid point is a run of `duration` s at constant flow from (x0, 0, p0), classed by the
+criterion of `studies.case_metrics.run_case` (the stability maps' classes), applied here to
+a run from any initial state (`classify_run`):
+
+- `unstable` (a sustained oscillation: over the last quarter the lift crosses its mean at
+  least MIN_CROSSINGS times, its peak-to-peak exceeds SUSTAINED_AMPLITUDE of the stroke and
+  SUSTAINED_RATIO of the third quarter's): counted as **chatter**;
+- `transient_chatter` (CHATTER_REBOUNDS rebounds from the upper stop, then settled) and
+  `stable`: counted as **settled**.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from valve_twin.core.flow_input import constant_flow
+from valve_twin.core.model import lpm_to_si, ValveModel
+from valve_twin.studies.case_metrics import (CHATTER_REBOUNDS, MIN_CROSSINGS, REBOUND_DEPTH,
+                                             RATE_HZ, rebounds, SUSTAINED_AMPLITUDE,
+                                             SUSTAINED_RATIO)
+
+SETTLED, CHATTER = 0, 1
+"""Codes of the class map."""
+
+
+def classify_run(t: np.ndarray, x: np.ndarray, duration: float, stroke: float,
+                 lift_max: float) -> str:
+    """'unstable', 'transient_chatter' or 'stable' for the lift samples x [m] at t [s]
+    of a run over [0, duration] s, by `studies.case_metrics`' criterion."""
+    last = x[t >= 0.75 * duration]
+    third = x[(t >= 0.5 * duration) & (t < 0.75 * duration)]
+    amplitude = float(np.ptp(last) / stroke)
+    earlier = float(np.ptp(third) / stroke)
+    crossings = int(np.count_nonzero(np.diff(np.signbit(last - last.mean()))))
+    if (amplitude > SUSTAINED_AMPLITUDE and amplitude >= SUSTAINED_RATIO * earlier
+            and crossings >= MIN_CROSSINGS):
+        return 'unstable'
+    if rebounds(x, lift_max, REBOUND_DEPTH * stroke) >= CHATTER_REBOUNDS:
+        return 'transient_chatter'
+    return 'stable'
+
+
+@dataclasses.dataclass(frozen=True)
+class BasinMap:
+    """Classes over a grid of initial states (x0, v = 0, p0) at constant flow q.
+
+    x0 (nx,) [m], p0 (np,) [Pa]; classes (np, nx): CHATTER or SETTLED (row: pressure,
+    column: lift); labels (np, nx): the run classes ('unstable', 'transient_chatter',
+    'stable'); q [m^3/s]; duration [s] of each run.
+    """
+
+    q: float
+    x0: np.ndarray
+    p0: np.ndarray
+    classes: np.ndarray
+    labels: np.ndarray
+    duration: float
+
+    @property
+    def chatter_fraction(self) -> float:
+        """Share of the grid's initial states that end in a sustained chatter [-]."""
+        return float(np.mean(self.classes == CHATTER))
+
+
+def run_class(model: ValveModel, q: float, y0, duration: float, rtol: float = 1e-6) -> str:
+    """The class (see `classify_run`) of a run of duration [s] at flow q [m^3/s] from y0."""
+    from valve_twin.integrate.session import simulate_rodas
+    traj = simulate_rodas(model, constant_flow(q), duration, y0=tuple(y0), rate_hz=RATE_HZ,
+                          rtol=rtol)
+    p = model.params
+    return classify_run(traj.t, traj.x, duration, p.stroke, p.lift_max)
+
+
+def basin_map(model: ValveModel, q_lpm: float, x0, p0, *, duration: float = 0.1,
+              rtol: float = 1e-6) -> BasinMap:
+    """Run every initial state (x0[j], 0, p0[i]) [m, m/s, Pa] at q_lpm [L/min] for
+    duration [s] and class it: settled or chatter (see the module doc). One process;
+    cost: nx * np runs."""
+    x0 = np.asarray(x0, dtype=float)
+    p0 = np.asarray(p0, dtype=float)
+    q = lpm_to_si(q_lpm)
+    labels = np.empty((p0.size, x0.size), dtype=object)
+    for i, p in enumerate(p0):
+        for j, x in enumerate(x0):
+            labels[i, j] = run_class(model, q, (x, 0.0, p), duration, rtol)
+    classes = np.where(labels == 'unstable', CHATTER, SETTLED).astype(np.int8)
+    return BasinMap(q=float(q), x0=x0, p0=p0, classes=classes, labels=labels.astype(str),
+                    duration=float(duration))
