@@ -31,6 +31,7 @@ from valve_twin.core.params import ValveParams
 from valve_twin.integrate.session import simulate_rodas
 from valve_twin.monitor.config import MonitorConfig
 from valve_twin.monitor.online import OnlineMonitor
+from valve_twin.monitor.onset import chatter_onset
 from valve_twin.studies.cases import stability_table_cells
 from valve_twin.studies.indicators import analyse_run
 
@@ -41,7 +42,6 @@ EXTRA = [({'mass': 0.0205}, q) for q in (25.0, 75.0, 200.0)] + \
 STEPS = [({'pretension': 30.0}, 100.0, 50.0), ({'mass': 0.0205}, 10.0, 100.0),
          ({'pretension': 90.0}, 500.0, 50.0), ({'mass': 0.0305}, 10.0, 500.0),
          ({'pretension': 60.0}, 500.0, 10.0)]
-ONSET_WINDOW = 3e-3      # [s] rolling peak-to-peak window of the onset (> 1 period at 400 Hz)
 
 
 def stream(model: ValveModel, spec, duration: float):
@@ -51,27 +51,6 @@ def stream(model: ValveModel, spec, duration: float):
     for i in range(0, rows.shape[0], BLOCK):
         mon.push(rows[i:i + BLOCK])
     return mon, traj
-
-
-def chatter_onset(t, x, stroke, after, level) -> float | None:
-    """First time after `after` from which the rolling peak-to-peak (ONSET_WINDOW) of the
-    lift's oscillation stays >= level * stroke to the end of the run: the physical onset
-    of chatter. The oscillation is the lift high-passed as the detector does (zero-phase
-    here, offline), so that a quasi-static change of lift after a flow step does not count."""
-    from numpy.lib.stride_tricks import sliding_window_view
-    from scipy import signal
-    rate = 1.0 / (t[1] - t[0])
-    sos = signal.butter(2, MonitorConfig().highpass_hz / (0.5 * rate), btype='highpass',
-                        output='sos')
-    n = max(int(round(ONSET_WINDOW * rate)), 2)
-    win = sliding_window_view(signal.sosfiltfilt(sos, x), n)
-    big = (win.max(axis=1) - win.min(axis=1)) >= level * stroke
-    t_end = t[n - 1:]
-    ok = t_end >= after
-    if not big[ok][-1]:
-        return None
-    quiet = np.flatnonzero(~big & ok)
-    return float(t_end[quiet[-1] + 1]) if quiet.size else float(t_end[ok][0])
 
 
 def cell_row(table, overrides, q, paper, duration) -> dict:
@@ -108,7 +87,8 @@ def latency_row(overrides, q_from, q_to, t_step=0.15, duration=0.3) -> dict:
     before = [t for t in raised if t < t_step]
     after = [t for t in raised if t >= t_step]
     stroke = model.params.lift_max - model.params.lift_min
-    onset = chatter_onset(traj.t, traj.x, stroke, t_step, MonitorConfig().amplitude_on)
+    cfg = MonitorConfig()
+    onset = chatter_onset(traj.t, traj.x, stroke, t_step, cfg.amplitude_on, cfg.highpass_hz)
     return {**overrides, 'q_from_lpm': q_from, 'q_to_lpm': q_to, 't_step_s': t_step,
             'false_alarms_before_step': len(before),
             'from_step_s': (after[0] - t_step) if after else None,

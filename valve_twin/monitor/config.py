@@ -85,6 +85,15 @@ class MonitorConfig(CheckedFields):
     chaos_windows: int = param_field(
         2, '', 'N_chaos', CHOICE, 'consecutive chaotic exponent windows that label the '
         'chatter chaotic', min=1, max=1000)
+    forecast_horizon: float = param_field(
+        0.1, 's', 'T_f', CHOICE, 'predictive warning: how far ahead (sim time) the twin is '
+        "run from the latest state over the dyno's announced flow; 0 = no forecast",
+        min=0.0, max=2.0)
+    forecast_period: float = param_field(
+        0.02, 's', 'T_fp', CHOICE, 'time between two forecasts', min=0.001, max=10.0)
+    forecast_persist: float = param_field(
+        0.01, 's', 'T_fs', CHOICE, 'a forecast warns when its oscillation (amplitude_on, '
+        'sustain_ratio) lasts this long to the end of the forecast', min=0.001, max=1.0)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -97,5 +106,8 @@ class MonitorConfig(CheckedFields):
         if self.spectrum_window < self.window:
             raise ValueError(f'spectrum_window = {self.spectrum_window} s must be >= '
                              f'window = {self.window} s')
+        if self.forecast_horizon and self.forecast_persist > self.forecast_horizon:
+            raise ValueError(f'forecast_persist = {self.forecast_persist} s must not exceed '
+                             f'forecast_horizon = {self.forecast_horizon} s')
         if self.hop > self.window:
             raise ValueError(f'hop = {self.hop} s must not exceed window = {self.window} s')
