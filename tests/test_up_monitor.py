@@ -50,3 +50,28 @@ def test_the_monitor_keeps_up_with_the_default_graph_and_raises_no_false_alarm()
     assert float(margin['margin_growth_rate']) < 0
     assert float(margin['margin_distance_lpm']) == float('inf')
     assert margin['margin_multiple_equilibria'] == 'false'
+
+
+def test_a_ramp_through_the_hopf_point_is_warned_live_before_the_alarm_rings():
+    """F0 = 30 N loses stability below 53.6 L/min: ramped down from 100 to 20 L/min, the
+    monitor's forecast (the twin run ahead over the dyno's announced ramp) warns first."""
+    domain = ros_domain(21)
+    proc = subprocess.run(
+        VALVE_TWIN + ['up', '--duration', '1.5', '--json', '--domain-id', str(domain),
+                      '--set', 'pretension=30', '--profile', 'ramp',
+                      '--dyno-set', f'q0={100 / 60000}', '--dyno-set', f'q1={20 / 60000}',
+                      '--dyno-set', 't_start=0.2', '--dyno-set', 't_end=0.4'],
+        cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    summary = json.loads(proc.stdout)
+    alarms, warnings = summary['alarms'], summary['warnings']
+    assert [a['active'] for a in alarms][:1] == [True], alarms
+    assert [w['active'] for w in warnings][:1] == [True], warnings
+    # in sim time, at least 20 ms before the alarm (the onset lies ~18 ms before it)
+    assert warnings[0]['sim_time_s'] < alarms[0]['sim_time_s'] - 0.02
+    assert warnings[0]['onset_sim_time_s'] < alarms[0]['sim_time_s']
+    # and on the wall clock too: the warning reached the launcher before the alarm
+    assert warnings[0]['wall_s'] < alarms[0]['wall_s']
+    mon = summary['monitor']
+    assert float(mon['forecasts']) > 5 and float(mon['forecast_failures']) == 0
+    assert float(mon['warning_lead_wall_ms']) == float(mon['warning_lead_wall_ms'])  # known

@@ -19,6 +19,7 @@ PRESSURE = '/valve/pressure'
 JOINT_STATES = '/valve/joint_states'
 MODEL = '/valve/model'
 CHATTER = '/valve/chatter'
+CHATTER_WARNING = '/valve/chatter_warning'
 STABILITY_MARGIN = '/valve/stability_margin'
 """The monitor's stability margin of the operating point (MARGIN_COLUMNS), 10 per sim s."""
 FLOW_RATE = '/dyno/flow_rate'
@@ -34,7 +35,7 @@ TRACKER_RESIDUAL = '/tracker/residual'
 TRACKER_MISMATCH = '/tracker/mismatch'
 SCALAR_TOPICS = (DISPLACEMENT, VELOCITY, PRESSURE, JOINT_STATES)
 """The sim's low-rate topics, anti-aliased (`core.decimation`), in this order."""
-RECOMPUTED_ON_REPLAY = (CHATTER, STABILITY_MARGIN, DIAGNOSTICS, ROSOUT)
+RECOMPUTED_ON_REPLAY = (CHATTER, CHATTER_WARNING, STABILITY_MARGIN, DIAGNOSTICS, ROSOUT)
 """What a live monitor recomputes, so a replay into it leaves these out."""
 GLOBAL_TOPICS = (DIAGNOSTICS, ROSOUT)
 """Topics every node shares whatever its namespace (as in ROS); every other topic of the

@@ -129,7 +129,8 @@ def run(args: argparse.Namespace) -> int:
               f'achieved RTF {summary["rtf_achieved"]:.3f}; telemetry: '
               f'{summary["samples_received"]} samples received, {summary["samples_lost"]} '
               f'lost, {summary["telemetry_gaps"]} gaps; rejected commands '
-              f'{summary["rejected_commands"]}; chatter alarms {len(summary["alarms"])}; '
+              f'{summary["rejected_commands"]}; chatter alarms {len(summary["alarms"])}, '
+              f'warnings {sum(w["active"] for w in summary["warnings"])}; '
               f'exit codes {summary["exit_codes"]}'
               + (f' (clean-up timed out: {", ".join(summary["cleanup_timeouts"])})'
                  if summary['cleanup_timeouts'] else ''))

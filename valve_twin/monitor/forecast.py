@@ -61,7 +61,9 @@ class ForecastStats:
 class Forecaster:
     """Runs the valve model ahead of the telemetry stream and warns of chatter."""
 
-    def __init__(self, model: ValveModel, config: MonitorConfig, rate_hz: float) -> None:
+    def __init__(self, model: ValveModel, config: MonitorConfig, rate_hz: float,
+                 stats: ForecastStats | None = None) -> None:
+        """stats: counts to add to (a node's over its forecasters); new ones if None."""
         self.model = model
         self.config = config
         self.rate_hz = float(rate_hz)
@@ -70,7 +72,7 @@ class Forecaster:
         self.onset_t = math.nan
         self.next_t = -math.inf
         self.events: list[WarningEvent] = []
-        self.stats = ForecastStats()
+        self.stats = ForecastStats() if stats is None else stats
         p = model.params
         self.stroke = p.lift_max - p.lift_min
         self._session: ValveSession | None = None
@@ -102,7 +104,8 @@ class Forecaster:
             return []
         if t_now < self.next_t:
             return []
-        self.next_t = t_now + self.config.forecast_period
+        self.next_t = t_now + self.config.forecast_period - 0.5 / self.rate_hz   # (a block
+        # of exactly one period may end a rounding error short of it)
         onset = self.forecast(t_now, block[-1, X:P + 1], float(block[-1, Q]))
         events = []
         if (onset is not None) != self.active:

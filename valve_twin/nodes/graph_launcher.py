@@ -14,6 +14,7 @@ SIGINT, then SIGTERM, then SIGKILL); returns a run summary.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import signal
 import subprocess
@@ -182,8 +183,8 @@ def launch_graph(options: GraphOptions) -> dict:
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     t_compile = time.monotonic()
     try:
-        compile_codes = _compile_first(
-            ['monitor'] if options.replay_args is not None else ['sim', 'monitor'], env, stop)
+        compile_codes = _compile_first(['sim', 'monitor'], env, stop)   # (the monitor's
+        # forecast runs the sim's integrator too)
     except BaseException:
         for s, handler in old.items():
             signal.signal(s, handler)
@@ -211,6 +212,7 @@ def launch_graph(options: GraphOptions) -> dict:
                                  TELEMETRY_QOS)
 
     exact: list[dict] = []                      # alarm changes at the monitor's sim times
+    warnings: list[dict] = []                   # its predictive warning's changes
 
     def on_diag(msg: DiagnosticArray) -> None:
         for status in msg.status:
@@ -221,6 +223,14 @@ def launch_graph(options: GraphOptions) -> dict:
                     (not exact or float(t) != exact[-1]['sim_time_s']):
                 exact.append({'active': values.get('alarm') == 'true', 'sim_time_s': float(t),
                               'wall_s': time.monotonic() - started})
+            t = values.get('last_warning_change_sim_time')
+            if status.name == names['monitor'] and t is not None and \
+                    (not warnings or float(t) != warnings[-1]['sim_time_s']):
+                onset = float(values.get('warning_onset_sim_time', 'nan'))
+                warnings.append({'active': values.get('warning') == 'true',
+                                 'sim_time_s': float(t),
+                                 'onset_sim_time_s': onset if math.isfinite(onset) else None,
+                                 'wall_s': time.monotonic() - started})
 
     observer.create_subscription(DiagnosticArray, DIAGNOSTICS, on_diag, DEFAULT_QOS)
     alarms: list[dict] = []
@@ -327,6 +337,7 @@ def launch_graph(options: GraphOptions) -> dict:
         'cpu_percent_running': {n: 100.0 * c / wall for n, c in cpu_running.items()}
         if wall > 0 else {},
         'alarms': alarms,
+        'warnings': warnings,
         'monitor': chatter,
         'recorder': last_diag.get(names['record'], {}),
         'viz': last_diag.get(names['viz'], {}),

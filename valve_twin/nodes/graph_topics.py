@@ -12,7 +12,7 @@ import dataclasses
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data, QoSProfile,
                        ReliabilityPolicy)
 
-from valve_twin.contract import (CHATTER, CLOCK, DIAGNOSTICS, DISPLACEMENT,  # noqa: F401
+from valve_twin.contract import (CHATTER, CHATTER_WARNING, CLOCK, DIAGNOSTICS, DISPLACEMENT,  # noqa: F401
                                  ENVELOPE, FLOW_COMMAND, FLOW_RATE, JOINT_STATES, MODEL,
                                  PRESSURE, RIG_LIFT, RIG_PRESSURE, ROSOUT, SCALAR_TOPICS,
                                  STABILITY_MARGIN,
@@ -60,6 +60,7 @@ GRAPH_TOPICS = {t.name: t for t in [
     Topic(FLOW_RATE, 'std_msgs/msg/Float64', COMMAND_QOS),
     Topic(FLOW_COMMAND, 'std_msgs/msg/Float64MultiArray', COMMAND_BLOCK_QOS),
     Topic(CHATTER, 'std_msgs/msg/Bool', ALARM_QOS),
+    Topic(CHATTER_WARNING, 'std_msgs/msg/Bool', ALARM_QOS),
     Topic(STABILITY_MARGIN, 'std_msgs/msg/Float64MultiArray', DEFAULT_QOS),
     Topic(MODEL, 'std_msgs/msg/String', MODEL_QOS),
     Topic(CLOCK, 'rosgraph_msgs/msg/Clock', DEFAULT_QOS),

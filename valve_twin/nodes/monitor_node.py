@@ -8,7 +8,10 @@ Publishes /valve/chatter (std_msgs/Bool, reliable + transient-local, depth 1: th
 state, on change and once at start), the stability margin of the operating point on
 /valve/stability_margin (a Float64MultiArray row, contract.MARGIN_COLUMNS, every 0.1 s
 of sim time once its table is built: `analysis.margin`, a few flows per 20 ms timer tick
-at start and after a model change) and its figures on /diagnostics ('valve_monitor:
+at start and after a model change), the predictive warning on /valve/chatter_warning
+(std_msgs/Bool, latched like the alarm: the twin run `forecast_horizon` ahead of the
+telemetry over the dyno's announced flow, /dyno/flow_command, chatters; `monitor.forecast`)
+and its figures on /diagnostics ('valve_monitor:
 chatter': dominant frequency, band shares, impacts/s, amplitude, finite-time lambda_1,
 SALI, alarm times in sim time; samples received, lost, analysed; exponent windows
 estimated and skipped; lag behind the sim; hardware_id and key 'node': this node's fully
@@ -43,23 +46,26 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.parameter import Parameter
 from std_msgs.msg import Bool, Float64MultiArray, String
 
-from valve_twin.contract import (LOCK_KEYS, NODE_MONITOR, Q, relative, STABILITY_MARGIN,
-                                 status_name, STATUS_MONITOR, STATUS_SIM, T)
+from valve_twin.contract import (CHATTER_WARNING, FLOW_COMMAND, LOCK_KEYS, NODE_MONITOR, Q,
+                                 relative, STABILITY_MARGIN, status_name, STATUS_MONITOR,
+                                 STATUS_SIM, T)
 from valve_twin.core.model import ValveModel, si_to_lpm
 from valve_twin.core.params import ValveParams
 from valve_twin.core.run_config import SimConfig
 from valve_twin.io.telemetry import TelemetryCounter
 from valve_twin.monitor.config import MonitorConfig
 from valve_twin.monitor.exponent_worker import ThreadedEstimator
+from valve_twin.monitor.forecast import Forecaster, ForecastStats
 from valve_twin.monitor.online import OnlineMonitor
 from valve_twin.analysis.margin import Margin, MarginBuilder, MarginTable
 from valve_twin.nodes._compile import compile_part
 from valve_twin.nodes._diagnostics import status_array
-from valve_twin.nodes._convert import margin_block, model_values, received_block
+from valve_twin.nodes._convert import command_array, margin_block, model_values, received_block
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node
-from valve_twin.nodes.graph_topics import (ALARM_QOS, CHATTER, DEFAULT_QOS, DIAGNOSTICS, MODEL,
-                                           MODEL_QOS, TELEMETRY, TELEMETRY_QOS)
+from valve_twin.nodes.graph_topics import (ALARM_QOS, CHATTER, COMMAND_BLOCK_QOS, DEFAULT_QOS,
+                                           DIAGNOSTICS, MODEL, MODEL_QOS, TELEMETRY,
+                                           TELEMETRY_QOS)
 
 DIAGNOSTICS_PERIOD = 0.5     # [s] wall
 LAG_KEEP = 3000              # blocks of lag kept for the percentiles (a minute at 50/s)
@@ -76,7 +82,13 @@ class MonitorNode(Node):
         self.config_params = DataclassParameters(self, MonitorConfig(), self._on_config)
         self.model = ValveModel(self.model_params.current)
         compile_part('monitor')    # load (or compile, saying so) before data arrives
+        compile_part('sim')        # the forecast runs the sim's integrator
         self.monitor: OnlineMonitor | None = None
+        self.forecaster: Forecaster | None = None
+        self.forecast_stats = ForecastStats()            # over every forecaster of the node
+        self.commands: np.ndarray | None = None          # the dyno's latest block (t, q)
+        self.warning_times: list[tuple[float, bool, float]] = []   # (t, on, onset) [s]
+        self.warning_lead_wall_s = math.nan   # wall s from the last warning to its onset
         self.commanded_flow = math.nan
         self.alarm_times: list[tuple[float, bool, str]] = []
         self.counter: TelemetryCounter | None = None     # received and lost, per stream
@@ -97,9 +109,13 @@ class MonitorNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DEFAULT_QOS)
         self.pub_margin = self.create_publisher(Float64MultiArray, relative(STABILITY_MARGIN),
                                                 DEFAULT_QOS)
+        self.pub_warning = self.create_publisher(Bool, relative(CHATTER_WARNING), ALARM_QOS)
         self.pub_alarm.publish(Bool(data=False))
+        self.pub_warning.publish(Bool(data=False))
         self.create_subscription(Float64MultiArray, relative(TELEMETRY), self.on_telemetry,
                                  TELEMETRY_QOS)
+        self.create_subscription(Float64MultiArray, relative(FLOW_COMMAND), self.on_commands,
+                                 COMMAND_BLOCK_QOS)
         self.create_subscription(DiagnosticArray, DIAGNOSTICS, self.on_diagnostics,
                                  DEFAULT_QOS)
         self.create_subscription(String, relative(MODEL), self.on_model, MODEL_QOS)
@@ -122,15 +138,22 @@ class MonitorNode(Node):
         super().destroy_node()
 
     def _drop_monitor(self) -> None:
-        """Forget the detector; a raised alarm is cleared first (the topic is latched)."""
+        """Forget the detector and the forecast; a raised alarm or warning is cleared
+        first (the topics are latched)."""
+        t = self.monitor.t_last if self.monitor is not None else math.nan
+        changed = False
         if self.monitor is not None and self.monitor.detector.active:
-            t = self.monitor.t_last
             self.alarm_times.append((t, False, 'none'))
             self.pub_alarm.publish(Bool(data=False))
             self.get_logger().info(f'chatter alarm cleared at sim t = {t:.4f} s (restart)')
-            self.monitor = None
+            changed = True
+        if self.forecaster is not None and self.forecaster.active:
+            self.warning_times.append((t, False, math.nan))
+            self.pub_warning.publish(Bool(data=False))
+            changed = True
+        self.monitor = self.forecaster = None
+        if changed:
             self.publish_diagnostics()
-        self.monitor = None
 
     def on_model(self, msg: String) -> None:
         """The sim's model (/valve/model): take every field that differs as this node's own
@@ -203,6 +226,7 @@ class MonitorNode(Node):
         failures = len(self.monitor.exponent_failures)
         try:
             events = self.monitor.push(block)
+            warnings = self.forecaster.push(block, hold=self.monitor.detector.active)
         except (ValueError, ArithmeticError, RuntimeError) as exc:   # never stop the node
             self.get_logger().error(f'monitor failed on a telemetry block, restarting it: '
                                     f'{exc}')
@@ -217,12 +241,22 @@ class MonitorNode(Node):
             self.margin = self.margin_table.at(float(np.mean(block[:, Q])))
             self.pub_margin.publish(margin_block(float(block[-1, T]), self.margin))
             self.next_margin_t = float(block[-1, T]) + MARGIN_PERIOD_S
+        for w in warnings:
+            self.warning_times.append((w.t, w.active, w.onset_t))
+            self.pub_warning.publish(Bool(data=w.active))
+            if w.active and self.lock is not None:    # the onset's wall time by the lock,
+                wall0, sim0, rtf = self.lock           # less now: the lead a user gets
+                self.warning_lead_wall_s = wall0 + (w.onset_t - sim0) / rtf - time.monotonic()
+            self.get_logger().info(
+                f'chatter warning raised at sim t = {w.t:.4f} s: onset expected at '
+                f'{w.onset_t:.4f} s' if w.active else
+                f'chatter warning cleared at sim t = {w.t:.4f} s')
         for event in events:
             self.alarm_times.append((event.t, event.active, event.label))
             self.pub_alarm.publish(Bool(data=event.active))
             verb = 'raised' if event.active else 'cleared'
             self.get_logger().info(f'chatter alarm {verb} at sim t = {event.t:.4f} s')
-        if events:
+        if events or warnings:
             self.publish_diagnostics()            # the exact sim time of the change, now
         for text in self.monitor.exponent_failures[failures:]:
             self.get_logger().warning(f'finite-time exponent failed at {text}')
@@ -236,6 +270,23 @@ class MonitorNode(Node):
         self.counter = TelemetryCounter(rate_hz)
         self.monitor = OnlineMonitor(self.model, self.config_params.current, rate_hz,
                                      estimator=self.estimator)
+        self.forecaster = Forecaster(self.model, self.config_params.current, rate_hz,
+                                     self.forecast_stats)
+        if self.commands is not None:
+            self.forecaster.offer_commands(self.commands, float(block[0, T]))
+
+    def on_commands(self, msg: Float64MultiArray) -> None:
+        """The dyno's look-ahead block: the flow the forecast follows."""
+        try:
+            block = command_array(msg)
+        except ValueError as exc:
+            self.get_logger().warning(f'ignoring a malformed flow command block: {exc}')
+            return
+        self.commands = block
+        if self.forecaster is not None:
+            problem = self.forecaster.offer_commands(block, self.monitor.t_last)
+            if problem:
+                self.get_logger().warning(f'forecast ignores a command block: {problem}')
 
     def _collect(self) -> None:
         """Timer: apply finished estimates even when no telemetry comes; build the margin
@@ -274,6 +325,17 @@ class MonitorNode(Node):
         if self.alarm_times:
             out['last_alarm_change_sim_time'] = self.alarm_times[-1][0]
             out['alarm'] = str(self.alarm_times[-1][1]).lower()
+        if self.warning_times:
+            t, on, onset = self.warning_times[-1]
+            out.update(last_warning_change_sim_time=t, warning=str(on).lower(),
+                       warning_onset_sim_time=onset,
+                       warning_lead_wall_ms=self.warning_lead_wall_s * 1e3,
+                       warnings_raised=sum(1 for _, w, _ in self.warning_times if w))
+        if self.forecast_stats.runs:
+            fs = self.forecast_stats
+            out.update(forecasts=fs.runs, forecast_restarts=fs.restarts,
+                       forecast_failures=fs.failed, forecast_cpu_s=fs.cpu_s,
+                       forecast_last_cpu_ms=fs.last_cpu_s * 1e3)
         if self.monitor is None:
             return out
         det = self.monitor.detector
