@@ -19,7 +19,7 @@ from valve_twin.core.params import ValveParams
 
 TOPICS = {name: getattr(contract, name) for name in (
     'TELEMETRY', 'ENVELOPE', 'DISPLACEMENT', 'VELOCITY', 'PRESSURE', 'JOINT_STATES', 'MODEL',
-    'CHATTER', 'STABILITY_MARGIN', 'FLOW_RATE', 'FLOW_COMMAND', 'CLOCK', 'DIAGNOSTICS',
+    'CHATTER', 'CHATTER_WARNING', 'STABILITY_MARGIN', 'FLOW_RATE', 'FLOW_COMMAND', 'CLOCK', 'DIAGNOSTICS',
     'ROSOUT', 'RIG_PRESSURE',
     'RIG_LIFT', 'TRACKER_RESIDUAL', 'TRACKER_MISMATCH')}
 
@@ -30,6 +30,7 @@ def test_the_contract_values():
         'DISPLACEMENT': '/valve/displacement', 'VELOCITY': '/valve/velocity',
         'PRESSURE': '/valve/pressure', 'JOINT_STATES': '/valve/joint_states',
         'MODEL': '/valve/model', 'CHATTER': '/valve/chatter',
+        'CHATTER_WARNING': '/valve/chatter_warning',
         'STABILITY_MARGIN': '/valve/stability_margin',
         'FLOW_RATE': '/dyno/flow_rate', 'FLOW_COMMAND': '/dyno/flow_command',
         'CLOCK': '/clock', 'DIAGNOSTICS': '/diagnostics', 'ROSOUT': '/rosout',
@@ -37,8 +38,9 @@ def test_the_contract_values():
         'TRACKER_RESIDUAL': '/tracker/residual', 'TRACKER_MISMATCH': '/tracker/mismatch'}
     assert contract.SCALAR_TOPICS == ('/valve/displacement', '/valve/velocity',
                                       '/valve/pressure', '/valve/joint_states')
-    assert contract.RECOMPUTED_ON_REPLAY == ('/valve/chatter', '/valve/stability_margin',
-                                             '/diagnostics', '/rosout')
+    assert contract.RECOMPUTED_ON_REPLAY == ('/valve/chatter', '/valve/chatter_warning',
+                                             '/valve/stability_margin', '/diagnostics',
+                                             '/rosout')
     assert contract.TELEMETRY_COLUMNS == ('t', 'x', 'v', 'p', 'q')
     assert (contract.T, contract.X, contract.V, contract.P, contract.Q) == (0, 1, 2, 3, 4)
     assert contract.N_TELEMETRY == 5
