@@ -78,15 +78,16 @@ CROSSING = [
     ('F0 90 N, 8 Hz sine 220 +- 60 L/min', F90, _sine(220, 60), 0.3),
     ('m 20.5 g, step 0 -> 100 L/min (start-up)', M205, _step(0, 100, 0.1), 0.4),
     ('m 30.5 g, step 0 -> 100 L/min (start-up)', M305, _step(0, 100, 0.1), 0.4),
+    ('m 30.5 g, step 0 -> 80 L/min (start-up)', M305, _step(0, 80, 0.1), 0.4),
     ('m 10.5 g, step 0 -> 500 L/min (start-up)', M105, _step(0, 500, 0.1), 0.3),
 ]
-NEAR = [
-    ('F0 30 N, ramp 100 -> 65 L/min in 0.2 s', F30, _ramp(100, 65, 0.1, 0.3), 0.5),
-    ('F0 60 N, ramp 200 -> 140 L/min in 0.3 s', F60, _ramp(200, 140, 0.1, 0.4), 0.6),
-    ('F0 90 N, ramp 300 -> 210 L/min in 0.3 s', F90, _ramp(300, 210, 0.1, 0.4), 0.6),
-    ('F0 30 N, steps 100, 80, 65 L/min', F30, _seq([100, 80, 65], 0.15), 0.6),
-    ('F0 30 N, 8 Hz sine 85 +- 20 L/min', F30, _sine(85, 20), 0.3),
-    ('m 20.5 g, step 0 -> 75 L/min', M205, _step(0, 75, 0.1), 0.4),
+NEAR = [                 # 2-4 L/min (1.5-3 %) above the Hopf points, or a start-up that settles
+    ('F0 30 N, ramp 100 -> 57 L/min in 0.2 s', F30, _ramp(100, 57, 0.1, 0.3), 0.6),
+    ('F0 60 N, ramp 200 -> 128 L/min in 0.3 s', F60, _ramp(200, 128, 0.1, 0.4), 0.7),
+    ('F0 90 N, ramp 300 -> 193 L/min in 0.3 s', F90, _ramp(300, 193, 0.1, 0.4), 0.7),
+    ('F0 30 N, steps 100, 60, 56 L/min', F30, _seq([100, 60, 56], 0.15), 0.6),
+    ('F0 30 N, 8 Hz sine 80 +- 24 L/min', F30, _sine(80, 24), 0.4),
+    ('m 20.5 g, step 0 -> 90 L/min', M205, _step(0, 90, 0.1), 0.4),
     ('m 20.5 g, step 10 -> 100 L/min (open valve)', M205, _step(10, 100, 0.1), 0.4),
     ('m 30.5 g, step 0 -> 50 L/min', M305, _step(0, 50, 0.1), 0.4),
     ('m 10.5 g, step 0 -> 100 L/min', M105, _step(0, 100, 0.1), 0.4),
