@@ -13,11 +13,12 @@ import numpy as np
 import pytest
 
 from valve_twin.analysis import equilibrium_branch, hopf_points
-from valve_twin.analysis.floquet import (find_periodic_orbit, flow_map, guess_from_run,
-                                         monodromy_by_differences, orbit_from_run)
+from valve_twin.analysis.floquet import (family_crossings, find_periodic_orbit, flow_map,
+                                         guess_from_run, monodromy_by_differences,
+                                         orbit_family, orbit_from_run)
 from valve_twin.chaos.spectra import summarize
 from valve_twin.core.flow_input import constant_flow
-from valve_twin.core.model import lpm_to_si, ValveModel
+from valve_twin.core.model import lpm_to_si, si_to_lpm, ValveModel
 from valve_twin.core.params import ValveParams
 from valve_twin.integrate.valve_tangent import valve_scale
 
@@ -135,3 +136,76 @@ def test_shooting_rejects_an_unknown_section_and_a_run_without_a_cycle():
     eq = equilibrium_branch(model.params, [lpm_to_si(10.0)]).y(0)
     with pytest.raises(ValueError, match='crossings'):
         guess_from_run(model, lpm_to_si(10.0), eq, 0.01)
+
+
+@pytest.fixture(scope='module')
+def grazing_family():
+    """The F0 = 30 N period-1 family continued from 37.5 down to 35 L/min."""
+    params = ValveParams().replace(pretension=30.0)
+    model = ValveModel(params)
+    q0 = lpm_to_si(37.5)
+    start = equilibrium_branch(params, [q0]).y(0) * np.array([1.05, 1.0, 1.0])
+    first = orbit_from_run(model, q0, start, 0.08)
+    return model, orbit_family(model, lpm_to_si(np.arange(37.25, 34.9, -0.25)), first)
+
+
+def _lowest_lift(model, q, y0, duration=0.06, rate=2e6):
+    from valve_twin.integrate.session import simulate_rodas
+    traj = simulate_rodas(model, constant_flow(q), duration, y0=tuple(y0), rate_hz=rate)
+    return traj.x[traj.t > duration / 2].min()
+
+
+def test_the_hopf_cycle_grazes_the_seat_near_36_7_lpm(grazing_family):
+    """Along the family the lowest lift reaches the seat between 36.8 and 36.3 L/min;
+    the clear orbit's lowest lift is what a finely sampled long run settles to, and below
+    the grazing the settled run strikes the seat. At the grazing the leading multiplier
+    jumps from +0.25 to below -1 (non-smooth)."""
+    model, family = grazing_family
+    assert len(family) >= 8
+    (q_graze,) = family_crossings(family, lambda o: o.x_min - model.params.lift_min)
+    assert 36.3 < si_to_lpm(q_graze) < 36.8
+    clear = [o for o in family if not o.touches_seat]
+    struck = [o for o in family if o.touches_seat]
+    assert clear and struck
+    last_clear = clear[-1]
+    assert 0.0 < last_clear.x_min < 3e-6
+    assert _lowest_lift(model, last_clear.q, last_clear.y0) == pytest.approx(
+        last_clear.x_min, abs=5e-8)
+    assert 0.2 < last_clear.nontrivial_multipliers[0].real < 0.3
+    assert struck[-1].nontrivial_multipliers[0].real < 0.0
+    assert _lowest_lift(model, struck[-1].q, struck[-1].y0) < model.params.lift_min
+
+
+def test_the_impacting_cycle_is_flip_unstable_just_below_the_grazing(grazing_family):
+    model, family = grazing_family
+    lead = {round(float(si_to_lpm(o.q)), 2): o.nontrivial_multipliers[0].real
+            for o in family}
+    assert lead[36.5] < -1.0                      # unstable just past the grazing
+    assert -1.0 < lead[35.0] < -0.5               # stable again at 35 L/min
+    (q_flip,) = family_crossings([o for o in family if o.touches_seat],
+                                 lambda o: o.nontrivial_multipliers[0].real, -1.0)
+    assert 35.5 < si_to_lpm(q_flip) < 36.2
+
+
+def test_shooting_from_the_equilibrium_is_rejected():
+    params = ValveParams().replace(pretension=30.0)
+    model = ValveModel(params)
+    q = lpm_to_si(25.0)
+    eq = equilibrium_branch(params, [q]).y(0)
+    with pytest.raises(RuntimeError, match='equilibrium'):
+        find_periodic_orbit(model, q, eq, 4e-4)
+
+
+def test_an_orbit_shot_over_two_periods_has_the_squared_multipliers():
+    """0.0205 kg at 150 L/min: the period-1 chatter cycle (stable) shot with a two-period
+    guess converges to the same cycle traversed twice, whose multiplier is the square."""
+    params = ValveParams().replace(mass=0.0205)
+    model = ValveModel(params)
+    q = lpm_to_si(150.0)
+    one = orbit_from_run(model, q, (0.0, 0.0, 0.0), 0.1, level=0.5 * params.stroke)
+    two = orbit_from_run(model, q, (0.0, 0.0, 0.0), 0.1, level=0.5 * params.stroke,
+                         crossings_per_period=2)
+    assert two.period == pytest.approx(2.0 * one.period, rel=1e-8)
+    mu = one.nontrivial_multipliers[0].real
+    assert 0.1 < mu < 0.5
+    assert two.nontrivial_multipliers[0].real == pytest.approx(mu ** 2, rel=1e-4)

@@ -38,6 +38,9 @@ CLOSURE_TOL = 1e-9
 """Newton stops when the scaled closure |phi_T(y0) - y0| / scale is below this."""
 SAMPLES_PER_PERIOD = 4096
 """Lift samples per period for the orbit's lift range (x_min, x_max)."""
+DEGENERATE_SWING = 1e-6
+"""A converged 'orbit' whose lift range is below this fraction of the stroke is the
+equilibrium (any T closes it), and is rejected."""
 FD_RELATIVE_STEP = 1e-6
 """Central-difference step of `monodromy_by_differences`, relative to each component's scale."""
 
@@ -221,6 +224,9 @@ def find_periodic_orbit(model: ValveModel, q: float, y_guess, period_guess: floa
         r = (y_t - y) / scale
         closure = float(np.linalg.norm(r))
         if closure < tol:
+            if x_hi - x_lo < DEGENERATE_SWING * model.params.stroke:
+                raise RuntimeError(f'shooting converged to the equilibrium at q = {q:.6g} '
+                                   f'm^3/s (lift range {x_hi - x_lo:.3g} m), not a cycle')
             mult = np.linalg.eigvals(m)
             mult = mult[np.argsort(-np.abs(mult))]
             p = model.params
@@ -251,3 +257,53 @@ def orbit_from_run(model: ValveModel, q: float, y_start, duration: float, *,
                                      crossings_per_period=crossings_per_period)
     section = 'lift_max' if level is None else 'lift_level'
     return find_periodic_orbit(model, q, y_guess, period, section=section, **kwargs)
+
+
+def orbit_family(model: ValveModel, flows, first: PeriodicOrbit, *,
+                 section: str = 'lift_max', rerun_periods: float = 40.0,
+                 max_skips: int = 5, **kwargs) -> list[PeriodicOrbit]:
+    """Natural-parameter continuation: the orbit at each flow [m^3/s] of `flows` in turn,
+    Newton started from the previous flow's orbit (`first` for the first flow). Where
+    that fails (across a grazing the orbit changes non-smoothly), Newton restarts from
+    a run of rerun_periods periods from the previous orbit's point; where that fails too
+    the flow is skipped (the next one starts from the last orbit found), and the family
+    ends after max_skips flows in a row are skipped. Returns the orbits found, in order
+    (a skipped flow has none)."""
+    out: list[PeriodicOrbit] = []
+    previous = first
+    level = None if section == 'lift_max' else float(first.y0[0])
+    skipped = 0
+    for q in flows:
+        q = float(q)
+        try:
+            previous = find_periodic_orbit(model, q, previous.y0, previous.period,
+                                           section=section, **kwargs)
+        except RuntimeError:
+            try:
+                y, period = guess_from_run(model, q, previous.y0,
+                                           rerun_periods * previous.period, level=level)
+                previous = find_periodic_orbit(model, q, y, period, section=section,
+                                               **kwargs)
+            except (RuntimeError, ValueError):
+                skipped += 1
+                if skipped >= max_skips:
+                    break
+                continue
+        skipped = 0
+        out.append(previous)
+    return out
+
+
+def family_crossings(family: list[PeriodicOrbit], quantity, level: float = 0.0
+                     ) -> list[float]:
+    """Flows [m^3/s] along an orbit family where quantity(orbit) - level changes sign,
+    by linear interpolation between neighbouring orbits. E.g. the seat grazing,
+    quantity = lambda o: o.x_min - lift_min; a flip (period doubling) of a real leading
+    multiplier, quantity = lambda o: o.nontrivial_multipliers[0].real, level = -1."""
+    values = np.array([float(quantity(o)) for o in family]) - level
+    flows = np.array([o.q for o in family])
+    out = []
+    for i in np.flatnonzero(np.signbit(values[:-1]) != np.signbit(values[1:])):
+        w = values[i] / (values[i] - values[i + 1])
+        out.append(float(flows[i] + w * (flows[i + 1] - flows[i])))
+    return out
