@@ -6,8 +6,11 @@ exponents [1/s], times [s].
 
 The members start on the attractor: a run from the paper's initial state (rest, seated,
 zero gauge pressure) is continued for `t_settle` s and its state taken every `spacing` s
-after that. Each member is a Benettin run of `valve_twin.chaos.lyapunov` (one deviation
-vector, QR renormalisation every renorm_dt, rtol 1e-9 as the indicators use) over
+after that, by default every t_transient + t_total, so that the members are disjoint
+segments of one long trajectory (batch means: on a chaotic attractor nearly independent
+samples of the finite-time exponent). Each member is a Benettin run of
+`valve_twin.chaos.lyapunov` (one deviation vector, QR renormalisation every renorm_dt,
+rtol 1e-9 as the indicators use) over
 `t_total` s after a transient of `t_transient` s. The band is the ensemble mean with its
 two-sided 95 % Student-t confidence interval; the spread (lowest, highest member) is kept
 too. Independence of the renormalisation interval: the means for two or three intervals
@@ -71,12 +74,13 @@ class ExponentBand:
 def attractor_states(model: ValveModel, q: float, n: int, *, t_settle: float = 0.02,
                      spacing: float = 2e-3, rtol: float = RTOL) -> np.ndarray:
     """n states (n, 3) [m, m/s, Pa] of the run from rest at flow q [m^3/s], at t_settle
-    + i spacing [s] for i = 0 .. n-1."""
+    + i spacing [s] for i = 0 .. n-1 (the first output sample at or after each; 8 samples
+    per spacing)."""
     from valve_twin.integrate.session import simulate_rodas
     times = t_settle + spacing * np.arange(n)
     traj = simulate_rodas(model, constant_flow(q), float(times[-1]) + spacing,
-                          rate_hz=1.0 / spacing * 8, rtol=rtol)
-    index = np.searchsorted(traj.t, times - 1e-12)
+                          rate_hz=8.0 / spacing, rtol=rtol)
+    index = np.searchsorted(traj.t, times - 1e-9 * spacing)
     return traj.y[index].copy()
 
 
@@ -95,27 +99,30 @@ def largest_exponent_from(model: ValveModel, q: float, y0, t_total: float, *,
 
 
 def exponent_band(model: ValveModel, q_lpm: float, *, members: int = 8,
-                  t_total: float = 0.02, renorm_dt: float = 2e-5,
-                  states: np.ndarray | None = None, **kwargs) -> ExponentBand:
+                  t_total: float = 0.02, renorm_dt: float = 2e-5, t_transient: float = 1e-3,
+                  states: np.ndarray | None = None, rtol: float = RTOL) -> ExponentBand:
     """lambda_1 [1/s] at q_lpm [L/min] over `members` starting points on the attractor
-    (`attractor_states`, or the given states (n, 3)); keyword arguments go to
-    `largest_exponent_from` (t_transient, rtol). One process; cost: members runs."""
+    (`attractor_states` spaced t_transient + t_total [s] apart, or the given states
+    (n, 3)), each over t_total [s] after t_transient [s]. One process; cost: members
+    tangent runs."""
     q = lpm_to_si(q_lpm)
     if states is None:
-        states = attractor_states(model, q, members)
+        states = attractor_states(model, q, members, spacing=t_transient + t_total)
     values = np.array([largest_exponent_from(model, q, y, t_total, renorm_dt=renorm_dt,
-                                             **kwargs) for y in states])
+                                             t_transient=t_transient, rtol=rtol)
+                       for y in states])
     return ExponentBand(q=float(q), renorm_dt=float(renorm_dt), t_total=float(t_total),
                         members=values)
 
 
 def renormalisation_check(model: ValveModel, q_lpm: float, renorm_dts, *, members: int = 8,
-                          t_total: float = 0.02, **kwargs) -> list[ExponentBand]:
+                          t_total: float = 0.02, t_transient: float = 1e-3,
+                          rtol: float = RTOL) -> list[ExponentBand]:
     """`exponent_band` for each renormalisation interval [s], on the same starting points."""
     q = lpm_to_si(q_lpm)
-    states = attractor_states(model, q, members)
+    states = attractor_states(model, q, members, spacing=t_transient + t_total)
     return [exponent_band(model, q_lpm, t_total=t_total, renorm_dt=dt, states=states,
-                          **kwargs) for dt in renorm_dts]
+                          t_transient=t_transient, rtol=rtol) for dt in renorm_dts]
 
 
 def bands_agree(bands: list[ExponentBand]) -> bool:
