@@ -292,6 +292,34 @@ def test_sali_is_shown_as_log10_beside_lambda_1(tmp_path):
     assert names['/chaos/sali'] == 'log10 SALI'
 
 
+def test_the_monitors_margin_and_warning_reach_the_dashboard(tmp_path):
+    """The monitor's diagnostics as the viz node gets them: the margin as two series (an
+    infinite distance not drawn), a warning and the alarm once each in the text log."""
+    from valve_twin.io.rerun_views import MonitorFigures
+    path = tmp_path / 'margin.rrd'
+    logger = DashboardLogger(open_stream(f'save:{path}'), FULL_RATE)
+    figures = MonitorFigures(logger)
+    quiet = {'window_end_sim_time': '0.1', 'margin_growth_rate': '-250.0',
+             'margin_distance_lpm': 'inf'}
+    warned = {'window_end_sim_time': '0.2', 'margin_growth_rate': '-20.0',
+              'margin_distance_lpm': '4.5', 'last_warning_change_sim_time': '0.2',
+              'warning': 'true', 'warning_onset_sim_time': '0.28'}
+    alarmed = {**warned, 'window_end_sim_time': '0.3', 'margin_growth_rate': '180.0',
+               'margin_distance_lpm': '0.0', 'last_alarm_change_sim_time': '0.3',
+               'alarm': 'true', 'label': 'periodic', 'dominant_hz': '2150'}
+    for values in (quiet, warned, warned, alarmed, alarmed):      # repeats: logged once
+        figures.push(values, 0.0)
+    logger.close()
+    series, names, rows, _ = read_rrd(path)
+    np.testing.assert_allclose(series['/stability/growth_rate'][1], [-250.0, -20.0, 180.0])
+    np.testing.assert_allclose(series['/stability/distance'][0], [0.2, 0.3])
+    np.testing.assert_allclose(series['/stability/distance'][1], [4.5, 0.0])
+    assert '[1/s]' in names['/stability/growth_rate']
+    texts = [t for chunk in _cells(path, '/alarms', 'TextLog:text') for t in chunk]
+    assert texts == ['chatter warning: the twin chatters from sim t = 0.2800 s',
+                     'chatter alarm raised: periodic, 2150 Hz']
+
+
 def test_live_series_come_from_the_envelope_and_q_from_the_telemetry(tmp_path):
     path = tmp_path / 'live.rrd'
     logger = DashboardLogger(open_stream(f'save:{path}'),

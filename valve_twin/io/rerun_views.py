@@ -10,8 +10,9 @@ One dashboard for every source (the viz node live, `simulate --rerun`, recording
   time), each a 2-D plot with its own axes, ticks and units (`PlotFrame`: Rerun's plot
   views have no log axis and no x-y plot);
 - the dominant frequency of x against sim time (the chatter frequency, where x chatters);
-- the monitor's finite-time exponent and log10 SALI, each in its own view;
-- the alarms as a text log.
+- the monitor's stability margin (the least-damped growth rate, the flow to the nearest
+  unstable range), finite-time exponent and log10 SALI, each in its own view;
+- the alarms and the predictive warnings as a text log.
 Units are in the series names and axis titles; the axes are scaled for reading (x in mm,
 p in MPa, Q in L/min).
 
@@ -88,6 +89,10 @@ SIGNALS = (Signal('signals/x', 1, 1e3, 'lift x [mm]', (230, 80, 60)),
            Signal('signals/q', 4, 1.0 / LPM, 'flow Q [L/min]', (200, 160, 40)))
 
 
+FIGURES = ('chaos/lambda_1', 'chaos/sali', 'stability/growth_rate', 'stability/distance')
+"""The monitor's figures on the dashboard, in the order of `DashboardLogger.figures`."""
+
+
 def dashboard_blueprint(lift_max: float = STROKE_M, *, live: bool = False,
                         probe: bool = False):
     """The dashboard layout sent with every recording (lift axis 0..x2 in mm). live: the
@@ -109,10 +114,13 @@ def dashboard_blueprint(lift_max: float = STROKE_M, *, live: bool = False,
         return rrb.Spatial2DView(origin=origin, name=name, visual_bounds=PlotFrame(
             (0, 1), (0, 1), '', '').bounds(), background=(20, 20, 24))
 
-    bottom = [series('/chaos/lambda_1', 'finite-time lambda_1 [1/s]'),
+    bottom = [series('/stability/growth_rate',
+                     'stability margin: least-damped growth rate [1/s] (> 0: unstable)'),
+              series('/stability/distance', 'flow to the nearest unstable range [L/min]'),
+              series('/chaos/lambda_1', 'finite-time lambda_1 [1/s]'),
               series('/chaos/sali', 'log10 SALI (to -16: chaotic; near 0: regular)',
                      axis_y=rrb.ScalarAxis(range=(-16.0, 0.5))),
-              rrb.TextLogView(origin='/alarms', name='alarms')]
+              rrb.TextLogView(origin='/alarms', name='alarms and warnings')]
     if probe:
         bottom.append(rrb.Spatial2DView(origin='/probe', name='sim-time probe'))
     return rrb.Blueprint(
@@ -414,7 +422,7 @@ class DashboardLogger:
     _last_env_send: float = dataclasses.field(default_factory=time.monotonic)
     _last_draw: float = -np.inf
     _last_tick: float = dataclasses.field(default_factory=time.monotonic)
-    _figures: list = dataclasses.field(default_factory=list)     # (t, lambda_1, log10 SALI)
+    _figures: list = dataclasses.field(default_factory=list)     # FIGURES rows
     _probe_t: float | None = None                                # latest series time sent
 
     def __post_init__(self) -> None:
@@ -429,6 +437,10 @@ class DashboardLogger:
                                                          colors=[[170, 60, 200]]), static=True)
         self.stream.log('chaos/sali', rr.SeriesLines(names='log10 SALI',
                                                      colors=[[230, 230, 230]]), static=True)
+        self.stream.log('stability/growth_rate', rr.SeriesLines(
+            names='least-damped growth rate [1/s]', colors=[[240, 120, 60]]), static=True)
+        self.stream.log('stability/distance', rr.SeriesLines(
+            names='distance to instability [L/min]', colors=[[80, 200, 200]]), static=True)
         self.stream.log('chatter/dominant_hz', rr.SeriesPoints(
             names='dominant frequency of x [Hz]', colors=[[250, 200, 60]], marker_sizes=3.0),
             static=True)
@@ -570,13 +582,13 @@ class DashboardLogger:
         self._send_series(rows[done], bucket[done])
 
     def _flush_figures(self) -> None:
-        """(tick) lambda_1 and log10 SALI waiting, one column each."""
+        """(tick) the monitor's figures waiting (FIGURES), one column each."""
         import rerun as rr
         if not self._figures:
             return
         rows = np.array(self._figures, dtype=float)
         self._figures = []
-        for entity, col in (('chaos/lambda_1', 1), ('chaos/sali', 2)):
+        for col, entity in enumerate(FIGURES, start=1):
             ok = np.isfinite(rows[:, col])
             if ok.any():
                 self.stream.send_columns(entity,
@@ -746,22 +758,25 @@ class DashboardLogger:
         log_plot(self.stream, 'spectrogram', strips, texts + names, boxes=boxes,
                  image=colormap(level[:, cols]))
 
-    def figures(self, t: float, lambda_1: float | None, sali: float | None) -> None:
-        """The monitor's finite-time exponent [1/s] and SALI (shown as log10) at sim time
-        t [s]."""
+    def figures(self, t: float, lambda_1: float | None, sali: float | None,
+                growth_rate: float | None = None, distance_lpm: float | None = None) -> None:
+        """The monitor's figures at sim time t [s]: finite-time exponent [1/s], SALI (shown
+        as log10), the stability margin's growth rate [1/s] and distance [L/min] (an
+        unknown or infinite one is not drawn)."""
         import rerun as rr
+        log_sali = None if sali is None or not np.isfinite(sali) else \
+            float(np.log10(max(sali, 1e-16)))
+        row = [np.nan if v is None or not np.isfinite(v) else float(v)
+               for v in (lambda_1, log_sali, growth_rate, distance_lpm)]
+        if not np.isfinite(row).any():
+            return
         if self.tick_wall_s > 0:                     # sent at the next tick
-            lam = np.nan if lambda_1 is None else lambda_1
-            log_sali = np.nan if sali is None or not np.isfinite(sali) else \
-                np.log10(max(sali, 1e-16))
-            if np.isfinite(lam) or np.isfinite(log_sali):
-                self._figures.append((t, lam, log_sali))
+            self._figures.append((t, *row))
             return
         self.stream.set_time(TIMELINE, duration=t)
-        if lambda_1 is not None and np.isfinite(lambda_1):
-            self.stream.log('chaos/lambda_1', rr.Scalars(lambda_1))
-        if sali is not None and np.isfinite(sali):
-            self.stream.log('chaos/sali', rr.Scalars(np.log10(max(sali, 1e-16))))
+        for entity, value in zip(FIGURES, row, strict=True):
+            if np.isfinite(value):
+                self.stream.log(entity, rr.Scalars(value))
 
     def alarm(self, t: float, active: bool, text: str) -> None:
         """An alarm change at sim time t [s] (WARN when raised, INFO when cleared)."""
@@ -815,10 +830,12 @@ def alarm_text(active: bool, values: dict[str, str]) -> str:
 @dataclasses.dataclass
 class MonitorFigures:
     """The monitor's status key-values (as it puts them on /diagnostics) onto the dashboard:
-    lambda_1 and SALI as series, each alarm change once, at its exact sim time."""
+    lambda_1, SALI and the stability margin as series, each alarm and warning change once,
+    at its exact sim time."""
 
     logger: DashboardLogger
     _last_change: float | None = None
+    _last_warning: float | None = None
     _last_window: float | None = None
 
     def push(self, values: dict[str, str], t_fallback: float) -> bool:
@@ -828,7 +845,16 @@ class MonitorFigures:
         if window != self._last_window:
             self._last_window = window
             self.logger.figures(window, _number(values, 'finite_time_lambda_1'),
-                                _number(values, 'sali'))
+                                _number(values, 'sali'), _number(values, 'margin_growth_rate'),
+                                _number(values, 'margin_distance_lpm'))
+        warning = _number(values, 'last_warning_change_sim_time')
+        if warning is not None and warning != self._last_warning:
+            self._last_warning = warning
+            active = values.get('warning') == 'true'
+            onset = _number(values, 'warning_onset_sim_time')
+            self.logger.alarm(warning, active, f'chatter warning: the twin chatters from sim '
+                              f't = {onset:.4f} s' if active and onset is not None else
+                              'chatter warning cleared')
         change = _number(values, 'last_alarm_change_sim_time')
         if change is None or change == self._last_change:
             return False
