@@ -22,6 +22,10 @@ STUDIES = {
     'fixed-points': 'valve_twin.studies.fixed_points_study',
     'opening': 'valve_twin.studies.opening',
     'stability-maps': 'valve_twin.studies.stability_maps',
+    'floquet': 'valve_twin.studies.floquet_study',
+    'ramps': 'valve_twin.studies.ramps_study',
+    'basins': 'valve_twin.studies.basins_study',
+    'exponent-bands': 'valve_twin.studies.exponent_bands_study',
     **{name: 'valve_twin.studies.parametric' for name in PARAMETRIC},
 }
 """Implemented studies: name -> module with run_study(out, quick=, scheduler=, workers=)
