@@ -72,8 +72,8 @@ from valve_twin.integrate.pacing import Pacer
 from valve_twin.integrate.session import advance, ValveSession
 from valve_twin.nodes._compile import compile_part
 from valve_twin.integrate.status import Status
-from valve_twin.nodes._convert import (command_array, envelope_block, model_message,
-                                       scalar_messages, stamp, telemetry_block)
+from valve_twin.nodes._cdr import envelope_cdr, scalar_cdr, telemetry_cdr
+from valve_twin.nodes._convert import command_array, model_message, stamp
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._sim_control import (ERROR, HeldLevel, OK, reset_state, SimControl,
                                            step_target, WARN)
@@ -374,25 +374,30 @@ class SimNode(Node):
                           continues=self.session.last_sample is not None)
 
     def _publish(self, chunk) -> None:
-        self.pub_telemetry.publish(telemetry_block(chunk.t, chunk.y, chunk.q))
+        """One chunk's messages, serialized here for the whole chunk (`_cdr`): telemetry,
+        envelope, the scalar topics' samples picked from the decimated ones, /clock."""
+        self.pub_telemetry.publish(telemetry_cdr(chunk.t, chunk.y, chunk.q))
         self.samples_published += chunk.t.size
         model = self.session.model
         force = model.net_force(chunk.y.T)
         low = self._decimator.push(chunk.t, np.column_stack([chunk.y, force]))
         if low.t.size:
-            self.pub_envelope.publish(envelope_block(low.t, low.low, low.high))
+            self.pub_envelope.publish(envelope_cdr(low.t, low.low, low.high))
         rtf = self.config_params.current.real_time_factor
         if rtf == 0.0:            # as fast as possible: one scalar sample per block
-            picks = range(low.t.size - 1, low.t.size)
+            picks = slice(low.t.size - 1, low.t.size)
         else:                     # scalar_rate in sim time, at most scalar_rate per wall s
             step = max(1, int(round(rtf)))
-            picks = range((-self._scalar_index) % step, low.t.size, step)
-        for i in picks:
-            msg_x, msg_v, msg_p, joint = scalar_messages(low.t[i], *low.values[i])
-            self.pub_x.publish(msg_x)
-            self.pub_v.publish(msg_v)
-            self.pub_p.publish(msg_p)
-            self.pub_joint.publish(joint)
+            picks = slice((-self._scalar_index) % step, low.t.size, step)
+        values = low.values[picks]
+        if values.shape[0]:
+            pub_x, pub_v, pub_p, pub_joint = self.pub_x, self.pub_v, self.pub_p, self.pub_joint
+            for msg_x, msg_v, msg_p, joint in zip(*scalar_cdr(low.t[picks], *values.T),
+                                                  strict=True):
+                pub_x.publish(msg_x)
+                pub_v.publish(msg_v)
+                pub_p.publish(msg_p)
+                pub_joint.publish(joint)
         self._scalar_index += low.t.size
         self.pub_clock.publish(Clock(clock=stamp(chunk.t[-1])))
 
