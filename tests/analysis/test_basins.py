@@ -54,3 +54,19 @@ def test_no_start_up_state_chatters_at_50_lpm():
     assert b.chatter_fraction == 0.0
     eq = equilibrium_branch(model.params, [lpm_to_si(50.0)]).y(0)
     assert eq[0] >= model.params.lift_max                  # pinned on the upper stop
+
+
+def test_over_lift_and_velocity_a_fast_start_chatters_at_75_lpm():
+    """0.0305 kg at 75 L/min (pressure at the equilibrium's): at rest anywhere in the
+    stroke it settles, thrown at 3 m/s either way it chatters; the pressure axis is
+    forgotten within microseconds, the velocity axis is not."""
+    model = ValveModel(ValveParams().replace(mass=HEAVY))
+    q = lpm_to_si(75.0)
+    p_eq = equilibrium_branch(model.params, [q]).y(0)[2]
+    b = basin_map(model, 75.0, [0.4e-3, 1.2e-3], [-3.0, 0.0, 3.0], axis='v', fixed=p_eq,
+                  duration=0.1)
+    assert b.state(0, 1) == (1.2e-3, -3.0, p_eq)
+    assert np.all(b.classes[[0, 2], :] == CHATTER)
+    assert np.all(b.classes[1, :] == SETTLED)
+    with pytest.raises(ValueError, match='axis'):
+        basin_map(model, 75.0, [0.0], [0.0], axis='x')

@@ -50,9 +50,10 @@ def test_ramps_study(tmp_path):
 
 def test_basins_study(tmp_path):
     s = _run('basins', tmp_path)
-    by = {(r['mass'], r['q_lpm']): r for r in s['maps']}
-    assert by[(0.0305, 100.0)]['chatter_fraction'] > 0.0
-    assert by[(0.0305, 50.0)]['chatter_fraction'] == 0.0
+    by = {(r['grid'], r['mass'], r['q_lpm']): r['chatter_fraction'] for r in s['maps']}
+    assert by[('lift x pressure', 0.0305, 100.0)] > 0.0
+    assert by[('lift x pressure', 0.0305, 50.0)] == 0.0
+    assert by[('lift x velocity', 0.0305, 75.0)] >= 0.5       # the |v0| = 3 m/s rows
 
 
 def test_exponent_bands_study(tmp_path):

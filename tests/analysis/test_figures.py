@@ -33,9 +33,13 @@ def test_every_figure_is_written(tmp_path):
     plot_ramps([('ramp', _ramp(1e-4, 5e-3), _ramp(5e-3, 1e-4))], tmp_path / 'r.png')
     classes = np.zeros((3, 4), dtype=np.int8)
     classes[:, 0] = 1
-    basin = BasinMap(q=1e-3, x0=np.linspace(0, 1e-4, 4), p0=np.linspace(0, 1e5, 3),
-                     classes=classes, labels=np.full((3, 4), 'stable'), duration=0.1)
-    plot_basins([('a', basin), ('b', basin)], tmp_path / 'b.png', ncols=3)
+    basin = BasinMap(q=1e-3, x0=np.linspace(0, 1e-4, 4), values=np.linspace(0, 1e5, 3),
+                     axis='p', fixed=0.0, classes=classes, labels=np.full((3, 4), 'stable'),
+                     duration=0.1)
+    other = BasinMap(q=1e-3, x0=np.linspace(0, 1e-4, 4), values=np.linspace(-3, 3, 3),
+                     axis='v', fixed=2e4, classes=classes, labels=np.full((3, 4), 'stable'),
+                     duration=0.1)
+    plot_basins([('a', basin), ('b', other)], tmp_path / 'b.png', ncols=3)
     band = ExponentBand(q=1e-4, renorm_dt=2e-5, t_total=0.01,
                         members=np.array([2000.0, 2300.0, 2500.0]))
     plot_bands([('F0', [band, band])], tmp_path / 'e.png')

@@ -50,7 +50,8 @@ def plot_orbit_family(family: list[PeriodicOrbit], path: Path, title: str = '') 
 
 
 def plot_ramps(pairs: list[tuple[str, RampDiagram, RampDiagram]], path: Path) -> None:
-    """One panel per (title, rising, falling): lift maxima and minima against flow."""
+    """One panel per (title, rising, falling): lift maxima and minima against flow, and
+    the lift itself over the windows that do not oscillate."""
     plt = _pyplot()
     fig, axes = plt.subplots(len(pairs), 1, figsize=(7, 3 * len(pairs)), squeeze=False)
     for ax, (title, up, down) in zip(axes[:, 0], pairs, strict=True):
@@ -59,8 +60,9 @@ def plot_ramps(pairs: list[tuple[str, RampDiagram, RampDiagram]], path: Path) ->
                     label=f'{name}: maxima')
             ax.plot(si_to_lpm(ramp.q_min), ramp.x_min * 1e3, '.', ms=1.5, color=colour,
                     alpha=0.4)
-            ax.plot(si_to_lpm(ramp.q_window), 0.5 * (ramp.x_low + ramp.x_high) * 1e3, '-',
-                    lw=0.6, color=colour)
+            quiet = np.where(ramp.oscillating, np.nan, 0.5 * (ramp.x_low + ramp.x_high))
+            ax.plot(si_to_lpm(ramp.q_window), quiet * 1e3, '-', lw=0.8, color=colour,
+                    label=f'{name}: lift where it does not oscillate')
         ax.set_title(title, fontsize=9)
         ax.set_ylabel('lift [mm]')
         ax.legend(fontsize=7, markerscale=6)
@@ -71,17 +73,19 @@ def plot_ramps(pairs: list[tuple[str, RampDiagram, RampDiagram]], path: Path) ->
 
 
 def plot_basins(maps: list[tuple[str, BasinMap]], path: Path, ncols: int = 3) -> None:
-    """Class maps over (x0, p0): chatter dark, settled light."""
+    """Class maps over (x0, p0) or (x0, v0): chatter dark, settled light."""
     plt = _pyplot()
     nrows = -(-len(maps) // ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(3.3 * ncols, 2.8 * nrows),
                              squeeze=False)
     for ax, (title, b) in zip(axes.ravel(), maps, strict=False):
-        ax.pcolormesh(b.x0 * 1e6, b.p0 * 1e-3, b.classes, cmap='Greys', vmin=0, vmax=1.4,
+        second, label = ((b.values * 1e-3, 'p0 [kPa], v0 = 0') if b.axis == 'p' else
+                         (b.values, f'v0 [m/s], p0 = {b.fixed * 1e-3:.1f} kPa'))
+        ax.pcolormesh(b.x0 * 1e6, second, b.classes, cmap='Greys', vmin=0, vmax=1.4,
                       shading='nearest')
         ax.set_title(f'{title}: chatter {100 * b.chatter_fraction:.0f} %', fontsize=8)
         ax.set_xlabel('x0 [um]')
-        ax.set_ylabel('p0 [kPa]')
+        ax.set_ylabel(label, fontsize=8)
     for ax in axes.ravel()[len(maps):]:
         ax.axis('off')
     fig.tight_layout()
