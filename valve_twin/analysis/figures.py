@@ -18,6 +18,10 @@ from valve_twin.analysis.ramps import RampDiagram
 from valve_twin.core.model import si_to_lpm
 
 
+MULTIPLIER_AXIS = 3.5
+"""Multiplier axis limit of `plot_orbit_family` where larger values would squash it."""
+
+
 def _pyplot():
     import matplotlib
     matplotlib.use('Agg')
@@ -26,7 +30,8 @@ def _pyplot():
 
 
 def plot_orbit_family(family: list[PeriodicOrbit], path: Path, title: str = '') -> None:
-    """Leading nontrivial multiplier and lift range of each orbit against flow."""
+    """Leading nontrivial multiplier and lift range of each orbit against flow (the
+    multiplier axis clipped to +-MULTIPLIER_AXIS)."""
     plt = _pyplot()
     q = np.array([si_to_lpm(o.q) for o in family])
     lead = np.array([o.nontrivial_multipliers[0] for o in family])
@@ -35,6 +40,8 @@ def plot_orbit_family(family: list[PeriodicOrbit], path: Path, title: str = '') 
     ax1.plot(q, np.abs(lead), '-', lw=0.8, label='its modulus')
     for level in (-1.0, 1.0):
         ax1.axhline(level, color='k', lw=0.6, ls='--')
+    if np.abs(lead).max() > MULTIPLIER_AXIS:                  # keep -1 and 1 readable
+        ax1.set_ylim(-MULTIPLIER_AXIS, MULTIPLIER_AXIS)
     ax1.set_ylabel('multiplier [-]')
     ax1.legend(fontsize=8)
     ax1.set_title(title)

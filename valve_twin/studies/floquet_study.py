@@ -4,7 +4,8 @@ Pure module. Three sets (`analysis.floquet`): the F0 = 30 N Hopf cycle at fracti
 Hopf flow, with the normal form's predictions exp(-2 Re lambda T) and exp(lambda_3 T)
 (also at 0.95 q_H for 60 and 90 N); the F0 = 30 N period-1 family continued from the
 Hopf point down to 10 L/min (its seat grazing and flips); the heavy poppets' chatter
-cycles at 100 L/min (0.0305 kg continued down to 50 L/min; 0.0205 kg period 1 and 2).
+cycles at 100 L/min (0.0305 kg continued down to 60 L/min; 0.0205 kg period 1 and 2, and
+period 1 at 120 and 150 L/min).
 Every multiplier set is checked against a finite-difference monodromy. Writes
 stability_floquet.png, stability_floquet_heavy.png, orbits.parquet and summary.json.
 """
@@ -91,7 +92,7 @@ def pretension_family(quick: bool):
 
 
 def heavy_cycles(quick: bool):
-    """The chatter cycles at 100 L/min and the 0.0305 kg family down to 50 L/min."""
+    """The chatter cycles at 100 L/min and the 0.0305 kg family down to 60 L/min."""
     from valve_twin.analysis.floquet import orbit_family, orbit_from_run
     from valve_twin.core.model import lpm_to_si, ValveModel
     from valve_twin.core.params import ValveParams
@@ -109,7 +110,7 @@ def heavy_cycles(quick: bool):
                               floquet_exponent_1=float(orbit.floquet_exponents[0]),
                               fd_difference=_fd_check(model, orbit)))
         if mass == 0.0305 and not quick:
-            family = [orbit] + orbit_family(model, lpm_to_si(np.arange(99.0, 49.5, -1.0)),
+            family = [orbit] + orbit_family(model, lpm_to_si(np.arange(99.0, 59.5, -1.0)),
                                             orbit, section='lift_level')
     return rows, family
 
