@@ -574,7 +574,8 @@ class SimNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run valve_twin sim` and `valve-twin sim`."""
-    return run_node(SimNode, list(sys.argv if args is None else args), doc=__doc__, name='sim')
+    return run_node(SimNode, list(sys.argv if args is None else args), doc=__doc__, name='sim',
+                    events=True)
 
 
 if __name__ == '__main__':
