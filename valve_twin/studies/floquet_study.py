@@ -5,7 +5,7 @@ Hopf flow, with the normal form's predictions exp(-2 Re lambda T) and exp(lambda
 (also at 0.95 q_H for 60 and 90 N); the F0 = 30 N period-1 family continued from the
 Hopf point down to 10 L/min (its seat grazing and flips); the heavy poppets' chatter
 cycles at 100 L/min (0.0305 kg continued down to 60 L/min; 0.0205 kg period 1 and 2, and
-period 1 at 120 and 150 L/min).
+period 1 at 120 and 150 L/min, continued from 120 down to 96 L/min).
 Every multiplier set is checked against a finite-difference monodromy. Writes
 stability_floquet.png, stability_floquet_heavy.png, orbits.parquet and summary.json.
 """
@@ -92,12 +92,13 @@ def pretension_family(quick: bool):
 
 
 def heavy_cycles(quick: bool):
-    """The chatter cycles at 100 L/min and the 0.0305 kg family down to 60 L/min."""
+    """The chatter cycles, and the period-1 families: 0.0305 kg from 100 down to 60 L/min,
+    0.0205 kg from 120 down to 96 L/min (not when quick)."""
     from valve_twin.analysis.floquet import orbit_family, orbit_from_run
     from valve_twin.core.model import lpm_to_si, ValveModel
     from valve_twin.core.params import ValveParams
     rows = []
-    family = []
+    families: dict[str, list] = {}
     for mass, q_lpm, k in ((0.0305, 100.0, 1), (0.0205, 100.0, 1), (0.0205, 100.0, 2),
                            (0.0205, 120.0, 1), (0.0205, 150.0, 1)):
         if quick and (mass, q_lpm, k) not in ((0.0305, 100.0, 1), (0.0205, 100.0, 2)):
@@ -109,10 +110,15 @@ def heavy_cycles(quick: bool):
         rows.append(orbit_row(orbit, set='heavy', mass=mass, crossings_per_period=k,
                               floquet_exponent_1=float(orbit.floquet_exponents[0]),
                               fd_difference=_fd_check(model, orbit)))
-        if mass == 0.0305 and not quick:
-            family = [orbit] + orbit_family(model, lpm_to_si(np.arange(99.0, 59.5, -1.0)),
-                                            orbit, section='lift_level')
-    return rows, family
+        if quick:
+            continue
+        if (mass, q_lpm) == (0.0305, 100.0):
+            families['0.0305kg'] = [orbit] + orbit_family(
+                model, lpm_to_si(np.arange(99.0, 59.5, -1.0)), orbit, section='lift_level')
+        if (mass, q_lpm) == (0.0205, 120.0):
+            families['0.0205kg'] = [orbit] + orbit_family(
+                model, lpm_to_si(np.arange(119.0, 95.5, -1.0)), orbit, section='lift_level')
+    return rows, families
 
 
 def run_study(out: Path, *, quick: bool = False, scheduler: str | None = None,
@@ -129,7 +135,7 @@ def run_study(out: Path, *, quick: bool = False, scheduler: str | None = None,
     params, family = pretension_family(quick)
     files = [out / 'stability_floquet.png']
     plot_orbit_family(family, files[0], 'F0 = 30 N: period-1 orbits below the Hopf point')
-    heavy, heavy_family = heavy_cycles(quick)
+    heavy, families = heavy_cycles(quick)
     rows += heavy
     rows += [orbit_row(o, set='family_30N') for o in family]
     lead = lambda o: o.nontrivial_multipliers[0].real           # noqa: E731
@@ -141,19 +147,19 @@ def run_study(out: Path, *, quick: bool = False, scheduler: str | None = None,
                        'seat_grazing_lpm': [float(si_to_lpm(v)) for v in family_crossings(
                            family, lambda o: o.x_min - params.lift_min)],
                        'mu_1_crosses_minus_1_lpm': [float(si_to_lpm(v)) for v in
-                                                   family_crossings(family, lead, -1.0)]},
+                                                    family_crossings(family, lead, -1.0)]},
         'hopf_cycles': [r for r in rows if r['set'] == 'hopf'], 'heavy_cycles': heavy}
-    if heavy_family:
-        files.append(out / 'stability_floquet_heavy.png')
-        plot_orbit_family(heavy_family, files[-1],
-                          'm = 0.0305 kg: the chatter cycle continued down from 100 L/min')
-        rows += [orbit_row(o, set='family_0.0305kg') for o in heavy_family]
-        summary['family_0.0305kg'] = {
-            'orbits': len(heavy_family),
-            'q_range_lpm': [float(si_to_lpm(heavy_family[-1].q)),
-                            float(si_to_lpm(heavy_family[0].q))],
+    for name, heavy_family in families.items():
+        if name == '0.0305kg':
+            files.append(out / 'stability_floquet_heavy.png')
+            plot_orbit_family(heavy_family, files[-1], 'm = 0.0305 kg: the chatter cycle '
+                              'continued down from 100 L/min')
+        rows += [orbit_row(o, set=f'family_{name}') for o in heavy_family]
+        flows = [float(si_to_lpm(o.q)) for o in heavy_family]
+        summary[f'family_{name}'] = {
+            'orbits': len(heavy_family), 'q_range_lpm': [min(flows), max(flows)],
             'mu_1_crosses_minus_1_lpm': [float(si_to_lpm(v)) for v in
-                                        family_crossings(heavy_family, lead, -1.0)]}
+                                         family_crossings(heavy_family, lead, -1.0)]}
     files.append(write_rows(rows, out / 'orbits.parquet'))
     summary['wall_s'] = time.perf_counter() - clock
     summary['files'] = [str(f) for f in files] + [str(out / 'summary.json')]
