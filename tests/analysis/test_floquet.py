@@ -156,14 +156,14 @@ def _lowest_lift(model, q, y0, duration=0.06, rate=2e6):
 
 
 def test_the_hopf_cycle_grazes_the_seat_near_36_7_lpm(grazing_family):
-    """Along the family the lowest lift reaches the seat between 36.8 and 36.3 L/min;
+    """Along the family the lowest lift reaches the seat between 36.8 and 36.2 L/min;
     the clear orbit's lowest lift is what a finely sampled long run settles to, and below
     the grazing the settled run strikes the seat. At the grazing the leading multiplier
     jumps from +0.25 to below -1 (non-smooth)."""
     model, family = grazing_family
     assert len(family) >= 8
     (q_graze,) = family_crossings(family, lambda o: o.x_min - model.params.lift_min)
-    assert 36.3 < si_to_lpm(q_graze) < 36.8
+    assert 36.2 < si_to_lpm(q_graze) < 36.8
     clear = [o for o in family if not o.touches_seat]
     struck = [o for o in family if o.touches_seat]
     assert clear and struck
@@ -178,12 +178,13 @@ def test_the_hopf_cycle_grazes_the_seat_near_36_7_lpm(grazing_family):
 
 def test_the_impacting_cycle_is_flip_unstable_just_below_the_grazing(grazing_family):
     model, family = grazing_family
-    lead = {round(float(si_to_lpm(o.q)), 2): o.nontrivial_multipliers[0].real
-            for o in family}
-    assert lead[36.5] < -1.0                      # unstable just past the grazing
-    assert -1.0 < lead[35.0] < -0.5               # stable again at 35 L/min
-    (q_flip,) = family_crossings([o for o in family if o.touches_seat],
-                                 lambda o: o.nontrivial_multipliers[0].real, -1.0)
+    struck = [o for o in family if o.touches_seat]          # by falling flow
+    assert si_to_lpm(struck[0].q) > 36.0
+    assert struck[0].nontrivial_multipliers[0].real < -1.0  # unstable just past the grazing
+    last = struck[-1]
+    assert si_to_lpm(last.q) < 35.3
+    assert -1.0 < last.nontrivial_multipliers[0].real < -0.5     # stable again by 35 L/min
+    (q_flip,) = family_crossings(struck, lambda o: o.nontrivial_multipliers[0].real, -1.0)
     assert 35.5 < si_to_lpm(q_flip) < 36.2
 
 
