@@ -26,6 +26,10 @@ STUDIES = {
     'ramps': 'valve_twin.studies.ramps_study',
     'basins': 'valve_twin.studies.basins_study',
     'exponent-bands': 'valve_twin.studies.exponent_bands_study',
+    'opening-criterion': 'valve_twin.studies.opening_criterion',
+    'damping-heavy': 'valve_twin.studies.damping_heavy',
+    'discharge-chaos': 'valve_twin.studies.discharge_chaos',
+    'perimeter-holdout': 'valve_twin.studies.perimeter_holdout',
     **{name: 'valve_twin.studies.parametric' for name in PARAMETRIC},
 }
 """Implemented studies: name -> module with run_study(out, quick=, scheduler=, workers=)
