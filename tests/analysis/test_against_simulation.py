@@ -79,8 +79,9 @@ def test_the_cycle_grazes_the_seat_between_the_located_bracket(hopf30):
     params, h = hopf30
     g = seat_grazing(params, h, lpm_to_si(6.0), n_grid=5, bisections=3, duration=0.06)
     assert g is not None
-    assert 25.0 < g.q_lpm < 40.0
     clears, reaches = g.bracket
+    # the period-1 cycle's grazing by shooting (analysis.floquet): 36.70 L/min
+    assert reaches - lpm_to_si(0.05) <= lpm_to_si(36.70) <= clears + lpm_to_si(0.05)
     by_q = {s.q: s for s in g.samples}
     assert by_q[clears].x_min > params.lift_min >= by_q[reaches].x_min
     assert settled_cycle(params, 0.95 * h.q, 0.06).x_min > params.lift_min

@@ -24,6 +24,9 @@ from valve_twin.core.model import si_to_lpm, ValveModel
 from valve_twin.core.params import ValveParams
 
 SETTLE_FRACTION = 0.5      # the last half of each run is taken as the settled cycle [-]
+CYCLE_RATE_HZ = 1e6        # [Hz] output rate of the settled cycle: ~450 samples a 2.2 kHz
+# period, so its lowest lift is read to ~1e-5 of the amplitude (at 20 kHz, 9 samples a
+# period miss the brief seat contact and put the grazing 4 L/min too low)
 PERTURBATION = 1e-3        # initial lift offset from the equilibrium, relative to x_e [-]
 
 
@@ -55,14 +58,15 @@ class Grazing:
 def settled_cycle(params: ValveParams, q: float, duration: float = 0.1,
                   rtol: float = 1e-6) -> CycleSample:
     """Simulate `duration` s at constant flow q [m^3/s] from the equilibrium with its lift
-    raised by PERTURBATION x_e; the lift range over the last SETTLE_FRACTION of the run."""
+    raised by PERTURBATION x_e; the lift range over the last SETTLE_FRACTION of the run,
+    sampled at CYCLE_RATE_HZ."""
     from valve_twin.core.flow_input import constant_flow
     from valve_twin.integrate.session import simulate_rodas
     branch = equilibrium_branch(params, [q])
     y0 = branch.y(0)
     y0[0] += PERTURBATION * max(abs(branch.x[0]), params.stroke * 1e-3)
     traj = simulate_rodas(ValveModel(params), constant_flow(q), duration, y0=tuple(y0),
-                          rtol=rtol)
+                          rtol=rtol, rate_hz=CYCLE_RATE_HZ)
     tail = traj.x[int(len(traj.t) * (1.0 - SETTLE_FRACTION)):]
     return CycleSample(q=float(q), x_min=float(tail.min()), x_max=float(tail.max()),
                        x_eq=float(branch.x[0]))
