@@ -6,7 +6,7 @@ functions that say so take L/min), lift x [m], pressure p [Pa], time [s].
 
 Each grid point is a run of `duration` s at constant flow from (x0, 0, p0) or from
 (x0, v0, p_fixed), classed by the criterion of `studies.case_metrics.run_case` (the
-stability maps' classes), applied here to a run from any initial state (`classify_run`):
+stability maps' classes), applied to a run from any initial state (`case_metrics.classify_run`):
 
 - `unstable` (a sustained oscillation: over the last quarter the lift crosses its mean at
   least MIN_CROSSINGS times, its peak-to-peak exceeds SUSTAINED_AMPLITUDE of the stroke and
@@ -27,29 +27,10 @@ import numpy as np
 
 from valve_twin.core.flow_input import constant_flow
 from valve_twin.core.model import lpm_to_si, ValveModel
-from valve_twin.studies.case_metrics import (CHATTER_REBOUNDS, MIN_CROSSINGS, REBOUND_DEPTH,
-                                             RATE_HZ, rebounds, SUSTAINED_AMPLITUDE,
-                                             SUSTAINED_RATIO)
+from valve_twin.studies.case_metrics import classify_run, RATE_HZ
 
 SETTLED, CHATTER = 0, 1
 """Codes of the class map."""
-
-
-def classify_run(t: np.ndarray, x: np.ndarray, duration: float, stroke: float,
-                 lift_max: float) -> str:
-    """'unstable', 'transient_chatter' or 'stable' for the lift samples x [m] at t [s]
-    of a run over [0, duration] s, by `studies.case_metrics`' criterion."""
-    last = x[t >= 0.75 * duration]
-    third = x[(t >= 0.5 * duration) & (t < 0.75 * duration)]
-    amplitude = float(np.ptp(last) / stroke)
-    earlier = float(np.ptp(third) / stroke)
-    crossings = int(np.count_nonzero(np.diff(np.signbit(last - last.mean()))))
-    if (amplitude > SUSTAINED_AMPLITUDE and amplitude >= SUSTAINED_RATIO * earlier
-            and crossings >= MIN_CROSSINGS):
-        return 'unstable'
-    if rebounds(x, lift_max, REBOUND_DEPTH * stroke) >= CHATTER_REBOUNDS:
-        return 'transient_chatter'
-    return 'stable'
 
 
 @dataclasses.dataclass(frozen=True)

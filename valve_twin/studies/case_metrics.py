@@ -68,6 +68,24 @@ def rebounds(x: np.ndarray, x2: float, depth: float) -> int:
     return count
 
 
+def classify_run(t: np.ndarray, x: np.ndarray, duration: float, stroke: float,
+                 lift_max: float) -> str:
+    """'unstable', 'transient_chatter' or 'stable' for the lift samples x [m] at t [s]
+    of a run over [0, duration] s (the criterion of the module's docstring), from any
+    initial state."""
+    last = x[t >= 0.75 * duration]
+    third = x[(t >= 0.5 * duration) & (t < 0.75 * duration)]
+    amplitude = float(np.ptp(last) / stroke)
+    earlier = float(np.ptp(third) / stroke)
+    crossings = int(np.count_nonzero(np.diff(np.signbit(last - last.mean()))))
+    if (amplitude > SUSTAINED_AMPLITUDE and amplitude >= SUSTAINED_RATIO * earlier
+            and crossings >= MIN_CROSSINGS):
+        return 'unstable'
+    if rebounds(x, lift_max, REBOUND_DEPTH * stroke) >= CHATTER_REBOUNDS:
+        return 'transient_chatter'
+    return 'stable'
+
+
 def settling_time(t: np.ndarray, x: np.ndarray, band: float) -> float:
     """Last time [s] the lift is farther than band [m] from its final value (mean of the
     last 5 % of the run); 0 if never."""
@@ -106,19 +124,9 @@ def run_case(overrides: dict[str, float], q_lpm: float, *,
     wall = time.perf_counter() - wall0
     stroke = params.stroke
     half = traj.t >= duration / 2
-    third = half & (traj.t < 0.75 * duration)
-    last = traj.x[traj.t >= 0.75 * duration]
-    amplitude = float(np.ptp(last) / stroke)
-    earlier = float(np.ptp(traj.x[third]) / stroke)
-    crossings = int(np.count_nonzero(np.diff(np.signbit(last - last.mean()))))
+    amplitude = float(np.ptp(traj.x[traj.t >= 0.75 * duration]) / stroke)
     n_rebounds = rebounds(traj.x, params.lift_max, REBOUND_DEPTH * stroke)
-    if (amplitude > SUSTAINED_AMPLITUDE and amplitude >= SUSTAINED_RATIO * earlier
-            and crossings >= MIN_CROSSINGS):
-        cls = 'unstable'
-    elif n_rebounds >= CHATTER_REBOUNDS:
-        cls = 'transient_chatter'
-    else:
-        cls = 'stable'
+    cls = classify_run(traj.t, traj.x, duration, stroke, params.lift_max)
     spectrum = summarize(traj.x[half], RATE_HZ)
     sustained = cls == 'unstable'
     motion = (('periodic' if spectrum.peak_fraction >= PERIODIC_PEAK_FRACTION
