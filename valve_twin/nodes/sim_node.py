@@ -134,6 +134,7 @@ class SimNode(Node):
         self.pub_v = self.create_publisher(Float64, relative(VELOCITY), SCALAR_QOS)
         self.pub_p = self.create_publisher(FluidPressure, relative(PRESSURE), SCALAR_QOS)
         self.pub_joint = self.create_publisher(JointState, relative(JOINT_STATES), SCALAR_QOS)
+        self._scalar_pubs = (self.pub_x, self.pub_v, self.pub_p, self.pub_joint)
         self.pub_clock = self.create_publisher(Clock, relative(CLOCK), DEFAULT_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DEFAULT_QOS)
         self.pub_model = self.create_publisher(String, relative(MODEL), MODEL_QOS)
@@ -375,13 +376,17 @@ class SimNode(Node):
 
     def _publish(self, chunk) -> None:
         """One chunk's messages, serialized here for the whole chunk (`_cdr`): telemetry,
-        envelope, the scalar topics' samples picked from the decimated ones, /clock."""
+        envelope, the scalar topics' samples picked from the decimated ones, /clock.
+
+        The envelope and the scalar topics (volatile: a sample written while no reader is
+        matched reaches no one) are built and written only while someone subscribes; the
+        decimator runs on regardless, so that a late subscriber gets the same samples."""
         self.pub_telemetry.publish(telemetry_cdr(chunk.t, chunk.y, chunk.q))
         self.samples_published += chunk.t.size
         model = self.session.model
         force = model.net_force(chunk.y.T)
         low = self._decimator.push(chunk.t, np.column_stack([chunk.y, force]))
-        if low.t.size:
+        if low.t.size and self.pub_envelope.get_subscription_count():
             self.pub_envelope.publish(envelope_cdr(low.t, low.low, low.high))
         rtf = self.config_params.current.real_time_factor
         if rtf == 0.0:            # as fast as possible: one scalar sample per block
@@ -390,14 +395,15 @@ class SimNode(Node):
             step = max(1, int(round(rtf)))
             picks = slice((-self._scalar_index) % step, low.t.size, step)
         values = low.values[picks]
-        if values.shape[0]:
-            pub_x, pub_v, pub_p, pub_joint = self.pub_x, self.pub_v, self.pub_p, self.pub_joint
-            for msg_x, msg_v, msg_p, joint in zip(*scalar_cdr(low.t[picks], *values.T),
-                                                  strict=True):
-                pub_x.publish(msg_x)
-                pub_v.publish(msg_v)
-                pub_p.publish(msg_p)
-                pub_joint.publish(joint)
+        pubs = self._scalar_pubs
+        listened = [pub.get_subscription_count() > 0 for pub in pubs]
+        if values.shape[0] and any(listened):
+            topics = [msgs for msgs, on in zip(scalar_cdr(low.t[picks], *values.T), listened,
+                                               strict=True) if on]
+            on_pubs = [pub for pub, on in zip(pubs, listened, strict=True) if on]
+            for sample in zip(*topics, strict=True):      # sample by sample, x v p joint
+                for pub, msg in zip(on_pubs, sample, strict=True):
+                    pub.publish(msg)
         self._scalar_index += low.t.size
         self.pub_clock.publish(Clock(clock=stamp(chunk.t[-1])))
 
