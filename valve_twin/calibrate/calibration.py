@@ -73,6 +73,7 @@ class Calibration:
             'noise_std': {'from_signal': lay.sigma, 'from_residuals': f.sigma},
             'fit': {'chi2': f.chi2, 'n': f.n, 'chi2_per_sample': f.chi2 / max(f.n, 1),
                     'residual_std_over_noise': self.misfit(),
+                    'restarted': f.restarted, 'suspect': f.suspect,
                     'twin_runs': f.evaluations, 'correlation': f.correlation.tolist(),
                     'correlation_order': list(f.names)},
             'layout': {

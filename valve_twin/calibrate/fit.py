@@ -16,6 +16,12 @@ each signal's residual variance and J_u the residuals' change for one std of eac
 line's level and slope (`input_columns`): the flow is an input with an error of its own.
 A parameter whose log-std exceeds UNIDENTIFIABLE_LOG_SD is reported not identifiable,
 held at its start and the others fitted again.
+
+A fit whose residual std exceeds a signal's sensor noise by more than MISFIT_SUSPECT has
+most likely ended in another minimum (a correlated shift of damping, pretension and the
+flow-area factor, bench/calibration_coverage.py): the stages are run once more from its
+own estimate, and the better of the two (the smaller largest misfit) is kept. One that
+still exceeds it is reported `suspect`: its intervals do not hold.
 """
 
 from __future__ import annotations
@@ -42,6 +48,10 @@ HAC_LAG_S = 20e-3                #: [s] the Newey-West window
 UNIDENTIFIABLE_LOG_SD = 0.35     #: log-std above which a parameter is not identifiable
 Z95 = 1.959963984540054
 LOG_BOUND = math.log(20.0)       #: each parameter may move a factor 20 from its start
+MISFIT_SUSPECT = 1.1
+"""Residual std over sensor noise std above which a fit is taken for another minimum: a
+fit in the right one explains the noise to within the flow's own error (0.98 on both
+signals of the coverage bench's rig), one in another shows 1.08-1.43."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,6 +99,10 @@ class Fit:
     """The layout at the fit: the flow steps at their fitted times."""
     step_time_sd: tuple[float, ...] = ()
     """[s] std of each step's fitted time (inf: no compared sample sees it)."""
+    misfit: dict[str, float] = dataclasses.field(default_factory=dict)
+    """Each signal's residual std over its sensor noise std."""
+    restarted: bool = False          #: the stages were run again from the first estimate
+    suspect: bool = False            #: the misfit still exceeds MISFIT_SUSPECT
 
 
 def _inverse(a: np.ndarray, rcond: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
@@ -264,7 +278,7 @@ def fit(start: ValveParams, names: tuple[str, ...], lay: Layout, signals: Signal
     fixed: list[str] = []
     free = tuple(names)
     while True:
-        result = _fit_once(start, free, lay, signals, filters, progress, max_nfev)
+        result = _fit_from(start, free, lay, signals, filters, progress, max_nfev)
         weak = [n for n in free if result.log_sd[n] > UNIDENTIFIABLE_LOG_SD]
         if not weak or len(weak) == len(free):
             break
@@ -280,6 +294,30 @@ def fit(start: ValveParams, names: tuple[str, ...], lay: Layout, signals: Signal
         interval={**{n: (math.nan, math.nan) for n in fixed}, **result.interval},
         identifiable={**{n: False for n in fixed}, **result.identifiable},
         log_sd_hac={**{n: math.inf for n in fixed}, **result.log_sd_hac})
+
+
+def _misfit(result: Fit, lay: Layout) -> dict[str, float]:
+    return {k: v / lay.sigma[k] for k, v in result.sigma.items() if lay.sigma.get(k, 0) > 0}
+
+
+def _fit_from(start, names, lay, signals, filters, progress, max_nfev) -> Fit:
+    """`_fit_once`, run again from its own estimate when its misfit is suspect."""
+    result = _fit_once(start, names, lay, signals, filters, progress, max_nfev)
+    misfit = _misfit(result, lay)
+    worst = max(misfit.values(), default=0.0)
+    restarted = False
+    if worst > MISFIT_SUSPECT:
+        progress(f'residual std {worst:.2f} x the sensor noise: another minimum, most '
+                 'likely; the stages again from this estimate')
+        again = _fit_once(start.replace(**{n: result.values[n] for n in names}), names, lay,
+                          signals, filters, progress, max_nfev)
+        again_misfit = _misfit(again, lay)
+        restarted = True
+        if max(again_misfit.values(), default=0.0) < worst:
+            result, misfit = again, again_misfit
+    worst = max(misfit.values(), default=0.0)
+    return dataclasses.replace(result, misfit=misfit, restarted=restarted,
+                               suspect=worst > MISFIT_SUSPECT)
 
 
 def _fit_once(start, names, lay, signals, filters, progress, max_nfev) -> Fit:

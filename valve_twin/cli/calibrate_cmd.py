@@ -60,6 +60,7 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from valve_twin.calibrate.calibration import calibrate
+    from valve_twin.calibrate.fit import MISFIT_SUSPECT
     from valve_twin.io.json_values import jsonable
     from valve_twin.calibrate.rig_data import read_rig
     mapping = {'x': None} if args.no_lift else args.mapping
@@ -106,6 +107,11 @@ def run(args: argparse.Namespace) -> int:
     misfit = summary['fit']['residual_std_over_noise']
     print('  residual std / noise std: ' + ', '.join(
         f'{ {"p": "pressure", "x": "lift"}.get(k, k)} {v:.2f}' for k, v in misfit.items()))
+    if summary['fit']['suspect']:
+        print(f'  SUSPECT: the residuals exceed the sensor noise by more than '
+              f'{MISFIT_SUSPECT:g} x (after a second start from the first estimate): the fit '
+              'most likely ended in another minimum and its intervals do not hold; start it '
+              'elsewhere (--params) or fit fewer parameters')
     for span in summary['held_out']['spans']:
         m, t = span['measured'], span['twin']
         print(f'  held out, chatter {span["span_s"][0]:.3f}-{span["span_s"][1]:.3f} s: '
