@@ -30,6 +30,7 @@ STUDIES = {
     'damping-heavy': 'valve_twin.studies.damping_heavy',
     'discharge-chaos': 'valve_twin.studies.discharge_chaos',
     'perimeter-holdout': 'valve_twin.studies.perimeter_holdout',
+    'physics-options': 'valve_twin.studies.physics_options',
     **{name: 'valve_twin.studies.parametric' for name in PARAMETRIC},
 }
 """Implemented studies: name -> module with run_study(out, quick=, scheduler=, workers=)
