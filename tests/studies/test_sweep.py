@@ -150,6 +150,51 @@ def test_a_sweep_runs_through_a_real_scheduler_and_two_worker_processes(tmp_path
             _stop(proc)
 
 
+def test_a_sweep_reaches_a_tls_scheduler_with_its_certificates_and_not_without(tmp_path):
+    """A scheduler and worker that require TLS (temporary certificates, one self-signed
+    certificate for all, as dask's own Security.temporary): the sweep with --tls-* runs
+    through it; without them it is refused before connecting; a scheduler beyond this
+    machine in the clear is refused."""
+    pytest.importorskip('cryptography')
+    from distributed.security import Security
+    temp = Security.temporary()
+    pems = {'ca': temp.tls_ca_file, 'cert': temp.tls_client_cert, 'key': temp.tls_client_key}
+    files = {}
+    for name, text in pems.items():
+        files[name] = tmp_path / f'{name}.pem'
+        files[name].write_text(text)
+    tls = ['--tls-ca-file', str(files['ca']), '--tls-cert', str(files['cert']),
+           '--tls-key', str(files['key'])]
+    port = _free_port()
+    address = f'tls://127.0.0.1:{port}'
+    dask = str(VENV_BIN / 'dask')
+    procs = [subprocess.Popen([dask, 'scheduler', '--protocol', 'tls', '--host', '127.0.0.1',
+                               '--port', str(port), '--no-dashboard', *tls], cwd=REPO,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)]
+    try:
+        procs.append(subprocess.Popen(
+            [dask, 'worker', address, '--nthreads', '1', '--nworkers', '1', '--host',
+             '127.0.0.1', '--no-dashboard', *tls], cwd=REPO, stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL, start_new_session=True))
+        from dask.distributed import Client
+        security = Security(tls_ca_file=str(files['ca']), tls_client_cert=str(files['cert']),
+                            tls_client_key=str(files['key']), require_encryption=True)
+        with Client(address, security=security, timeout='60s') as client:
+            client.wait_for_workers(1, timeout=120)      # up: it speaks TLS
+        args = ['sweep', '--grid', 'mass=0.0005', '--q', '10,500', '--duration', '0.02',
+                '--json', '--scheduler', address]
+        out = json.loads(run_cli(*args, *tls, '--out', str(tmp_path / 'tls')).stdout)
+        assert out['workers'] == 1 and out['computed'] == 2 and out['failed'] == 0
+        refused = run_cli(*args, '--out', str(tmp_path / 'no'), check=False)
+        assert refused.returncode == 2 and '--tls-ca-file' in refused.stderr
+    finally:
+        for proc in reversed(procs):
+            _stop(proc)
+    clear = run_cli('sweep', '--q', '10', '--scheduler', 'tcp://10.1.2.3:8786', check=False)
+    assert clear.returncode == 2 and 'not in the clear' in clear.stderr
+
+
 def test_the_sweep_command_writes_its_files_and_refuses_bad_options(tmp_path):
     out = json.loads(run_cli('sweep', '--grid', 'pretension=30', '--q', '50', '--duration',
                              '0.02', '--workers', '1', '--out', str(tmp_path / 's'),

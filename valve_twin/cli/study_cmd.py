@@ -7,6 +7,7 @@ import importlib
 from pathlib import Path
 
 from valve_twin.cli import _checks
+from valve_twin.cli._dask_tls import add_tls_options, apply_tls
 from valve_twin.cli._common import add_json_option, emit_json
 from valve_twin.errors import ParameterError
 from valve_twin.studies.defaults import BIFURCATION_AXES
@@ -48,10 +49,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         'studies and chaos)')
     parser.add_argument('--quick', action='store_true',
                         help='a reduced form (shorter runs) that checks the pipeline')
-    parser.add_argument('--scheduler', metavar='tcp://HOST:PORT',
+    parser.add_argument('--scheduler', metavar='tls://HOST:PORT',
                         help='an existing dask scheduler (default: a local cluster; for the '
                         'sweep-based studies: stability-maps, opening, bifurcation, the '
-                        'parametric ones)')
+                        'parametric ones): tls:// with --tls-*, or tcp:// on this machine '
+                        'only')
+    add_tls_options(parser)
     parser.add_argument('--workers', type=int, metavar='N',
                         help='local cluster: worker processes (default: one per core)')
     parser.add_argument('--param', metavar='NAME',
@@ -141,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
             raise ParameterError(f'{option}: study {args.name} runs in this process (only '
                                  f'{", ".join(SWEEP_BASED)} run on dask)')
     _checks.cluster(args.scheduler, args.workers)
+    apply_tls(args)
     extra = bifurcation_options(args)
     if args.rrd is not None and args.name not in (*PARAMETRIC, 'chaos'):
         raise ParameterError(f'--rrd: study {args.name} has no curves over time to log '

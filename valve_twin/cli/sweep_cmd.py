@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from valve_twin.cli import _checks
+from valve_twin.cli._dask_tls import add_tls_options, apply_tls
 from valve_twin.cli._common import add_json_option, emit_json, parse_flow_list
 from valve_twin.errors import ParameterError
 
@@ -28,10 +29,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--out', metavar='DIR', default='sweep_out',
                         help='cases.parquet, summary.json and the case cache (default '
                         'sweep_out)')
-    parser.add_argument('--scheduler', metavar='tcp://HOST:PORT',
-                        help='an existing dask scheduler (default: a local cluster)')
+    parser.add_argument('--scheduler', metavar='tls://HOST:PORT',
+                        help='an existing dask scheduler (default: a local cluster): '
+                        'tls:// with --tls-*, or tcp:// on this machine only')
     parser.add_argument('--workers', type=int, metavar='N',
                         help='local cluster: worker processes (default: one per core)')
+    add_tls_options(parser)
     add_json_option(parser)
 
 
@@ -75,6 +78,7 @@ def build_spec(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     _checks.cluster(args.scheduler, args.workers)
+    apply_tls(args)
     out = _checks.output_dir(args.out, '--out')
     if args.spec is not None:
         _checks.input_file(args.spec, '--spec')      # before the spec's module loads
