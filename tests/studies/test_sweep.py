@@ -195,6 +195,37 @@ def test_a_sweep_reaches_a_tls_scheduler_with_its_certificates_and_not_without(t
     assert clear.returncode == 2 and 'not in the clear' in clear.stderr
 
 
+def test_ranges_expand_to_linear_and_geometric_values_and_bad_ones_are_refused():
+    from valve_twin.studies.sweep_spec import expand_values
+    assert expand_values('0.0005:0.0305:4', 'm') == pytest.approx((0.0005, 0.0105, 0.0205,
+                                                                   0.0305))
+    assert expand_values('log:1:100:3', 'q') == pytest.approx((1.0, 10.0, 100.0))
+    assert expand_values('10,50', 'q') == (10.0, 50.0) and expand_values(3.0, 'x') == (3.0,)
+    spec = spec_from_mapping({'grid': {'mass': '0.0005:0.0305:1000'},
+                              'flows_lpm': 'log:1:500:100'})
+    assert len(spec.cases()) == 100_000
+    assert spec.flows_lpm[0] == pytest.approx(1.0) and spec.flows_lpm[-1] == pytest.approx(500)
+    for bad, fragment in (('1:2', 'START:STOP:COUNT'), ('log:0:5:3', 'START and STOP > 0'),
+                          ('1:2:0', 'COUNT in'), ('1:2:x', 'whole number'), ('1,,2', 'empty'),
+                          ('a', 'not a number')):
+        with pytest.raises(ParameterError, match=fragment):
+            expand_values(bad, 'grid mass')
+
+
+def test_a_two_axis_sweep_draws_its_class_map_and_others_are_refused(tmp_path):
+    png = tmp_path / 'map.png'
+    out = json.loads(run_cli('sweep', '--grid', 'mass=0.0005:0.0205:2', '--q', 'log:10:500:2',
+                             '--duration', '0.02', '--workers', '1', '--out',
+                             str(tmp_path / 's'), '--plot', str(png), '--json').stdout)
+    assert str(png) in out['files'] and png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    from valve_twin.studies.sweep_plot import map_axes
+    spec = spec_from_mapping({'grid': {'mass': [0.0005, 0.0205]}, 'flows_lpm': [10, 500]})
+    assert map_axes(spec)[0] == 'q_lpm' and map_axes(spec)[2] == 'mass'
+    one = run_cli('sweep', '--grid', 'mass=0.0005', '--q', '10', '--plot', str(png),
+                  check=False)
+    assert one.returncode == 2 and 'two axes' in one.stderr
+
+
 def test_the_sweep_command_writes_its_files_and_refuses_bad_options(tmp_path):
     out = json.loads(run_cli('sweep', '--grid', 'pretension=30', '--q', '50', '--duration',
                              '0.02', '--workers', '1', '--out', str(tmp_path / 's'),

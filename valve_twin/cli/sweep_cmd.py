@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from valve_twin.cli import _checks
 from valve_twin.cli._dask_tls import add_tls_options, apply_tls
-from valve_twin.cli._common import add_json_option, emit_json, parse_flow_list
+from valve_twin.cli._common import add_json_option, emit_json
 from valve_twin.errors import ParameterError
 
 HELP = 'run a parameter grid on dask (local cluster or --scheduler), cached per case'
@@ -17,8 +18,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--spec', metavar='FILE.yaml',
                         help='grid, flows_lpm, base, duration, rtol (docs/sweeps.md)')
     parser.add_argument('--grid', metavar='NAME=V1,V2,...', action='append', default=[],
-                        help='values of one model parameter (SI units); repeatable')
-    parser.add_argument('--q', metavar='LIST', help='flow rates [L/min], e.g. 10,50,100,500')
+                        help='values of one model parameter (SI units): a list, a range '
+                        'START:STOP:COUNT or log:START:STOP:COUNT; repeatable')
+    parser.add_argument('--q', metavar='LIST', help='flow rates [L/min], e.g. 10,50,100,500 '
+                        'or log:1:500:100')
     parser.add_argument('--set', metavar='NAME=VALUE', action='append', default=[],
                         help='a fixed override for every case; repeatable')
     parser.add_argument('--duration', type=float, help='each run [s] (default 0.2)')
@@ -34,6 +37,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         'tls:// with --tls-*, or tcp:// on this machine only')
     parser.add_argument('--workers', type=int, metavar='N',
                         help='local cluster: worker processes (default: one per core)')
+    parser.add_argument('--plot', metavar='FILE.png',
+                        help='the class map of a two-axis sweep (a parameter against the '
+                        'flows, or two parameters at one flow)')
     add_tls_options(parser)
     add_json_option(parser)
 
@@ -46,8 +52,8 @@ def _pairs(items: list[str], option: str, listed: bool = False) -> dict[str, str
         name, sep, value = item.partition('=')
         if not sep or not name.strip() or not value.strip():
             raise ParameterError(f'{option} {item!r}: use NAME=VALUE')
-        for text in value.split(',') if listed else [value]:
-            if text.strip():
+        for text in value.split(',') if listed and ':' not in value else [value]:
+            if text.strip() and ':' not in text:          # (a range: expand_values checks)
                 parse_value(name.strip(), text.strip())   # the name, a number in its unit
         out[name.strip()] = value.strip()
     return out
@@ -55,18 +61,15 @@ def _pairs(items: list[str], option: str, listed: bool = False) -> dict[str, str
 
 def build_spec(args: argparse.Namespace):
     """The spec file (if any) with the flags on top."""
-    from valve_twin.studies.sweep_spec import load_spec, spec_from_mapping
+    from valve_twin.studies.sweep_spec import expand_values, load_spec, spec_from_mapping
     data = load_spec(_checks.input_file(args.spec, '--spec')).as_dict() \
         if args.spec is not None else {}
     grid = dict(data.get('grid', {}))
     for name, values in _pairs(args.grid, '--grid', listed=True).items():
-        grid[name] = [v.strip() for v in values.split(',')]
-        if '' in grid[name]:
-            raise ParameterError(f'--grid {name}={values}: an empty item; expected '
-                                 'comma-separated values (SI units)')
+        grid[name] = list(expand_values(values, f'--grid {name}'))
     data['grid'] = grid
     if args.q is not None:
-        data['flows_lpm'] = parse_flow_list(args.q)
+        data['flows_lpm'] = [_checks.flow(q, '--q') for q in expand_values(args.q, '--q')]
     data['base'] = {**data.get('base', {}), **_pairs(args.set, '--set')}
     for key in ('duration', 'rtol'):
         if getattr(args, key) is not None:
@@ -83,6 +86,10 @@ def run(args: argparse.Namespace) -> int:
     if args.spec is not None:
         _checks.input_file(args.spec, '--spec')      # before the spec's module loads
     spec = build_spec(args)
+    if args.plot is not None:
+        from valve_twin.studies.sweep_plot import map_axes
+        _checks.output_file(args.plot, '--plot', suffixes=('.png',))
+        map_axes(spec)                              # two axes: refused before computing
     from valve_twin.studies.outputs import write_rows, write_summary
     from valve_twin.studies.sweep_engine import run_sweep
     cases = spec.cases()
@@ -93,6 +100,9 @@ def run(args: argparse.Namespace) -> int:
                'cached': result.cached, 'failed': result.failed,
                'scheduler': args.scheduler or 'local'}
     files.append(str(write_summary({**summary, 'cases': result.rows}, out / 'summary.json')))
+    if args.plot is not None:
+        from valve_twin.studies.sweep_plot import plot_class_map
+        files.append(str(plot_class_map(spec, cases, result.rows, Path(args.plot))))
     if args.json:
         emit_json({'cases': result.rows, **summary, 'files': files})
         return 0

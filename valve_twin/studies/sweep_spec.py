@@ -5,10 +5,10 @@ Pure module. A spec (YAML, or the sweep command's flags)::
     duration: 0.2            # [s] each run, from rest
     rtol: 1.0e-6
     indicators: false        # true: Lyapunov exponents for sustained cases (costly)
-    flows_lpm: [10, 50, 100, 500]
+    flows_lpm: [10, 50, 100, 500]   # or 'log:1:500:100' (100 flows, geometric)
     base: {damping: 12.0}    # overrides applied to every case
     grid:                    # every combination of these values
-      mass: [0.0005, 0.0105, 0.0205]
+      mass: [0.0005, 0.0105, 0.0205]   # or '0.0005:0.0305:1000' (1000 masses, linear)
       pretension: [0.35, 30.0]
 
 Every name is a ValveParams field and every value is checked against its bounds before
@@ -27,6 +27,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from valve_twin import __version__
@@ -66,6 +67,50 @@ class Case:
                            'indicators': self.indicators, 'code': code},
                           sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+MAX_RANGE_COUNT = 100_000      #: values one range may expand to
+
+
+def expand_values(text: str | float, what: str) -> tuple[float, ...]:
+    """The values of one grid axis or of the flows: a number, a comma-separated list, a
+    linear range START:STOP:COUNT (both ends included) or a geometric one
+    log:START:STOP:COUNT (START, STOP > 0); ParameterError naming `what` otherwise."""
+    if not isinstance(text, str):
+        return (float(text),)
+    body = text.strip()
+    spacing = 'linear'
+    if body.startswith('log:'):
+        spacing, body = 'log', body[4:]
+    parts = [t.strip() for t in body.split(':')]
+    if len(parts) == 1 and spacing == 'linear':
+        items = [t.strip() for t in body.split(',')]
+        if '' in items:
+            raise ParameterError(f'{what} {text!r}: an empty item')
+        try:
+            return tuple(float(t) for t in items)
+        except ValueError:
+            raise ParameterError(f'{what} {text!r}: not a number, a list, START:STOP:COUNT '
+                                 'or log:START:STOP:COUNT') from None
+    if len(parts) != 3:
+        raise ParameterError(f'{what} {text!r}: a range is START:STOP:COUNT (or '
+                             'log:START:STOP:COUNT)')
+    try:
+        start, stop = float(parts[0]), float(parts[1])
+        count = int(parts[2])
+    except ValueError:
+        raise ParameterError(f'{what} {text!r}: START and STOP numbers, COUNT a whole '
+                             'number') from None
+    if not (math.isfinite(start) and math.isfinite(stop)) or not 1 <= count <= MAX_RANGE_COUNT:
+        raise ParameterError(f'{what} {text!r}: finite ends and a COUNT in '
+                             f'1..{MAX_RANGE_COUNT}')
+    if spacing == 'log':
+        if start <= 0 or stop <= 0:
+            raise ParameterError(f'{what} {text!r}: a log range needs START and STOP > 0')
+        values = np.geomspace(start, stop, count)
+    else:
+        values = np.linspace(start, stop, count)
+    return tuple(float(v) for v in values)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -119,9 +164,12 @@ def spec_from_mapping(data: dict[str, Any]) -> SweepSpec:
         extra = sorted(set(data) - known) if isinstance(data, dict) else data
         raise ParameterError(f'sweep spec: unknown keys {extra}; use {sorted(known)}')
     try:
-        grid = {str(k): tuple(float(v) for v in (vals if isinstance(vals, list) else [vals]))
+        grid = {str(k): tuple(v for item in (vals if isinstance(vals, list) else [vals])
+                              for v in expand_values(item, f'grid {k}'))
                 for k, vals in (data.get('grid') or {}).items()}
-        flows = tuple(float(q) for q in data.get('flows_lpm') or ())
+        flows_in = data.get('flows_lpm') or ()
+        flows = tuple(v for item in (flows_in if isinstance(flows_in, list) else [flows_in])
+                      for v in expand_values(item, 'flows_lpm'))
         base = {str(k): float(v) for k, v in (data.get('base') or {}).items()}
         return SweepSpec(grid, flows, base, float(data.get('duration', DEFAULT_DURATION)),
                          float(data.get('rtol', DEFAULT_RTOL)),
