@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -210,6 +211,23 @@ def test_ranges_expand_to_linear_and_geometric_values_and_bad_ones_are_refused()
                           ('a', 'not a number')):
         with pytest.raises(ParameterError, match=fragment):
             expand_values(bad, 'grid mass')
+
+
+def test_cases_go_in_batches_that_keep_every_worker_busy_and_each_case_cached(tmp_path):
+    from valve_twin.studies.sweep_engine import batch_size, BATCHES_PER_WORKER, MAX_BATCH
+    assert batch_size(10, 2) == 1 and batch_size(10_000, 2) == MAX_BATCH
+    assert batch_size(160, 2) == 160 // (BATCHES_PER_WORKER * 2)
+    spec = spec_from_mapping({'grid': {'mass': '0.0005:0.0205:3'}, 'flows_lpm': [10, 500],
+                              'duration': 0.02, 'equilibria': False})
+    result = run_sweep(spec.cases(), tmp_path / 'cache', workers=1, progress=False)
+    assert result.computed == 6 and result.failed == 0
+    assert all(r['equilibrium'] is None for r in result.rows)
+    assert len(list((tmp_path / 'cache').glob('*.json'))) == 6       # one file a case
+    again = run_sweep(spec.cases(), tmp_path / 'cache', workers=1, progress=False)
+    assert again.cached == 6 and [science(r) for r in again.rows] == \
+        [science(r) for r in result.rows]
+    with_eq = Case({'mass': 0.0005}, 10.0, 0.02, 1e-6)
+    assert with_eq.key('v') != dataclasses.replace(with_eq, equilibria=False).key('v')
 
 
 def test_a_two_axis_sweep_draws_its_class_map_and_others_are_refused(tmp_path):

@@ -29,6 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--indicators', action='store_true',
                         help='Lyapunov exponents for the sustained cases, to tell periodic '
                         'from chaotic (costly: rtol 1e-9)')
+    parser.add_argument('--no-equilibria', action='store_true',
+                        help="leave out each case's equilibrium figures (about half a "
+                        "case's cost; a class map does not need them)")
     parser.add_argument('--out', metavar='DIR', default='sweep_out',
                         help='cases.parquet, summary.json and the case cache (default '
                         'sweep_out)')
@@ -76,6 +79,8 @@ def build_spec(args: argparse.Namespace):
             data[key] = getattr(args, key)
     if args.indicators:
         data['indicators'] = True
+    if args.no_equilibria:
+        data['equilibria'] = False
     return spec_from_mapping(data)
 
 

@@ -113,9 +113,11 @@ def lift_trace(t: np.ndarray, x: np.ndarray, rate_hz: float) -> list[float]:
 
 def run_case(overrides: dict[str, float], q_lpm: float, *,
              duration: float = DEFAULT_DURATION, rtol: float = DEFAULT_RTOL,
-             trace_hz: float = 0.0, indicators: bool = False) -> dict[str, Any]:
+             trace_hz: float = 0.0, indicators: bool = False,
+             equilibria: bool = True) -> dict[str, Any]:
     """Simulate one case and return its figures (JSON-ready; SI units, flow in L/min);
-    with trace_hz > 0 also `x_trace`, the largest lift per 1/trace_hz s."""
+    with trace_hz > 0 also `x_trace`, the largest lift per 1/trace_hz s; without
+    equilibria, `equilibrium` is None (it costs about as much as the run)."""
     params = ValveParams().replace(**overrides)
     model = ValveModel(params)
     q = lpm_to_si(q_lpm)
@@ -149,7 +151,7 @@ def run_case(overrides: dict[str, float], q_lpm: float, *,
                                                                 SETTLE_BAND * stroke),
         'max_lift': float(traj.x.max()),
         'final': {'x': float(traj.x[-1]), 'v': float(traj.v[-1]), 'p': float(traj.p[-1])},
-        'equilibrium': equilibrium_figures(model, q),
+        'equilibrium': equilibrium_figures(model, q) if equilibria else None,
         'steps': traj.stats.steps, 'wall_s': wall,
         **({'x_trace': lift_trace(traj.t, traj.x, trace_hz)} if trace_hz > 0 else {}),
     }

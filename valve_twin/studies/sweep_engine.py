@@ -33,6 +33,8 @@ from typing import Any
 from valve_twin.errors import ParameterError
 from valve_twin.studies.sweep_spec import Case, code_version
 
+BATCHES_PER_WORKER = 8        #: tasks per worker at least
+MAX_BATCH = 64                #: cases per task at most (1-4 s of a core at 20-60 ms a case)
 CONNECT_TIMEOUT_S = 30.0
 """How long a connection to an existing scheduler may take before it counts as
 unreachable."""
@@ -65,7 +67,8 @@ def evaluate(case: dict[str, Any]) -> dict[str, Any]:
         row = {'status': 'ok', **run_case(case['overrides'], case['q_lpm'],
                                           duration=case['duration'], rtol=case['rtol'],
                                           trace_hz=case.get('trace_hz', 0.0),
-                                          indicators=case.get('indicators', False))}
+                                          indicators=case.get('indicators', False),
+                                          equilibria=case.get('equilibria', True))}
     except Exception as exc:                        # recorded; the sweep goes on
         deterministic = isinstance(exc, (ParameterError, IntegrationError, ValueError,
                                          ArithmeticError))
@@ -74,6 +77,19 @@ def evaluate(case: dict[str, Any]) -> dict[str, Any]:
                'transient': not deterministic}
     row['code'] = _worker_code()
     return row
+
+
+def evaluate_batch(cases: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """`evaluate` on each case of a batch, on one worker (one task: the scheduler's and
+    the transfer's cost per task, about 30 ms, is paid once a batch)."""
+    return [evaluate(case) for case in cases]
+
+
+def batch_size(pending: int, workers: int) -> int:
+    """Cases per task: BATCHES_PER_WORKER tasks per worker at least (the load stays
+    balanced to the end), at most MAX_BATCH cases (a resumed sweep loses at most one
+    batch per worker)."""
+    return max(1, min(MAX_BATCH, pending // max(1, BATCHES_PER_WORKER * workers)))
 
 
 def _warm_up() -> float:
@@ -158,26 +174,32 @@ def run_sweep(cases: list[Case], cache_dir: str | Path, *, scheduler: str | None
             n_workers = len(client.scheduler_info()['workers'])
             startup = time.perf_counter() - t0
             t0 = time.perf_counter()
-            futures = {client.submit(evaluate, dataclasses.asdict(cases[i]), pure=False,
-                                     key=f'case-{keys[i]}'): i for i in pending}
+            size = batch_size(len(pending), n_workers)
+            batches = [pending[j:j + size] for j in range(0, len(pending), size)]
+            futures = {client.submit(evaluate_batch,
+                                     [dataclasses.asdict(cases[i]) for i in batch],
+                                     pure=False, key=f'cases-{keys[batch[0]]}-{len(batch)}'):
+                       batch for batch in batches}
             bar = tqdm(total=len(pending), desc='sweep', unit='case', disable=not progress)
             for future in as_completed(futures):
-                i = futures[future]
+                batch = futures[future]
                 try:
-                    row = future.result()
+                    results = future.result()
                 except Exception as exc:            # a worker died: not cached, recorded
-                    row = {'status': 'error', 'error': f'{type(exc).__name__}: {exc}',
-                           'overrides': cases[i].overrides, 'q_lpm': cases[i].q_lpm}
-                else:
-                    row['key'] = keys[i]
-                    if row.get('code') != code:     # a worker runs other code: not ours
-                        row['code_mismatch'] = True
-                    elif not row.get('transient'):
-                        _write_atomic(cache / f'{keys[i]}.json', row)
-                row['cached'] = False
-                rows[i] = row
-                computed += 1
-                bar.update()
+                    results = [{'status': 'error', 'error': f'{type(exc).__name__}: {exc}',
+                                'overrides': cases[i].overrides, 'q_lpm': cases[i].q_lpm,
+                                'lost': True} for i in batch]
+                for i, row in zip(batch, results, strict=True):
+                    if not row.pop('lost', False):
+                        row['key'] = keys[i]
+                        if row.get('code') != code:     # a worker runs other code
+                            row['code_mismatch'] = True
+                        elif not row.get('transient'):
+                            _write_atomic(cache / f'{keys[i]}.json', row)
+                    row['cached'] = False
+                    rows[i] = row
+                    computed += 1
+                bar.update(len(batch))
             bar.close()
         finally:
             client.close()

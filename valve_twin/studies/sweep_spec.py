@@ -5,6 +5,8 @@ Pure module. A spec (YAML, or the sweep command's flags)::
     duration: 0.2            # [s] each run, from rest
     rtol: 1.0e-6
     indicators: false        # true: Lyapunov exponents for sustained cases (costly)
+    equilibria: true         # false: no equilibrium figures (half a case's cost; a map
+                             # of classes does not need them)
     flows_lpm: [10, 50, 100, 500]   # or 'log:1:500:100' (100 flows, geometric)
     base: {damping: 12.0}    # overrides applied to every case
     grid:                    # every combination of these values
@@ -52,6 +54,7 @@ class Case:
     rtol: float
     trace_hz: float = 0.0        #: > 0: also the largest lift per 1/trace_hz s (maps)
     indicators: bool = False     #: Lyapunov exponents for sustained cases (periodic/chaotic)
+    equilibria: bool = True      #: the equilibrium's figures (about half a case's cost)
 
     @property
     def label(self) -> str:
@@ -64,7 +67,8 @@ class Case:
         # a case with a bad value gets a key too, and its error is what is cached)
         text = json.dumps({'params': params, 'q_lpm': self.q_lpm, 'duration': self.duration,
                            'rtol': self.rtol, 'trace_hz': self.trace_hz,
-                           'indicators': self.indicators, 'code': code},
+                           'indicators': self.indicators, 'equilibria': self.equilibria,
+                           'code': code},
                           sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
@@ -123,6 +127,7 @@ class SweepSpec:
     duration: float = DEFAULT_DURATION
     rtol: float = DEFAULT_RTOL
     indicators: bool = False
+    equilibria: bool = True
 
     def __post_init__(self) -> None:
         if not self.flows_lpm:
@@ -148,32 +153,36 @@ class SweepSpec:
     def cases(self) -> list[Case]:
         """Every combination of the grid, each at every flow (grid order, then flow)."""
         return [Case(overrides, float(q), self.duration, self.rtol,
-                     indicators=self.indicators)
+                     indicators=self.indicators, equilibria=self.equilibria)
                 for overrides in self._combinations() for q in self.flows_lpm]
 
     def as_dict(self) -> dict[str, Any]:
         return {'grid': {k: list(v) for k, v in self.grid.items()},
                 'flows_lpm': list(self.flows_lpm), 'base': dict(self.base),
-                'duration': self.duration, 'rtol': self.rtol, 'indicators': self.indicators}
+                'duration': self.duration, 'rtol': self.rtol, 'indicators': self.indicators,
+                'equilibria': self.equilibria}
 
 
 def spec_from_mapping(data: dict[str, Any]) -> SweepSpec:
     """A SweepSpec from a parsed YAML mapping (ParameterError on unknown keys or types)."""
-    known = {'grid', 'flows_lpm', 'base', 'duration', 'rtol', 'indicators'}
+    known = {'grid', 'flows_lpm', 'base', 'duration', 'rtol', 'indicators', 'equilibria'}
     if not isinstance(data, dict) or set(data) - known:
         extra = sorted(set(data) - known) if isinstance(data, dict) else data
         raise ParameterError(f'sweep spec: unknown keys {extra}; use {sorted(known)}')
     try:
-        grid = {str(k): tuple(v for item in (vals if isinstance(vals, list) else [vals])
+        grid = {str(k): tuple(v for item in (vals if isinstance(vals, (list, tuple))
+                                             else [vals])
                               for v in expand_values(item, f'grid {k}'))
                 for k, vals in (data.get('grid') or {}).items()}
-        flows_in = data.get('flows_lpm') or ()
-        flows = tuple(v for item in (flows_in if isinstance(flows_in, list) else [flows_in])
+        flows_in = data.get('flows_lpm') or []
+        flows = tuple(v for item in (flows_in if isinstance(flows_in, (list, tuple))
+                                     else [flows_in])
                       for v in expand_values(item, 'flows_lpm'))
         base = {str(k): float(v) for k, v in (data.get('base') or {}).items()}
         return SweepSpec(grid, flows, base, float(data.get('duration', DEFAULT_DURATION)),
                          float(data.get('rtol', DEFAULT_RTOL)),
-                         bool(data.get('indicators', False)))
+                         bool(data.get('indicators', False)),
+                         bool(data.get('equilibria', True)))
     except (TypeError, ValueError, AttributeError) as exc:
         raise ParameterError(f'sweep spec: {exc}') from None
 
@@ -194,7 +203,7 @@ def load_spec(path: str | Path) -> SweepSpec:
                              f'{where})') from None
     if not isinstance(data, dict):
         raise ParameterError(f'sweep spec {path}: expected a mapping of grid, flows_lpm, '
-                             f'base, duration, rtol, indicators; got '
+                             f'base, duration, rtol, indicators, equilibria; got '
                              f'{"an empty file" if data is None else type(data).__name__}')
     return spec_from_mapping(data)
 
