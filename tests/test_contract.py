@@ -49,7 +49,7 @@ def test_the_contract_values():
                                          'p_max')
     assert contract.MARGIN_COLUMNS == ('t', 'q', 'growth_rate', 'frequency_hz',
                                        'damping_ratio', 'distance', 'nearest_lo',
-                                       'nearest_hi', 'multiple')
+                                       'nearest_hi', 'multiple', 'bistable')
     assert (contract.OUTPUT_RATE_HZ, contract.SCALAR_RATE_HZ) == (20000.0, 1000.0)
     assert (contract.STATUS_SIM, contract.STATUS_MONITOR, contract.STATUS_RECORD,
             contract.STATUS_VIZ, contract.STATUS_TRACKER) == (

@@ -50,6 +50,7 @@ def test_the_monitor_keeps_up_with_the_default_graph_and_raises_no_false_alarm()
     assert float(margin['margin_growth_rate']) < 0
     assert float(margin['margin_distance_lpm']) == float('inf')
     assert margin['margin_multiple_equilibria'] == 'false'
+    assert margin['margin_bistable'] == 'false'
 
 
 def test_a_ramp_through_the_hopf_point_is_warned_live_before_the_alarm_rings():

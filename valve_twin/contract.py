@@ -108,12 +108,13 @@ tracker's first pressure stamp), residuals r_mean [Pa], r_rms [Pa], r_freq [-], 
 [m], their normalised z [-] (nan where not compared), the largest CUSUM [-], the sensor
 offset [Pa], the alarm after the window (0 or 1)."""
 MARGIN_COLUMNS = ('t', 'q', 'growth_rate', 'frequency_hz', 'damping_ratio', 'distance',
-                  'nearest_lo', 'nearest_hi', 'multiple')
+                  'nearest_lo', 'nearest_hi', 'multiple', 'bistable')
 """/valve/stability_margin rows: sim time t [s], the flow q [m^3/s] (the block's mean), the
 least-damped eigenvalue of the equilibrium at q (growth rate [1/s], frequency [Hz],
 damping ratio [-]), the distance [m^3/s] to the nearest flow without a stable
 equilibrium (0: none at q; inf: none in 0.5-600 L/min), that range's edges [m^3/s] (nan
-when none), more than one equilibrium (0 or 1)."""
+when none), more than one equilibrium (0 or 1), q where a stable equilibrium and a chatter
+cycle coexist (0 or 1; `analysis.margin`)."""
 ENVELOPE_COLUMNS = ('t', 'x_min', 'x_max', 'v_min', 'v_max', 'p_min', 'p_max')
 """/valve/envelope rows: end t [s] of the interval, then min and max of x [m], v [m/s] and
 p [Pa] over the full-rate samples of the interval."""

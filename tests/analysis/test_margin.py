@@ -41,9 +41,26 @@ def test_the_builder_in_small_steps_gives_the_same_table():
     builder, table, steps = MarginBuilder(params, n=30), None, 0
     while table is None:
         table, steps = builder.step(0.0), steps + 1
-    assert steps == 30
+        if steps <= 30:
+            assert len(builder.rows) == steps           # one flow a call, then the ramps
+    assert steps > 30 + 2                               # in pieces too
     whole = MarginTable.compute(params, n=30)
     assert np.array_equal(table.growth, whole.growth) and table.unstable == whole.unstable
+    assert table.bistable == whole.bistable
+
+
+def test_the_heavy_poppets_bistable_range_is_found_and_a_hopf_point_is_not_one(
+        pretension_30):
+    """m = 20.5 g: stepped from rest to 100 L/min it chatters, from an open valve it does
+    not (bench/chatter_validation.py), with a stable equilibrium at both: bistable there;
+    at 40 L/min it settles whatever the start. A supercritical Hopf point is no bistable
+    range, though a falling ramp lags it."""
+    heavy = MarginTable.compute(ValveParams().replace(mass=0.0205), n=40)
+    assert heavy.at(100 * LPM).bistable and heavy.at(100 * LPM).growth_rate < 0
+    assert not heavy.at(40 * LPM).bistable
+    assert 60 * LPM < heavy.bistable[0] < 90 * LPM
+    assert pretension_30[1].bistable is None
+    assert MarginTable.compute(ValveParams(), n=40).bistable is None
 
 
 def test_a_valve_stable_everywhere_has_an_infinite_margin():

@@ -1,7 +1,7 @@
 """Brute-force bifurcation diagrams: lift extrema against flow on slow flow ramps.
 
-The module itself is pure (numpy); `flow_ramp` imports the compiled integrator
-(`valve_twin.integrate.session.simulate_rodas`) when called. Units: flow q [m^3/s] (the
+The module itself is pure (numpy); `flow_ramp` and `RampRun` import the compiled
+integrator (`valve_twin.integrate.session`) when called. Units: flow q [m^3/s] (the
 functions that say so take L/min), lift x [m], time t [s].
 
 A run holds the flow at its start value for `hold` s, then ramps it linearly to its end
@@ -139,20 +139,67 @@ def ramp_flow_spec(q_start: float, q_end: float, hold: float, duration: float) -
     return table_flow([0.0, duration], [q_start, q_end])
 
 
+class RampRun:
+    """One flow ramp integrated a piece at a time (`step`, within a CPU budget), so that a
+    node can run it between its callbacks; the diagram when done. `flow_ramp` runs one
+    through at once."""
+
+    PIECE_S = 0.01             #: [s] sim time integrated between two looks at the clock
+
+    def __init__(self, model: ValveModel, q_start: float, q_end: float, duration: float, *,
+                 y0=(0.0, 0.0, 0.0), hold: float = 0.0, rtol: float = 1e-6,
+                 rate_hz: float = RAMP_RATE_HZ, windows: int = WINDOWS) -> None:
+        from valve_twin.integrate.session import ValveSession
+        if not (duration > 0 and hold >= 0):
+            raise ValueError(f'duration = {duration} s must be positive and hold = {hold} s '
+                             '>= 0')
+        self.model, self.q_start, self.q_end = model, float(q_start), float(q_end)
+        self.duration, self.hold, self.windows = float(duration), float(hold), windows
+        self.session = ValveSession(model, ramp_flow_spec(q_start, q_end, hold, duration),
+                                    y0=tuple(y0), rate_hz=rate_hz, rtol=rtol)
+        self._t: list[np.ndarray] = []
+        self._x: list[np.ndarray] = []
+        self.diagram: RampDiagram | None = None
+
+    def step(self, budget_s: float) -> RampDiagram | None:
+        """Integrate for about budget_s [s] of CPU (at least one piece); the diagram when
+        the ramp's end is reached, else None."""
+        import time
+
+        from valve_twin.integrate.session import advance
+        t0 = time.process_time()
+        end = self.hold + self.duration
+        while self.diagram is None:
+            chunk = advance(self.session, min(self.session.t_emitted + self.PIECE_S, end),
+                            throw=True)
+            self._t.append(chunk.t)
+            self._x.append(chunk.y[:, 0])
+            if self.session.t_emitted >= end - 1e-12:
+                self.diagram = ramp_diagram(np.concatenate(self._t), np.concatenate(self._x),
+                                            self.q_start, self.q_end, self.hold,
+                                            self.duration, self.model.params.stroke,
+                                            self.windows)
+            elif time.process_time() - t0 >= budget_s:
+                break
+        return self.diagram
+
+
 def flow_ramp(model: ValveModel, q_start: float, q_end: float, duration: float, *,
               y0=(0.0, 0.0, 0.0), hold: float = 0.0, rtol: float = 1e-6,
               rate_hz: float = RAMP_RATE_HZ, windows: int = WINDOWS) -> RampDiagram:
     """Simulate a ramp from q_start to q_end [m^3/s] over duration [s] after hold [s] at
     q_start, from y0 (x [m], v [m/s], p [Pa]); its lift extrema and envelope."""
-    from valve_twin.integrate.session import simulate_rodas
-    if not (duration > 0 and hold >= 0):
-        raise ValueError(f'duration = {duration} s must be positive and hold = {hold} s >= 0')
-    spec = ramp_flow_spec(q_start, q_end, hold, duration)
-    traj = simulate_rodas(model, spec, hold + duration, y0=tuple(y0), rate_hz=rate_hz,
-                          rtol=rtol)
-    stroke = model.params.stroke
-    on_ramp = traj.t >= hold
-    t, x = traj.t[on_ramp], traj.x[on_ramp]
+    from valve_twin.integrate.session import warm_up
+    warm_up()
+    return RampRun(model, q_start, q_end, duration, y0=y0, hold=hold, rtol=rtol,
+                   rate_hz=rate_hz, windows=windows).step(float('inf'))
+
+
+def ramp_diagram(t: np.ndarray, x: np.ndarray, q_start: float, q_end: float, hold: float,
+                 duration: float, stroke: float, windows: int = WINDOWS) -> RampDiagram:
+    """The diagram of a ramp's lift samples (t [s] from its start, x [m])."""
+    on_ramp = t >= hold
+    t, x = t[on_ramp], x[on_ramp]
 
     def q_at(times):
         return q_start + (q_end - q_start) * (np.asarray(times) - hold) / duration

@@ -63,7 +63,7 @@ def margin_block(t: float, m) -> Float64MultiArray:
     analysis.margin.Margin at sim time t [s]."""
     lo, hi = m.nearest if m.nearest is not None else (math.nan, math.nan)
     row = [t, m.q, m.growth_rate, m.frequency_hz, m.damping_ratio, m.distance, lo, hi,
-           float(m.multiple)]
+           float(m.multiple), float(m.bistable)]
     return _rows(np.array([row]), MARGIN_COLUMNS)
 
 

@@ -321,7 +321,8 @@ class MonitorNode(Node):
             out.update(margin_growth_rate=m.growth_rate, margin_frequency_hz=m.frequency_hz,
                        margin_damping_ratio=m.damping_ratio,
                        margin_distance_lpm=si_to_lpm(m.distance),
-                       margin_multiple_equilibria=str(m.multiple).lower())
+                       margin_multiple_equilibria=str(m.multiple).lower(),
+                       margin_bistable=str(m.bistable).lower())
         if self.alarm_times:
             out['last_alarm_change_sim_time'] = self.alarm_times[-1][0]
             out['alarm'] = str(self.alarm_times[-1][1]).lower()
