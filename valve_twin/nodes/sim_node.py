@@ -7,7 +7,9 @@ sample t, x, v, p, q per chunk; reliable, keep-last 200), /valve/envelope (Float
 /valve/joint_states (JointState 'poppet': x, v, net force) at `scalar_rate`, low-passed
 before decimation so that nothing aliases (`core.decimation`; sensor QoS), /clock, and
 /diagnostics (timing, commands, integrator status), and /valve/model (std_msgs/String, a
-JSON object of every ValveParams field; latched; again on every live change).
+JSON object of every ValveParams field; latched; again on every live change). A chunk's
+messages are serialized for the whole chunk at once (`_cdr`); the envelope and the scalar
+topics are written only while someone subscribes to them.
 
 Follows /dyno/flow_command (Float64MultiArray [n x 2]: t [s], q [m^3/s], the dyno's samples
 ahead of time; each applies at its own time, linear between) and, while no block stream
