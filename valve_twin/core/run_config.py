@@ -9,7 +9,6 @@ from __future__ import annotations
 import dataclasses
 
 from valve_twin.contract import node_names, OUTPUT_RATE_HZ, SCALAR_RATE_HZ
-from valve_twin.errors import ParameterError
 from valve_twin.core.params import CheckedFields, LPM, param_field
 
 CHOICE = 'choice: docs/integrator.md and the design contract'
@@ -68,10 +67,7 @@ class SimConfig(CheckedFields):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        try:
-            node_names(self.wait_nodes)
-        except ValueError as exc:
-            raise ParameterError(f'wait_nodes: {exc}') from None
+        node_names(self.wait_nodes)
 
 
 DYNO = 'choice: the damper dyno of the paper (Sec. 2C: 8 Hz ground excitation)'

@@ -86,10 +86,7 @@ class ReplayConfig(CheckedFields):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        try:
-            node_names(self.wait_nodes)
-        except ValueError as exc:
-            raise ParameterError(f'wait_nodes: {exc}') from None
+        node_names(self.wait_nodes)
 
     def selects(self, topic: str) -> bool:
         """Whether topic is played (include list, then exclude list)."""
