@@ -114,3 +114,21 @@ def test_a_bad_forecast_configuration_is_refused():
         MonitorConfig(forecast_horizon=-0.1)
     fc = Forecaster(ValveModel(ValveParams()), MonitorConfig(), OUTPUT_RATE_HZ)
     assert 'not finite' in fc.offer_commands(np.array([[0.0, math.nan]]), 0.0)
+
+
+def test_a_kept_forecast_whose_grid_lies_off_the_telemetrys_still_ends():
+    """The telemetry's times half a sample off the kept forecast's grid (a sim that
+    resumed, a reset): the forecast is extended to the horizon's last grid sample and
+    returns, rather than waiting for a sample the grid does not have."""
+    model = ValveModel(ValveParams())
+    traj = simulate_rodas(model, table_flow([0.0, 1.0], [40 * LPM, 40 * LPM]), 0.2,
+                          rate_hz=OUTPUT_RATE_HZ)
+    rows = np.column_stack([traj.t, traj.y, traj.q])
+    fc = Forecaster(model, MonitorConfig(), OUTPUT_RATE_HZ)
+    fc.push(rows[:BLOCK])
+    for k in range(2, 6):                            # 0.3 and then 0.45 of a sample late
+        shifted = rows[:k * BLOCK].copy()
+        shifted[:, 0] += (0.3 if k % 2 else 0.45) / OUTPUT_RATE_HZ
+        assert fc.push(shifted) == []
+    assert fc.stats.runs == 5 and fc.stats.failed == 0 and fc.stats.restarts == 1   # kept
+    assert fc._t[-1] <= shifted[-1, 0] + MonitorConfig().forecast_horizon

@@ -167,17 +167,20 @@ class Forecaster:
         level = cfg.amplitude_on * self.stroke
         tail = max(int(round(ONSET_WINDOW * self.rate_hz)), 2)
         onset = None
-        while True:
-            if self._session.t_emitted < t_end - 1e-12:
+        last = t_end - 0.5 / self.rate_hz         # the grid's last sample at or before t_end
+        while True:                                # (a kept forecast's grid may lie up to half
+            ended = self._session.t_emitted >= last    # a sample off the telemetry's)
+            if not ended:
                 chunk = advance(self._session, min(self._session.t_emitted + PIECE_S, t_end),
                                 throw=True)
                 self._t = np.concatenate([self._t, chunk.t])
                 self._y = np.concatenate([self._y, chunk.y])
+                ended = chunk.t.size == 0 or self._session.t_emitted >= last
             end = self._y[-tail:, 0]
             if end.size >= 3 and np.ptp(end - np.polyval(np.polyfit(
                     np.arange(end.size), end, 2), np.arange(end.size))) >= 0.5 * level:
                 onset = sustained_onset(self._t, self._y[:, 0], self.stroke,
                                         cfg.amplitude_on, cfg.highpass_hz,
                                         cfg.forecast_persist, cfg.sustain_ratio)
-            if onset is not None or self._session.t_emitted >= t_end - 1e-12:
+            if onset is not None or ended:
                 return onset
