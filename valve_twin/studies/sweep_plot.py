@@ -75,8 +75,8 @@ def plot_class_map(spec, cases, rows: list[dict[str, Any]], path: Path) -> Path:
     ax.set_xlabel(label[xn])
     ax.set_ylabel(label[yn])
     counts = {c: int(np.count_nonzero(grid == k)) for k, c in enumerate(CLASSES)}
-    ax.set_title(f'{len(rows)} cases, {spec.duration:g} s each from rest: ' + ', '.join(
-        f'{n} {c.replace("_", " ")}' for c, n in counts.items() if n))
+    ax.set_title(f'{len(rows)} cases, {spec.duration:g} s each from rest\n' + ', '.join(
+        f'{n} {c.replace("_", " ")}' for c, n in counts.items() if n), fontsize=10)
     handles = [matplotlib.patches.Patch(color=COLOURS[k], label=c.replace('_', ' '))
                for k, c in enumerate(CLASSES)]
     ax.legend(handles=handles, loc='upper left', bbox_to_anchor=(1.01, 1.0))
