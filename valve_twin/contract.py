@@ -61,19 +61,17 @@ def status_name(status: str, namespace: str = '/') -> str:
     ns = namespace.strip('/')
     return status if not ns else f'{ns}/{status}'
 
-def node_names(text: str, field: str = 'wait_nodes') -> tuple[str, ...]:
+def node_names(text: str) -> tuple[str, ...]:
     """Node names from a comma-separated list ('' = none): fully qualified ('/ns/node') or
     relative ('node', 'sub/node': in the namespace of the node that reads them, as ROS
-    resolves a relative name); ParameterError naming the field and the first that is
-    neither."""
-    from valve_twin.errors import ParameterError
+    resolves a relative name); ValueError naming the first that is neither."""
     names = tuple(n.strip() for n in text.split(',') if n.strip())
     for name in names:
         parts = name[1:].split('/') if name.startswith('/') else name.split('/')
         if not all(p and (p[0].isalpha() or p[0] == '_') and p.replace('_', '').isalnum()
                    and p.isascii() for p in parts):
-            raise ParameterError(f'{field}: {name!r}: not a node name (e.g. valve_monitor '
-                                 'or /damper/valve_monitor)')
+            raise ValueError(f'{name!r}: not a node name (e.g. valve_monitor or '
+                             '/damper/valve_monitor)')
     return names
 
 

@@ -69,10 +69,11 @@ def build_spec(args: argparse.Namespace):
         if args.spec is not None else {}
     grid = dict(data.get('grid', {}))
     for name, values in _pairs(args.grid, '--grid', listed=True).items():
-        grid[name] = list(expand_values(values, f'--grid {name}'))
+        grid[name] = list(expand_values(values, f'--grid {name}={values}'))
     data['grid'] = grid
     if args.q is not None:
-        data['flows_lpm'] = [_checks.flow(q, '--q') for q in expand_values(args.q, '--q')]
+        data['flows_lpm'] = [_checks.flow(q, '--q')
+                             for q in expand_values(args.q, f'--q {args.q!r}')]
     data['base'] = {**data.get('base', {}), **_pairs(args.set, '--set')}
     for key in ('duration', 'rtol'):
         if getattr(args, key) is not None:

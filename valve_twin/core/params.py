@@ -79,6 +79,15 @@ def param_field(default: Any, unit: str, symbol: str, source: str, doc: str, *,
     return dataclasses.field(default=default, metadata=meta)
 
 
+def checked_node_names(text: str, field: str) -> tuple[str, ...]:
+    """`contract.node_names` of a config's text field; ParameterError naming the field."""
+    from valve_twin.contract import node_names
+    try:
+        return node_names(text)
+    except ValueError as exc:
+        raise ParameterError(f'{field}: {exc}') from None
+
+
 def validate_fields(instance: Any) -> None:
     """Check (and normalise to float) every field of a frozen parameter dataclass."""
     for spec in field_specs(type(instance)):

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from valve_twin.contract import node_names, OUTPUT_RATE_HZ, SCALAR_RATE_HZ
-from valve_twin.core.params import CheckedFields, LPM, param_field
+from valve_twin.contract import OUTPUT_RATE_HZ, SCALAR_RATE_HZ
+from valve_twin.core.params import CheckedFields, checked_node_names, LPM, param_field
 
 CHOICE = 'choice: docs/integrator.md and the design contract'
 
@@ -67,7 +67,7 @@ class SimConfig(CheckedFields):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        node_names(self.wait_nodes)
+        checked_node_names(self.wait_nodes, 'wait_nodes')
 
 
 DYNO = 'choice: the damper dyno of the paper (Sec. 2C: 8 Hz ground excitation)'

@@ -9,8 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from valve_twin.contract import node_names
-from valve_twin.core.params import CheckedFields, param_field
+from valve_twin.core.params import CheckedFields, checked_node_names, param_field
 from valve_twin.errors import ParameterError
 from valve_twin.io.rerun_sinks import parse_sink, SinkError
 
@@ -86,7 +85,7 @@ class ReplayConfig(CheckedFields):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        node_names(self.wait_nodes)
+        checked_node_names(self.wait_nodes, 'wait_nodes')
 
     def selects(self, topic: str) -> bool:
         """Whether topic is played (include list, then exclude list)."""

@@ -79,7 +79,8 @@ MAX_RANGE_COUNT = 100_000      #: values one range may expand to
 def expand_values(text: str | float, what: str) -> tuple[float, ...]:
     """The values of one grid axis or of the flows: a number, a comma-separated list, a
     linear range START:STOP:COUNT (both ends included) or a geometric one
-    log:START:STOP:COUNT (START, STOP > 0); ParameterError naming `what` otherwise."""
+    log:START:STOP:COUNT (START, STOP > 0); ParameterError starting with `what` (the
+    option and the value as given) otherwise."""
     if not isinstance(text, str):
         return (float(text),)
     body = text.strip()
@@ -90,27 +91,27 @@ def expand_values(text: str | float, what: str) -> tuple[float, ...]:
     if len(parts) == 1 and spacing == 'linear':
         items = [t.strip() for t in body.split(',')]
         if '' in items:
-            raise ParameterError(f'{what} {text!r}: an empty item')
+            raise ParameterError(f'{what}: an empty item')
         try:
             return tuple(float(t) for t in items)
         except ValueError:
-            raise ParameterError(f'{what} {text!r}: not a number, a list, START:STOP:COUNT '
+            raise ParameterError(f'{what}: not a number, a list, START:STOP:COUNT '
                                  'or log:START:STOP:COUNT') from None
     if len(parts) != 3:
-        raise ParameterError(f'{what} {text!r}: a range is START:STOP:COUNT (or '
+        raise ParameterError(f'{what}: a range is START:STOP:COUNT (or '
                              'log:START:STOP:COUNT)')
     try:
         start, stop = float(parts[0]), float(parts[1])
         count = int(parts[2])
     except ValueError:
-        raise ParameterError(f'{what} {text!r}: START and STOP numbers, COUNT a whole '
+        raise ParameterError(f'{what}: START and STOP numbers, COUNT a whole '
                              'number') from None
     if not (math.isfinite(start) and math.isfinite(stop)) or not 1 <= count <= MAX_RANGE_COUNT:
-        raise ParameterError(f'{what} {text!r}: finite ends and a COUNT in '
+        raise ParameterError(f'{what}: finite ends and a COUNT in '
                              f'1..{MAX_RANGE_COUNT}')
     if spacing == 'log':
         if start <= 0 or stop <= 0:
-            raise ParameterError(f'{what} {text!r}: a log range needs START and STOP > 0')
+            raise ParameterError(f'{what}: a log range needs START and STOP > 0')
         values = np.geomspace(start, stop, count)
     else:
         values = np.linspace(start, stop, count)
@@ -172,12 +173,12 @@ def spec_from_mapping(data: dict[str, Any]) -> SweepSpec:
     try:
         grid = {str(k): tuple(v for item in (vals if isinstance(vals, (list, tuple))
                                              else [vals])
-                              for v in expand_values(item, f'grid {k}'))
+                              for v in expand_values(item, f'grid {k}: {item!r}'))
                 for k, vals in (data.get('grid') or {}).items()}
         flows_in = data.get('flows_lpm') or []
         flows = tuple(v for item in (flows_in if isinstance(flows_in, (list, tuple))
                                      else [flows_in])
-                      for v in expand_values(item, 'flows_lpm'))
+                      for v in expand_values(item, f'flows_lpm: {item!r}'))
         base = {str(k): float(v) for k, v in (data.get('base') or {}).items()}
         return SweepSpec(grid, flows, base, float(data.get('duration', DEFAULT_DURATION)),
                          float(data.get('rtol', DEFAULT_RTOL)),
