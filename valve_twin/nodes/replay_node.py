@@ -29,7 +29,7 @@ from valve_twin.io.mcap_reader import RecordedMessage, RecordingReader
 from valve_twin.nodes._qos_yaml import qos_from_yaml
 from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._spin import run_node, NodeStopRequest
-from valve_twin.nodes._subscribers import missing_subscribers
+from valve_twin.nodes._subscribers import listeners_lacking
 from valve_twin.nodes.graph_topics import FOREIGN_QOS, GRAPH_TOPICS, message_class
 
 ACK_TIMEOUT_S = 2.0
@@ -149,20 +149,14 @@ class ReplayNode(Node):
         self._wall0 = time.monotonic()
 
     def _waiting(self, now: float, cfg: ReplayConfig) -> bool:
-        pub = self.publishers_by_topic.get(self._busiest)
-        matched = pub.get_subscription_count() if pub is not None else 0
-        missing = missing_subscribers(self, pub, node_names(cfg.wait_nodes)) \
-            if pub is not None else []
-        if matched >= cfg.wait_subscribers and not missing:
+        lacking = listeners_lacking(self, self.publishers_by_topic.get(self._busiest),
+                                    cfg.wait_subscribers, node_names(cfg.wait_nodes))
+        if not lacking:
             return False
         if now - self._start_at < cfg.wait_timeout:
             return True
-        if matched < cfg.wait_subscribers:
-            self.get_logger().warning(f'starting with {matched} of {cfg.wait_subscribers:g} '
-                                      f'subscribers on {self._busiest}')
-        if missing:
-            self.get_logger().warning(f'starting without {", ".join(missing)} subscribed to '
-                                      f'{self._busiest}')
+        for text in lacking:
+            self.get_logger().warning(f'starting with {self._busiest} {text}')
         return False
 
     def _tick(self) -> None:

@@ -80,7 +80,7 @@ from valve_twin.nodes._ros_params import DataclassParameters
 from valve_twin.nodes._sim_control import (ERROR, HeldLevel, OK, reset_state, SimControl,
                                            step_target, WARN)
 from valve_twin.nodes._spin import run_node
-from valve_twin.nodes._subscribers import missing_subscribers
+from valve_twin.nodes._subscribers import listeners_lacking
 from valve_twin.nodes.graph_topics import (CLOCK, COMMAND_BLOCK_QOS, COMMAND_QOS, DEFAULT_QOS,
                                            DIAGNOSTICS, DISPLACEMENT, ENVELOPE, FLOW_COMMAND,
                                            FLOW_RATE, JOINT_STATES, MODEL, MODEL_QOS, PRESSURE,
@@ -296,19 +296,15 @@ class SimNode(Node):
             return False
         cfg = self.config_params.current
         now = time.monotonic()
-        matched = self.pub_telemetry.get_subscription_count()
-        missing = missing_subscribers(self, self.pub_telemetry, node_names(cfg.wait_nodes))
+        lacking = listeners_lacking(self, self.pub_telemetry, cfg.wait_subscribers,
+                                    node_names(cfg.wait_nodes))
         dyno_pending = not self.commands.active and (
             cfg.wait_commands >= 1 or self.count_publishers(relative(FLOW_COMMAND)) > 0)
-        if (matched < cfg.wait_subscribers or missing or dyno_pending) and \
-                now - self._waiting_since < cfg.wait_timeout:
+        if (lacking or dyno_pending) and now - self._waiting_since < cfg.wait_timeout:
             return True
-        if matched < cfg.wait_subscribers:
-            self.get_logger().warning(f'starting with {matched} of {cfg.wait_subscribers:g} '
-                                      f'telemetry subscribers after {cfg.wait_timeout:g} s')
-        if missing:
-            self.get_logger().warning(f'starting without {", ".join(missing)} subscribed to '
-                                      f'telemetry after {cfg.wait_timeout:g} s')
+        for text in lacking:
+            self.get_logger().warning(f'starting with telemetry {text} after '
+                                      f'{cfg.wait_timeout:g} s')
         if dyno_pending:
             self.get_logger().warning(f'starting without a flow command block after '
                                       f'{cfg.wait_timeout:g} s')
