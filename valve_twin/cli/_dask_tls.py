@@ -23,10 +23,16 @@ TLS_OPTIONS = (('--tls-ca-file', 'ca-file', 'the CA certificate (PEM) that signe
                ('--tls-key', 'client.key', "this client's private key (PEM)"))
 
 
-def add_tls_options(parser: argparse.ArgumentParser) -> None:
-    """--tls-ca-file, --tls-cert, --tls-key (for --scheduler tls://...)."""
+def add_cluster_options(parser: argparse.ArgumentParser, scope: str = '') -> None:
+    """--scheduler, --tls-ca-file, --tls-cert, --tls-key and --workers of a verb that
+    runs on dask (scope: which of its forms do, for the help)."""
+    parser.add_argument('--scheduler', metavar='tls://HOST:PORT',
+                        help=f'an existing dask scheduler (default: a local cluster{scope}): '
+                        'tls:// with --tls-*, or tcp:// on this machine only')
     for option, _, text in TLS_OPTIONS:
         parser.add_argument(option, metavar='FILE.pem', help=f'with tls://: {text}')
+    parser.add_argument('--workers', type=int, metavar='N',
+                        help='local cluster: worker processes (default: one per core)')
 
 
 def _loopback(host: str) -> bool:

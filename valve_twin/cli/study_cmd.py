@@ -7,7 +7,7 @@ import importlib
 from pathlib import Path
 
 from valve_twin.cli import _checks
-from valve_twin.cli._dask_tls import add_tls_options, apply_tls
+from valve_twin.cli._dask_tls import add_cluster_options, apply_tls
 from valve_twin.cli._common import add_json_option, emit_json
 from valve_twin.errors import ParameterError
 from valve_twin.studies.defaults import BIFURCATION_AXES
@@ -49,14 +49,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         'studies and chaos)')
     parser.add_argument('--quick', action='store_true',
                         help='a reduced form (shorter runs) that checks the pipeline')
-    parser.add_argument('--scheduler', metavar='tls://HOST:PORT',
-                        help='an existing dask scheduler (default: a local cluster; for the '
-                        'sweep-based studies: stability-maps, opening, bifurcation, the '
-                        'parametric ones): tls:// with --tls-*, or tcp:// on this machine '
-                        'only')
-    add_tls_options(parser)
-    parser.add_argument('--workers', type=int, metavar='N',
-                        help='local cluster: worker processes (default: one per core)')
+    add_cluster_options(parser, '; for the sweep-based studies: stability-maps, opening, '
+                        'bifurcation, the parametric ones')
     parser.add_argument('--param', metavar='NAME',
                         help='study bifurcation: the second axis, one of '
                         f'{", ".join(BIFURCATION_AXES)} (default pretension)')

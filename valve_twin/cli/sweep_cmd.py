@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from valve_twin.cli import _checks
-from valve_twin.cli._dask_tls import add_tls_options, apply_tls
+from valve_twin.cli._dask_tls import add_cluster_options, apply_tls
 from valve_twin.cli._common import add_json_option, emit_json
 from valve_twin.errors import ParameterError
 
@@ -35,15 +35,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--out', metavar='DIR', default='sweep_out',
                         help='cases.parquet, summary.json and the case cache (default '
                         'sweep_out)')
-    parser.add_argument('--scheduler', metavar='tls://HOST:PORT',
-                        help='an existing dask scheduler (default: a local cluster): '
-                        'tls:// with --tls-*, or tcp:// on this machine only')
-    parser.add_argument('--workers', type=int, metavar='N',
-                        help='local cluster: worker processes (default: one per core)')
+    add_cluster_options(parser)
     parser.add_argument('--plot', metavar='FILE.png',
                         help='the class map of a two-axis sweep (a parameter against the '
                         'flows, or two parameters at one flow)')
-    add_tls_options(parser)
     add_json_option(parser)
 
 
